@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = "rehab_hmi"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="Recorder, node-set runner, bag analysis and CLI",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "recorder = rehab_hmi.recorder_node:main",
+            "loop_echo = rehab_hmi.bench.loop_echo:main",
+            "rehab = rehab_hmi.cli:main",
+        ],
+    },
+)

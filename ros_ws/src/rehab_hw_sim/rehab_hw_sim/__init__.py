@@ -1,0 +1,1 @@
+"""rehab_hw_sim."""

@@ -1,0 +1,20 @@
+"""Test-wide setup: import the workspace packages from their sources and
+isolate DDS so that two test runs on one machine never hear each other."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "ros_ws" / "src"
+for pkg in ("rehab_control", "rehab_hw_sim", "rehab_hmi"):
+    p = str(SRC / pkg)
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+if "ROS_DOMAIN_ID" not in os.environ:
+    # A domain id per run (0..101 are valid with the default port mapping on
+    # localhost); the pid spreads concurrent runs.
+    os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)
