@@ -1,0 +1,273 @@
+"""controller: one node, many laws, switched by parameter or the mode topic.
+
+For plant step k it waits for the joint state k, the reference k and (when
+it compensates the patient's voluntary torque) the pedal wrench k, then
+publishes exactly one effort command answering step k. The law itself is a
+plain class in ``core/laws``; this node only moves messages.
+"""
+from __future__ import annotations
+
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from rehab_control import ros_interface as ri
+from rehab_control.core.laws import LAWS, LawInput
+from rehab_control.core.robot_model import RobotModel
+from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
+from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
+
+P = ri.Param
+PARAMETERS: list[ri.Param] = [
+    P("law", "computed_torque", "control law", choices=tuple(LAWS)),
+    P("kp", [16.0], "proportional gain per joint (one value: all joints) (zhang2011: 16)"),
+    P("kv", [8.0], "derivative gain per joint (zhang2011: 8)"),
+    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
+    P("compensate_voluntary", True,
+      "estimate the patient's voluntary torque from the force sensor and supply only the rest (zhang2011 eqs. 6-7)"),
+    P("wrench_topic", ri.WRENCH_PREFIX + "pedal", "force sensor used for the voluntary-torque estimate"),
+    P("sensor_frame", "foot", "URDF frame of that force sensor"),
+    P("thigh_mass_kg", 15.2, "m_t of zhang2011 eq. 6 (not given: m1)", 0.0, 200.0),
+    P("crus_mass_kg", 12.51, "m_c of zhang2011 eq. 6 (not given: m2)", 0.0, 200.0),
+    P("wait_subscribers", 1, "hold the first command until /rehab/command has this many matched subscribers "
+      "(plant, recorder): no command of a session is lost", 0, 100),
+]
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("controller", **kwargs)
+        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
+        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(ri.parameter_guard(PARAMETERS, self.on_parameters))
+        self.rate_hz = float(self.p["rate_hz"])
+        self.model: RobotModel | None = None
+        self.law = None
+        self.names: list[str] = []
+        self.index: dict[str, int] = {}
+        self.states: dict[int, tuple[np.ndarray, np.ndarray, object]] = {}
+        self.refs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.wrenches: dict[int, np.ndarray] = {}
+        self.last_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.steps_done = 0
+        self.gate_open = self.p["wait_subscribers"] == 0
+
+        self.pub_cmd = self.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
+        self.pub_inter = self.create_publisher(InteractionState, ri.INTERACTION, ri.LOOP_QOS)
+        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
+        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+        self.create_subscription(ControlMode, ri.MODE, self.on_mode, ri.LATCHED_QOS)
+        self.wrench_sub = None
+        if not self.gate_open:
+            self.gate_timer = self.create_timer(0.01, self.check_gate)
+        if self.p["compensate_voluntary"]:
+            self.wrench_sub = self.create_subscription(
+                WrenchStamped, self.p["wrench_topic"], self.on_wrench, ri.LOOP_QOS)
+
+    # ------------------------------------------------------------ configuration
+    def on_description(self, msg: String) -> None:
+        try:
+            model = RobotModel.from_urdf_string(msg.data)
+        except Exception as exc:  # noqa: BLE001 - any parser error is a rejected input
+            self.diag.report(ri.ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
+            return
+        try:
+            law = self.make_law(self.p["law"], model, self.p["kp"], self.p["kv"])
+        except ValueError as exc:
+            self.diag.report(ri.ERROR, "bad gains", str(exc))
+            return
+        self.model, self.law = model, law
+        self.names = list(model.joint_names)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self.get_logger().info(f"model loaded ({', '.join(self.names)}); law {law.name}")
+        for k in sorted(self.states):
+            self.try_compute(k)
+
+    @staticmethod
+    def make_law(name: str, model: RobotModel, kp, kv):
+        return LAWS[name](model, kp=list(kp), kv=list(kv))
+
+    def on_parameters(self, changes: dict) -> str | None:
+        if self.model is None:
+            self.p.update(changes)
+            return None
+        p = {**self.p, **changes}
+        try:
+            law = self.make_law(p["law"], self.model, p["kp"], p["kv"])
+        except ValueError as exc:
+            return str(exc)
+        self.p, self.law = p, law
+        return None
+
+    def on_mode(self, msg: ControlMode) -> None:
+        if msg.law and msg.law not in LAWS:
+            self.diag.report(ri.WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {list(LAWS)}")
+            return
+        if self.model is None:
+            return
+        name = msg.law or self.p["law"]
+        kp = list(msg.kp) or self.p["kp"]
+        kv = list(msg.kd) or self.p["kv"]
+        try:
+            self.law = self.make_law(name, self.model, kp, kv)
+        except ValueError as exc:
+            self.diag.report(ri.WARN, "rejected mode", str(exc))
+            return
+        self.p.update(law=name, kp=kp, kv=kv)
+        self.get_logger().info(f"mode: law {name}, kp {kp}, kv {kv}")
+
+    # ------------------------------------------------------------ inputs
+    def on_state(self, msg: JointState) -> None:
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        if self.model is not None:
+            reason = self.check_joint_vectors(msg.name, [msg.position, msg.velocity], "joint state")
+            if reason:
+                self.diag.report(ri.WARN, "rejected joint state", reason, stamp=msg.header.stamp)
+                return
+        self.states[k] = (msg.name, (list(msg.position), list(msg.velocity)), msg.header.stamp)
+        self.try_compute(k)
+
+    def on_reference(self, msg: Reference) -> None:
+        k = int(msg.step)
+        if self.model is None:
+            self.refs[k] = ("raw", msg)
+            return
+        self.refs[k] = self.parse_reference(msg)
+        self.try_compute(k)
+
+    def parse_reference(self, msg: Reference):
+        reason = self.check_joint_vectors(msg.name, [msg.position, msg.velocity, msg.acceleration], "reference")
+        if reason:
+            self.diag.report(ri.WARN, "rejected reference",
+                             reason + "; holding the last valid reference position", stamp=msg.header.stamp)
+            if self.last_ref is None:
+                return None
+            return (self.last_ref[0], np.zeros(len(self.names)), np.zeros(len(self.names)))
+        order = [self.index[n] for n in msg.name]
+        out = np.empty((3, len(self.names)))
+        out[:, order] = np.array([msg.position, msg.velocity, msg.acceleration], dtype=float)
+        return (out[0], out[1], out[2])
+
+    def on_wrench(self, msg: WrenchStamped) -> None:
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        f = msg.wrench.force
+        force = np.array([f.x, f.y, f.z])
+        if not np.all(np.isfinite(force)):
+            self.diag.report(ri.WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
+                             stamp=msg.header.stamp)
+            force = None
+        self.wrenches[k] = force
+        self.try_compute(k)
+
+    def check_joint_vectors(self, names, vectors, what: str) -> str | None:
+        n = len(self.names)
+        if len(names) != n:
+            return f"{what} has {len(names)} joint names, the robot has {n}"
+        unknown = [x for x in names if x not in self.index]
+        if unknown:
+            return f"{what} names unknown joint(s) {unknown}"
+        for v in vectors:
+            reason = ri.check_vector(v, n, what)
+            if reason:
+                return reason
+        return None
+
+    def check_gate(self) -> None:
+        if self.pub_cmd.get_subscription_count() >= self.p["wait_subscribers"]:
+            self.gate_open = True
+            self.destroy_timer(self.gate_timer)
+            for k in sorted(self.states):
+                self.try_compute(k)
+
+    # ------------------------------------------------------------ the step
+    def try_compute(self, k: int) -> None:
+        if self.model is None or not self.gate_open or k not in self.states:
+            return
+        ref = self.refs.get(k)
+        if isinstance(ref, tuple) and len(ref) == 2 and ref[0] == "raw":
+            ref = self.refs[k] = self.parse_reference(ref[1])
+        if k not in self.refs:
+            return
+        if self.wrench_sub is not None and k not in self.wrenches:
+            return
+        names, (pos, vel), stamp = self.states.pop(k)
+        self.refs.pop(k)
+        force = self.wrenches.pop(k, None)
+        for d in (self.states, self.refs, self.wrenches):
+            for old in [s for s in d if s < k]:
+                del d[old]
+        order = [self.index[n] for n in names]
+        q = np.empty(len(self.names))
+        v = np.empty(len(self.names))
+        q[order], v[order] = pos, vel
+        if ref is None:  # rejected first reference: hold where we are
+            ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
+        else:
+            self.last_ref = ref
+        x = LawInput(t=ri.stamp_to_ns(stamp) * 1e-9, q=q, v=v, qd=ref[0], vd=ref[1], ad=ref[2],
+                     dt=1.0 / self.rate_hz)
+        tau = self.law.compute(x)
+        tau_vol = np.zeros_like(tau)
+        inter = None
+        if self.wrench_sub is not None and force is not None:
+            tau_vol, f_vol, fs, pressing = estimate_voluntary_torque(
+                self.model, self.p["sensor_frame"], q, force, self.p["thigh_mass_kg"], self.p["crus_mass_kg"])
+            inter = (f_vol, fs, pressing)
+        robot = tau - tau_vol
+        if not np.all(np.isfinite(robot)):
+            self.diag.report(ri.ERROR, "law output", f"{self.law.name} produced a non-finite torque; "
+                             "sending none (the plant holds)", stamp=stamp)
+            return
+        cmd = EffortCommand()
+        cmd.header.stamp = stamp
+        cmd.step = k
+        cmd.name = self.names
+        cmd.effort = robot.tolist()
+        cmd.law = self.law.name
+        self.pub_cmd.publish(cmd)
+        self.steps_done += 1
+        if inter is not None:
+            f_vol, fs, pressing = inter
+            m = InteractionState()
+            m.header.stamp = stamp
+            m.step = k
+            m.name = self.names
+            m.voluntary_torque = tau_vol.tolist()
+            m.robot_torque = robot.tolist()
+            m.voluntary_force.x, m.voluntary_force.z = float(f_vol[0]), float(f_vol[1])
+            m.static_force = float(fs)
+            m.measured_force = float(pressing)
+            m.mode = InteractionState.MODE_ASSIST if interaction_mode(pressing, fs) == "assist" \
+                else InteractionState.MODE_RESIST
+            self.pub_inter.publish(m)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = ControllerNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f"controller: {exc}", flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,68 @@
+"""zhang2011 reference: the foot on a circle, mapped to joint space (PAPERS.md "zhang2011").
+
+x(t) = cx + r cos(2πt/T), y(t) = cy + r sin(2πt/T), with T = 4 s (0.5π rad/s)
+and r = 0.1 m. The paper prints y = 0.63 + 0.1 sin(0.5πt), but it also states
+the centre is (0.63, 0), and (0.63, 0.63) is 0.89 m from the hip, out of reach
+(a1 + a2 = 0.83 m): the centre used here is (0.63, 0) (see PAPERS.md).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rehab_control.core.zhang2011_model import (
+    inverse_kinematics,
+    planar_jacobian,
+    planar_jacobian_dot_times_qdot,
+)
+
+
+@dataclass
+class FootCircle:
+    """Foot circle of zhang2011: centre (0.63, 0) m, radius 0.1 m, period 4 s.
+
+    The paper prints y = 0.63 + 0.1 sin(0.5πt) but says the centre is
+    (0.63, 0); (0.63, 0.63) is out of reach, so center_y = 0 (PAPERS.md).
+    Joint references follow the knee-negative IK branch (zhang2011 IK).
+    """
+
+    center_x: float = 0.63
+    center_y: float = 0.0
+    radius: float = 0.1
+    period_s: float = 4.0
+    a1: float = 0.42
+    a2: float = 0.41
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.period_s) and self.period_s > 0.0):
+            raise ValueError(f"period_s must be finite and > 0, got {self.period_s}")
+        if not (math.isfinite(self.radius) and self.radius >= 0.0):
+            raise ValueError(f"radius must be finite and >= 0, got {self.radius}")
+
+    def foot(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cartesian foot position, velocity, acceleration (each (2,), [x, y]) at time t [s]."""
+        w = 2.0 * math.pi / self.period_s
+        c, s = math.cos(w * t), math.sin(w * t)
+        r = self.radius
+        pos = np.array([self.center_x + r * c, self.center_y + r * s])
+        vel = np.array([-r * w * s, r * w * c])
+        acc = np.array([-r * w * w * c, -r * w * w * s])
+        return pos, vel, acc
+
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint reference (q, q̇, q̈), each (2,), at time t [s].
+
+        q = IK(x, y); q̇ = J⁻¹ ẋ; q̈ = J⁻¹ (ẍ − J̇ q̇), with the analytic planar
+        Jacobian of the 2-link leg (no finite differences).
+
+        Raises:
+            ValueError: if the circle leaves the workspace (IK out of reach).
+        """
+        pos, vel, acc = self.foot(t)
+        q = inverse_kinematics(float(pos[0]), float(pos[1]), self.a1, self.a2)
+        jac = planar_jacobian(q, self.a1, self.a2)
+        qdot = np.linalg.solve(jac, vel)
+        qddot = np.linalg.solve(jac, acc - planar_jacobian_dot_times_qdot(q, qdot, self.a1, self.a2))
+        return q, qdot, qddot

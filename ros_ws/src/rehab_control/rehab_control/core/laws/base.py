@@ -1,0 +1,42 @@
+"""What every control law takes and gives."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass
+class LawInput:
+    """One control step's inputs (SI units, joint order of the model)."""
+
+    t: float
+    q: np.ndarray          # measured position [rad]
+    v: np.ndarray          # measured velocity [rad/s]
+    qd: np.ndarray         # desired position
+    vd: np.ndarray         # desired velocity
+    ad: np.ndarray         # desired acceleration [rad/s^2]
+    dt: float = 0.001
+
+
+class ControlLaw(Protocol):
+    name: str
+
+    def compute(self, x: LawInput) -> np.ndarray:
+        """Joint torque [N m] for this step."""
+
+    def reset(self) -> None:
+        """Forget internal state (integrators, adaptive weights)."""
+
+
+def gain_vector(value, n: int, what: str) -> np.ndarray:
+    """A scalar or per-joint gain as a length-n array (validated)."""
+    g = np.asarray(value, dtype=float).reshape(-1)
+    if g.size == 1:
+        g = np.full(n, float(g[0]))
+    if g.size != n:
+        raise ValueError(f"{what} needs 1 or {n} values, got {g.size}")
+    if not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ValueError(f"{what} must be finite and non-negative, got {g.tolist()}")
+    return g

@@ -1,0 +1,31 @@
+"""Computed-torque PD on the nominal model (zhang2011 eq. 8).
+
+    tau = M0(q) (q̈d − Kv ė − Kp e) + V0(q, q̇) q̇ + G0(q),   e = q − qd
+
+M0, V0 q̇ and G0 come from the nominal Pinocchio model (the URDF on
+/robot_description), which reproduces the paper's closed forms.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.robot_model import RobotModel
+
+
+class ComputedTorqueLaw:
+    name = "computed_torque"
+
+    def __init__(self, model: RobotModel, kp=16.0, kv=8.0) -> None:
+        self.model = model
+        self.kp = gain_vector(kp, model.nq, "kp")
+        self.kv = gain_vector(kv, model.nq, "kv")
+
+    def compute(self, x: LawInput) -> np.ndarray:
+        e = x.q - x.qd
+        de = x.v - x.vd
+        a = x.ad - self.kv * de - self.kp * e
+        return self.model.mass_matrix(x.q) @ a + self.model.nonlinear_effects(x.q, x.v)
+
+    def reset(self) -> None:
+        pass

@@ -1,0 +1,28 @@
+"""PD with gravity compensation on the nominal model.
+
+    tau = −Kp e − Kd ė + G0(q),   e = q − qd
+
+(pan2013 eq. 5 without its integral term; the PID of the controllers issue
+adds it.)
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.robot_model import RobotModel
+
+
+class PDGravityLaw:
+    name = "pd_gravity"
+
+    def __init__(self, model: RobotModel, kp=300.0, kv=30.0) -> None:
+        self.model = model
+        self.kp = gain_vector(kp, model.nq, "kp")
+        self.kv = gain_vector(kv, model.nq, "kv")
+
+    def compute(self, x: LawInput) -> np.ndarray:
+        return -self.kp * (x.q - x.qd) - self.kv * (x.v - x.vd) + self.model.gravity(x.q)
+
+    def reset(self) -> None:
+        pass

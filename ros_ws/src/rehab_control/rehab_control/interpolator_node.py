@@ -1,0 +1,154 @@
+"""interpolator: turns the exercise into a reference stream.
+
+Its first source is the zhang2011 foot circle through inverse kinematics.
+When it receives the joint state of step k it publishes the reference for
+step k+1, so the reference is never on the critical path of a step (the very
+first state also gets its own step's reference). Every reference is clamped
+to the joint limits and to a maximum step per control period (pehlivan2013
+eq. 11); every clamp is counted on /diagnostics.
+"""
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from rehab_control import ros_interface as ri
+from rehab_control.core.circle_trajectory import FootCircle
+from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.robot_model import RobotModel
+from rehab_msgs.msg import Reference
+
+P = ri.Param
+PARAMETERS: list[ri.Param] = [
+    P("source", "circle", "reference source", choices=("circle",)),
+    P("rate_hz", 1000.0, "plant rate [Hz]", 10.0, 10000.0),
+    P("circle_center_x", 0.63, "foot circle centre, horizontal [m] (zhang2011: 0.63)", -5.0, 5.0),
+    P("circle_center_y", 0.0, "foot circle centre, vertical [m] (zhang2011: 0; the paper misprints 0.63)",
+      -5.0, 5.0),
+    P("circle_radius", 0.1, "foot circle radius [m] (zhang2011: 0.1)", 0.0, 5.0),
+    P("circle_period_s", 4.0, "foot circle period [s] (zhang2011: 4)", 0.01, 1000.0),
+    P("end_frame", "foot", "URDF frame that follows the circle"),
+    P("max_velocity", [0.0], "maximum reference speed per joint [rad/s] = max step per period * rate "
+      "(pehlivan2013 eq. 11); [0] = the URDF's velocity limits"),
+    P("limit_margin_rad", 0.0, "keep references this far inside the joint limits [rad]", 0.0, 1.0),
+    P("wait_subscribers", 1, "hold the first reference until /rehab/reference has this many matched "
+      "subscribers (controller, plant, recorder)", 0, 100),
+]
+
+
+class InterpolatorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("interpolator", **kwargs)
+        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
+        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.rate_hz = float(self.p["rate_hz"])
+        self.dt = ri.period_ns(self.rate_hz) * 1e-9
+        self.model: RobotModel | None = None
+        self.source = None
+        self.guard: ReferenceGuard | None = None
+        self.pending: list[JointState] = []
+        self.published_up_to = -1
+        self.gate_open = self.p["wait_subscribers"] == 0
+        self.pub = self.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
+        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
+        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        if not self.gate_open:
+            self.gate_timer = self.create_timer(0.01, self.check_gate)
+
+    def check_gate(self) -> None:
+        if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
+            self.gate_open = True
+            self.destroy_timer(self.gate_timer)
+            self.flush_pending()
+
+    def flush_pending(self) -> None:
+        if self.model is None or not self.gate_open:
+            return
+        pending, self.pending = self.pending, []
+        for js in pending:
+            self.on_state(js)
+
+    def on_description(self, msg: String) -> None:
+        try:
+            model = RobotModel.from_urdf_string(msg.data)
+            lengths = model.link_lengths()
+            if model.nq != 2 or len(lengths) < 2:
+                raise ValueError(f"the circle source needs a planar 2-link robot, this one has {model.nq} joints")
+            source = FootCircle(center_x=self.p["circle_center_x"], center_y=self.p["circle_center_y"],
+                                radius=self.p["circle_radius"], period_s=self.p["circle_period_s"],
+                                a1=lengths[0], a2=lengths[1])
+            vmax = self.p["max_velocity"]
+            vmax = np.asarray(model.velocity_limit if (len(vmax) == 1 and vmax[0] == 0) else vmax, dtype=float)
+            guard = ReferenceGuard(model.lower + self.p["limit_margin_rad"],
+                                   model.upper - self.p["limit_margin_rad"], vmax * self.dt)
+            source.sample(0.0)  # raises if the circle is out of reach
+        except Exception as exc:  # noqa: BLE001 - a bad description is rejected, not fatal
+            self.diag.report(ri.ERROR, "rejected configuration", str(exc))
+            return
+        self.model, self.source, self.guard = model, source, guard
+        self.flush_pending()
+
+    def on_state(self, msg: JointState) -> None:
+        if self.model is None or not self.gate_open:
+            self.pending.append(msg)
+            return
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        if self.published_up_to < k:
+            self.publish(k)
+        self.publish(k + 1)
+
+    def publish(self, k: int) -> None:
+        t = k * self.dt
+        try:
+            q, qd, qdd = self.source.sample(t)
+        except ValueError as exc:
+            self.diag.report(ri.ERROR, "reference", f"cannot sample the reference at t={t:.3f}: {exc}")
+            return
+        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
+        if clamped:
+            n = self.guard.clamps
+            if n == 1 or n % 1000 == 0:
+                self.diag.report(ri.WARN, "reference clamped",
+                                 f"reference for step {k} clamped to the joint limits / max step ({n} so far)",
+                                 stamp=ri.ns_to_stamp(k * ri.period_ns(self.rate_hz)),
+                                 values={"clamps": n}, log=n == 1)
+        msg = Reference()
+        msg.header.stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        msg.step = k
+        msg.name = self.model.joint_names
+        msg.position = q.tolist()
+        msg.velocity = qd.tolist()
+        msg.acceleration = qdd.tolist()
+        msg.method = Reference.METHOD_ANALYTIC
+        msg.plan_id = "zhang2011_circle"
+        self.pub.publish(msg)
+        self.published_up_to = max(self.published_up_to, k)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = InterpolatorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f"interpolator: {exc}", flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

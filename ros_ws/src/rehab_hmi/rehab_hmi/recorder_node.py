@@ -1,0 +1,159 @@
+"""recorder: writes the session to a rosbag2 directory (metadata.yaml + MCAP).
+
+It subscribes to the session topics as raw CDR (no deserialisation), and
+writes each message with its own header stamp as the log time (the latest
+stamp seen for unstamped messages), so a lockstep session gives the same bag
+on every run. It is never waited for: the loop topics' deep reliable history
+lets it fall behind without losing a message. On SIGINT/SIGTERM it drains
+what is still queued, then closes the bag so the metadata's counts match the
+file.
+"""
+from __future__ import annotations
+
+import signal
+import time
+from datetime import datetime
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+
+from rehab_control import ros_interface as ri
+from rehab_hmi.core.bag_writer import SessionBagWriter, stamp_ns_from_cdr
+
+# The session topics and their types; anything else is found in the graph.
+SESSION_TOPICS: dict[str, str] = {
+    ri.JOINT_STATES: "sensor_msgs/msg/JointState",
+    ri.COMMAND: "rehab_msgs/msg/EffortCommand",
+    ri.REFERENCE: "rehab_msgs/msg/Reference",
+    ri.WRENCH_PREFIX + "pedal": "geometry_msgs/msg/WrenchStamped",
+    ri.PATIENT_EFFORT: "sensor_msgs/msg/JointState",
+    ri.INTERACTION: "rehab_msgs/msg/InteractionState",
+    ri.PSTIL: "rehab_msgs/msg/PstilState",
+    ri.MODE: "rehab_msgs/msg/ControlMode",
+    ri.PLAN: "rehab_msgs/msg/ExercisePlan",
+    ri.SAFETY: "rehab_msgs/msg/SafetyStatus",
+    ri.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    ri.ROBOT_DESCRIPTION: "std_msgs/msg/String",
+    ri.CLOCK: "rosgraph_msgs/msg/Clock",
+}
+LATCHED = {ri.MODE, ri.PLAN, ri.ROBOT_DESCRIPTION}
+
+P = ri.Param
+PARAMETERS: list[ri.Param] = [
+    P("bag_path", "", "bag directory to create; empty = bags/session_<date-time>"),
+    P("topics", list(SESSION_TOPICS), "topics to record"),
+    P("drain_s", 0.5, "on shutdown, keep reading until no message came for this long [s]", 0.0, 60.0),
+]
+
+
+def _qos_yaml(qos: QoSProfile) -> str:
+    """The offered QoS as rosbag2 writes it into metadata.yaml."""
+    return (f"- history: {int(qos.history)}\n  depth: {qos.depth}\n  reliability: {int(qos.reliability)}\n"
+            f"  durability: {int(qos.durability)}\n  deadline:\n    sec: 0\n    nsec: 0\n"
+            "  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 0\n  liveliness_lease_duration:\n"
+            "    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false\n")
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder", **kwargs)
+        self.diag = ri.Diagnostics(self, hardware_id="rehab_hmi")
+        self.p = ri.declare_parameters(self, PARAMETERS)
+        path = self.p["bag_path"] or f"bags/session_{datetime.now():%Y%m%d_%H%M%S}"
+        self.bag_path = Path(path)
+        self.writer = SessionBagWriter(self.bag_path)
+        self.last_stamp_ns = 0
+        self.last_message = time.monotonic()
+        self.received = 0
+        self.pending: list[str] = []
+        for topic in self.p["topics"]:
+            if topic in SESSION_TOPICS:
+                self.subscribe(topic, SESSION_TOPICS[topic])
+            else:
+                self.pending.append(topic)
+        if self.pending:
+            self.create_timer(0.2, self.discover)
+        self.get_logger().info(f"recording {len(self.p['topics'])} topics to {self.bag_path}")
+
+    def qos_for(self, topic: str) -> QoSProfile:
+        if topic in LATCHED:
+            return ri.LATCHED_QOS
+        if topic == ri.SAFETY:
+            return ri.SAFETY_QOS
+        if topic == ri.DIAGNOSTICS:
+            return ri.DIAGNOSTICS_QOS
+        return ri.LOOP_QOS
+
+    def subscribe(self, topic: str, msgtype: str) -> None:
+        qos = self.qos_for(topic)
+        self.writer.add_topic(topic, msgtype, _qos_yaml(qos))
+        cls = ri.message_class(msgtype)
+        self.create_subscription(cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+
+    def discover(self) -> None:
+        if not self.pending:
+            return
+        known = dict(self.get_topic_names_and_types())
+        for topic in list(self.pending):
+            if topic in known and known[topic]:
+                self.subscribe(topic, known[topic][0])
+                self.pending.remove(topic)
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        stamp = stamp_ns_from_cdr(data)
+        if stamp is None or stamp == 0:
+            stamp = self.last_stamp_ns
+        else:
+            self.last_stamp_ns = max(self.last_stamp_ns, stamp)
+        self.writer.write_raw(topic, stamp, bytes(data))
+        self.received += 1
+        self.last_message = time.monotonic()
+
+    def close(self) -> None:
+        self.writer.close()
+        counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()) if n)
+        self.get_logger().info(f"closed {self.bag_path} ({self.received} messages; {counts})")
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):  # noqa: ARG001
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not stop["flag"]:
+            executor.spin_once(timeout_sec=0.1)
+        # Drain: keep reading until the queues are quiet.
+        quiet = node.p["drain_s"]
+        end = time.monotonic() + 30.0
+        while rclpy.ok() and time.monotonic() - node.last_message < quiet and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+    except FileExistsError as exc:
+        print(f"recorder: {exc}", flush=True)
+        code = 2
+    except ValueError as exc:
+        print(f"recorder: {exc}", flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,139 @@
+"""The plant's hardware safety layer (DESIGN.md, "Time"; akdogan2011 "Safety").
+
+Between the controller's command and the motors, whatever the controller
+does:
+
+* torque saturation at the actuator limits (the URDF's effort limits, or the
+  actuator tables of the paper);
+* limit switches: a joint past its hardware range engages the brakes;
+* an overspeed limit: a joint faster than its velocity limit enters safe hold;
+* a command watchdog: no valid command for ``watchdog_s`` enters safe hold;
+* a latched emergency stop: brakes engaged, motor torque off, until reset.
+
+Safe hold is the plant's own hold controller: gravity compensation on the
+nominal model plus a stiff PD to the position at the moment of the fault, so
+a leg is never dropped. Safe hold and emergency stop are latched: only an
+explicit reset (the therapist's side) clears them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Callable
+
+import numpy as np
+
+
+class SafetyState(IntEnum):
+    """Mirrors rehab_msgs/SafetyStatus STATE_* constants."""
+
+    OK = 0
+    SAFE_HOLD = 1
+    ESTOP = 2
+
+
+@dataclass
+class SafetyLimits:
+    effort: np.ndarray          # |tau| <= effort [N m]
+    lower: np.ndarray           # limit switches [rad]
+    upper: np.ndarray
+    velocity: np.ndarray        # |qdot| <= velocity [rad/s]
+    watchdog_s: float = 0.05    # no valid command for this long -> safe hold
+    hold_kp: float = 400.0      # safe-hold stiffness [N m/rad]
+    hold_kd: float = 40.0       # safe-hold damping [N m s/rad]
+
+    def __post_init__(self) -> None:
+        for name in ("effort", "lower", "upper", "velocity"):
+            setattr(self, name, np.asarray(getattr(self, name), dtype=float))
+        if np.any(self.effort <= 0) or np.any(self.velocity <= 0):
+            raise ValueError("effort and velocity limits must be positive")
+        if np.any(self.lower >= self.upper):
+            raise ValueError("every lower joint limit must be below its upper limit")
+        if self.watchdog_s <= 0:
+            raise ValueError("watchdog_s must be positive")
+        if self.hold_kp <= 0 or self.hold_kd < 0:
+            raise ValueError("hold gains must be positive")
+
+
+@dataclass
+class SafetyLayer:
+    limits: SafetyLimits
+    gravity: Callable[[np.ndarray], np.ndarray]   # nominal-model gravity torque
+    state: SafetyState = SafetyState.OK
+    reason: str = ""
+    hold_position: np.ndarray | None = None
+    last_valid_t: float = 0.0
+    saturations: int = 0
+    saturated_joints: list[int] = field(default_factory=list)
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+    # ------------------------------------------------------------------
+    def emergency_stop(self, t: float, reason: str) -> None:
+        if self.state != SafetyState.ESTOP:
+            self.state = SafetyState.ESTOP
+            self.reason = reason
+            self.events.append((t, f"emergency stop: {reason}"))
+
+    def enter_safe_hold(self, t: float, q: np.ndarray, reason: str) -> None:
+        if self.state == SafetyState.OK:
+            self.state = SafetyState.SAFE_HOLD
+            self.reason = reason
+            self.hold_position = np.array(q, dtype=float)
+            self.events.append((t, f"safe hold: {reason}"))
+
+    def reset(self, t: float) -> str:
+        """Clear a latched stop. Returns what was cleared."""
+        was = self.state
+        self.state = SafetyState.OK
+        self.reason = ""
+        self.hold_position = None
+        self.last_valid_t = t
+        self.events.append((t, f"reset from {was.name}"))
+        return was.name
+
+    # ------------------------------------------------------------------
+    def hold_torque(self, q: np.ndarray, v: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Gravity compensation on the nominal model + stiff PD to `target`."""
+        lim = self.limits
+        tau = self.gravity(q) + lim.hold_kp * (target - q) - lim.hold_kd * v
+        return np.clip(tau, -lim.effort, lim.effort)
+
+    def apply(self, t: float, q: np.ndarray, v: np.ndarray, command: np.ndarray | None,
+              fresh: bool | None = None) -> tuple[np.ndarray, bool]:
+        """Torque to send to the motors this step and whether the brakes are on.
+
+        `command` is the controller's valid command for this step, or None when
+        it was missing or rejected (then the plant holds position this step).
+        `fresh` (default: command is not None) feeds the watchdog: a command
+        held over from an earlier period after a deadline miss is not fresh.
+        """
+        if fresh is None:
+            fresh = command is not None
+        lim = self.limits
+        self.saturated_joints = []
+        # Limit switches and overspeed are checked on the true state.
+        out = np.flatnonzero((q < lim.lower) | (q > lim.upper))
+        if out.size and self.state != SafetyState.ESTOP:
+            self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
+        fast = np.flatnonzero(np.abs(v) > lim.velocity)
+        if fast.size and self.state == SafetyState.OK:
+            self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
+        if fresh:
+            self.last_valid_t = t
+        elif self.state == SafetyState.OK and t - self.last_valid_t > lim.watchdog_s + 1e-12:
+            self.enter_safe_hold(t, q, f"watchdog: no valid command for {t - self.last_valid_t:.3f} s")
+
+        if self.state == SafetyState.ESTOP:
+            return np.zeros_like(q), True
+        if self.state == SafetyState.SAFE_HOLD:
+            assert self.hold_position is not None
+            return self.hold_torque(q, v, self.hold_position), False
+        if command is None:
+            # A single missing or rejected command: hold where we are.
+            return self.hold_torque(q, v, q), False
+        clipped = np.clip(command, -lim.effort, lim.effort)
+        sat = np.flatnonzero(clipped != command)
+        if sat.size:
+            self.saturations += 1
+            self.saturated_joints = [int(i) for i in sat]
+        return clipped, False

@@ -1,0 +1,117 @@
+"""Simulated sensors: joint encoders and the zhang2011 pedal force sensor.
+
+Pedal force convention: the reported force is the force the limb applies ON
+the pedal, in world axes (x forward, y lateral, z up), in newtons.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rehab_control.core.robot_model import RobotModel
+from rehab_control.core.zhang2011_model import static_pedal_force
+
+
+class Encoder:
+    """Joint encoder quantising angles to ``resolution_rad`` (0 = ideal).
+
+    Raises:
+        ValueError: if the resolution is negative or not finite.
+    """
+
+    def __init__(self, resolution_rad: float) -> None:
+        res = float(resolution_rad)
+        if not math.isfinite(res) or res < 0.0:
+            raise ValueError(f"resolution_rad must be finite and >= 0, got {res}")
+        self.resolution_rad = res
+
+    def read(self, q: np.ndarray) -> np.ndarray:
+        """round(q / res) · res [rad]; a copy of q when the resolution is 0."""
+        q = np.asarray(q, dtype=float)
+        if self.resolution_rad == 0.0:
+            return q.copy()
+        return np.round(q / self.resolution_rad) * self.resolution_rad
+
+
+class PedalForceSensor:
+    """Force sensor under the foot pedal of the zhang2011 leg (eqs. 6-7).
+
+    Convention: the reported force is the force the limb applies ON the pedal,
+    in world axes (x forward, z up). At rest the leg's weight presses down
+    with the eq. 6 magnitude, F_static = (0, 0, −Fs(q)). A voluntary joint
+    torque τ_h adds the force F_h that solves Jᵀ F_h = τ_h, J = planar (x, z)
+    foot Jacobian (least squares, robust near the straight-leg singularity):
+
+        true_force(q, τ_h) = F_static(q) + (F_h,x, 0, F_h,z)
+        read(q, τ_h)       = true_force + bias − tare offset + N(0, σ² I₃)
+
+    m_thigh and m_crus (eq. 6's m_t, m_c) are not given by the paper; they
+    default to m1 = 15.2 kg and m2 = 12.51 kg.
+
+    Tare: on a real device tare() zeroes the reading at the tare moment, so
+    afterwards the reading is relative to the tare pose; the plant's tare
+    service calls it only with the limb off the pedal, where the reading is
+    the bias alone. In simulation the limb is never off the pedal, so tare()
+    simply removes the bias (the static weight stays in the reading, as the
+    estimator expects). Noise is seeded (``np.random.default_rng(seed)``) and
+    repeatable.
+
+    Raises:
+        ValueError: negative/non-finite noise, bias not 3 finite values, or a
+            model that is not a 2-joint chain to ``frame``.
+    """
+
+    def __init__(
+        self,
+        model: RobotModel,
+        frame: str = "foot",
+        m_thigh: float = 15.2,
+        m_crus: float = 12.51,
+        noise_std_n: float = 0.5,
+        bias_n: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+        seed: int = 0,
+    ) -> None:
+        lengths = model.link_lengths(frame)
+        if len(lengths) != 2:
+            raise ValueError(f"PedalForceSensor needs a 2-link leg, got link lengths {lengths}")
+        noise = float(noise_std_n)
+        if not math.isfinite(noise) or noise < 0.0:
+            raise ValueError(f"noise_std_n must be finite and >= 0, got {noise}")
+        bias = np.asarray(bias_n, dtype=float)
+        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
+            raise ValueError(f"bias_n must be 3 finite values, got {bias_n!r}")
+        self.model = model
+        self.frame = frame
+        self.a1, self.a2 = lengths
+        self.m_thigh = float(m_thigh)
+        self.m_crus = float(m_crus)
+        self.noise_std_n = noise
+        self.bias_n = bias
+        self._offset = np.zeros(3)
+        self._rng = np.random.default_rng(seed)
+
+    def static_force(self, q: np.ndarray) -> np.ndarray:
+        """F_static = (0, 0, −Fs(q)) [N], zhang2011 eq. 6."""
+        fs = static_pedal_force(q, self.a1, self.a2, self.m_thigh, self.m_crus, self.model.g)
+        return np.array([0.0, 0.0, -fs])
+
+    def true_force(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        """Noise- and bias-free force on the pedal [N]: F_static + (F_h,x, 0, F_h,z)."""
+        jac = self.model.planar_jacobian(q, self.frame)
+        f_h = np.linalg.lstsq(jac.T, np.asarray(tau_h, dtype=float), rcond=None)[0]
+        force = self.static_force(q)
+        force[0] += f_h[0]
+        force[2] += f_h[1]
+        return force
+
+    def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        """Measured force (3,) [N]: true force + bias − tare offset + seeded Gaussian noise."""
+        force = self.true_force(q, tau_h) + self.bias_n - self._offset
+        if self.noise_std_n > 0.0:
+            force += self._rng.normal(0.0, self.noise_std_n, 3)
+        return force
+
+    def tare(self) -> None:
+        """Zero the sensor offset; in simulation this removes the bias (see class docstring)."""
+        self._offset = self.bias_n.copy()

@@ -1,0 +1,136 @@
+"""One step of the simulated robot + patient, without ROS.
+
+The plant node wraps this class; the in-process batch runner drives it
+directly, so both produce the same numbers.
+
+Order of one step k (period dt, time t_k = k dt):
+
+1. the safety layer turns the controller's command for step k (or None) into
+   the motor torque, or engages the brakes;
+2. the patient adds its voluntary torque, from the reference of step k
+   (zhang2011: 20 % of the inverse-dynamics torque of the reference on the
+   nominal model);
+3. RK4 integrates the "real" plant (scaled M, V, G and viscous friction) over
+   dt with both torques held;
+4. the sensors are read at t_{k+1}: the encoder quantises q; the pedal reads
+   the leg's weight and the voluntary torque applied during the step.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rehab_control.core.robot_model import RobotModel
+from rehab_hw_sim.core.integrator import rk4_step
+from rehab_hw_sim.core.patient import VoluntaryTorqueModel
+from rehab_hw_sim.core.real_plant import RealPlant
+from rehab_hw_sim.core.safety_layer import SafetyLayer, SafetyLimits, SafetyState
+from rehab_hw_sim.core.sensors import Encoder, PedalForceSensor
+
+
+@dataclass
+class PlantConfig:
+    dt: float = 0.001
+    mass_scale: float = 0.8          # zhang2011: real M is 20 % below M0
+    coriolis_scale: float = 0.8
+    gravity_scale: float = 0.8
+    viscous_friction: float = 1.2    # zhang2011: k_r
+    patient_share: float = 0.2       # zhang2011: patient supplies 20 %
+    encoder_resolution_rad: float = 2 * np.pi / 2**17
+    pedal_frame: str = "foot"
+    pedal_noise_std_n: float = 0.5
+    pedal_bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    thigh_mass_kg: float = 15.2      # m_t of eq. 6, not given: defaults to m1
+    crus_mass_kg: float = 12.51      # m_c of eq. 6, not given: defaults to m2
+    seed: int = 0
+    initial_positions: tuple[float, ...] = ()
+    effort_limits: tuple[float, ...] = ()   # empty: the URDF's
+    velocity_limits: tuple[float, ...] = ()
+    watchdog_s: float = 0.05
+    hold_kp: float = 400.0
+    hold_kd: float = 40.0
+
+
+@dataclass
+class Measurement:
+    t: float
+    step: int
+    q: np.ndarray            # encoder reading [rad]
+    v: np.ndarray            # joint velocity [rad/s]
+    effort: np.ndarray       # motor torque applied over the last step [N m]
+    patient_torque: np.ndarray
+    pedal_force: np.ndarray  # force the limb applies on the pedal, world axes [N]
+    brakes: bool = False
+
+
+@dataclass
+class PlantSimulation:
+    model: RobotModel
+    config: PlantConfig = field(default_factory=PlantConfig)
+
+    def __post_init__(self) -> None:
+        c = self.config
+        if c.dt <= 0:
+            raise ValueError("dt must be positive")
+        n = self.model.nq
+        self.plant = RealPlant(self.model, c.mass_scale, c.coriolis_scale, c.gravity_scale, c.viscous_friction)
+        self.patient = VoluntaryTorqueModel(self.model, c.patient_share)
+        self.encoder = Encoder(c.encoder_resolution_rad)
+        self.pedal = PedalForceSensor(
+            self.model, c.pedal_frame, c.thigh_mass_kg, c.crus_mass_kg,
+            c.pedal_noise_std_n, tuple(c.pedal_bias_n), c.seed,
+        ) if c.pedal_frame else None
+        effort = np.asarray(c.effort_limits or self.model.effort_limit, dtype=float)
+        velocity = np.asarray(c.velocity_limits or self.model.velocity_limit, dtype=float)
+        self.safety = SafetyLayer(
+            SafetyLimits(effort, self.model.lower, self.model.upper, velocity, c.watchdog_s, c.hold_kp, c.hold_kd),
+            gravity=self.model.gravity,
+        )
+        q0 = np.asarray(c.initial_positions, dtype=float) if len(c.initial_positions) else np.zeros(n)
+        if q0.shape != (n,):
+            raise ValueError(f"initial_positions needs {n} values, got {q0.size}")
+        if np.any(q0 < self.model.lower) or np.any(q0 > self.model.upper):
+            raise ValueError(f"initial_positions {q0.tolist()} outside the joint limits")
+        self.q = q0
+        self.v = np.zeros(n)
+        self.step_index = 0
+        self.effort = np.zeros(n)
+        self.patient_torque = np.zeros(n)
+
+    @property
+    def t(self) -> float:
+        return self.step_index * self.config.dt
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.model.joint_names
+
+    def measure(self) -> Measurement:
+        force = self.pedal.read(self.q, self.patient_torque) if self.pedal else np.zeros(3)
+        return Measurement(
+            t=self.t, step=self.step_index, q=self.encoder.read(self.q), v=self.v.copy(),
+            effort=self.effort.copy(), patient_torque=self.patient_torque.copy(),
+            pedal_force=force, brakes=self.safety.state == SafetyState.ESTOP,
+        )
+
+    def step(self, command: np.ndarray | None, reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+             fresh: bool | None = None) -> None:
+        """Advance one period with `command` (None: missing/rejected) and the
+        patient following `reference` = (qd, qd_dot, qd_ddot) (None: relaxed).
+        `fresh` says whether the command arrived for this step (default: it
+        did when it is not None); only fresh commands feed the watchdog."""
+        tau, brakes = self.safety.apply(self.t, self.q, self.v, command, fresh)
+        if brakes:
+            self.v = np.zeros_like(self.v)
+            self.effort = tau
+            self.patient_torque = np.zeros_like(tau)
+        else:
+            self.patient_torque = (
+                self.patient.torque(*reference) if reference is not None and self.config.patient_share > 0
+                else np.zeros_like(tau)
+            )
+            self.effort = tau
+            total = tau + self.patient_torque
+            self.q, self.v = rk4_step(self.plant.acceleration, self.q, self.v, total, self.config.dt)
+        self.step_index += 1

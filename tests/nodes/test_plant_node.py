@@ -1,0 +1,173 @@
+"""The plant node, launch-free: lockstep stepping, every bad command, the
+watchdog, emergency stop and reset, saturation, the latched URDF."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import params
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from rehab_control import ros_interface as ri
+from rehab_hw_sim.plant_node import PlantNode
+from rehab_msgs.msg import EffortCommand, SafetyStatus
+from rehab_msgs.srv import StopReset
+
+Q0 = [0.4894678648443908, -0.991974178964503]
+NAMES = ["hip_flexion", "knee_flexion"]
+
+
+class Probe:
+    """Plays the controller: answers states, collects everything."""
+
+    def __init__(self, harness, effort=None) -> None:
+        self.node = harness.helper("probe")
+        self.states: list[JointState] = []
+        self.diags: list = []
+        self.safety: list[SafetyStatus] = []
+        self.urdf: list[str] = []
+        self.answer = effort  # callable(state) -> EffortCommand | None
+        self.pub = self.node.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
+        self.node.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        self.node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
+                                      ri.DIAGNOSTICS_QOS)
+        self.node.create_subscription(SafetyStatus, ri.SAFETY, self.safety.append, ri.SAFETY_QOS)
+        self.node.create_subscription(String, ri.ROBOT_DESCRIPTION, lambda m: self.urdf.append(m.data),
+                                      ri.LATCHED_QOS)
+
+    def on_state(self, msg: JointState) -> None:
+        self.states.append(msg)
+        if self.answer is not None:
+            cmd = self.answer(msg)
+            if cmd is not None:
+                self.pub.publish(cmd)
+
+    def diag_messages(self, what: str) -> list[str]:
+        return [d.message for d in self.diags if what in d.name]
+
+
+def command(state: JointState, effort, names=NAMES) -> EffortCommand:
+    c = EffortCommand()
+    c.header.stamp = state.header.stamp
+    c.step = ri.step_of(state.header.stamp, 1000.0)
+    c.name = list(names)
+    c.effort = [float(e) for e in effort]
+    return c
+
+
+def gravity_hold(state: JointState) -> EffortCommand:
+    # Hold the leg with the real plant's gravity (0.8 G0): nominal G0 scaled.
+    from rehab_control.core.zhang2011_model import gravity_g0
+
+    return command(state, 0.8 * gravity_g0(np.array(state.position)))
+
+
+def make_plant(harness, **overrides) -> PlantNode:
+    base = dict(initial_positions=Q0, patient_share=0.0, pedal_noise_std_n=0.0, start_grace_s=0.05,
+                wait_subscribers=1, lockstep_timeout_s=0.2)
+    base.update(overrides)
+    return harness.add(PlantNode(parameter_overrides=params(**base)))
+
+
+def test_lockstep_steps_once_per_command(harness):
+    probe = Probe(harness, gravity_hold)
+    make_plant(harness)
+    assert harness.spin_until(lambda: len(probe.states) >= 50)
+    stamps = [ri.stamp_to_ns(s.header.stamp) for s in probe.states[:50]]
+    assert stamps == [k * 1_000_000 for k in range(50)]
+    assert probe.states[0].name == NAMES
+    # Held by gravity compensation of the real plant: the leg does not move.
+    assert np.allclose(probe.states[49].position, Q0, atol=1e-3)
+    assert not probe.diag_messages("rejected")
+
+
+def test_robot_description_is_latched(harness):
+    make_plant(harness)
+    probe = Probe(harness)  # joins after the plant published
+    assert harness.spin_until(lambda: probe.urdf)
+    assert "hip_flexion" in probe.urdf[0]
+
+
+@pytest.mark.parametrize("bad, expect", [
+    (lambda s: command(s, [math.nan, 0.0]), "non-finite"),
+    (lambda s: command(s, [0.0, math.inf]), "non-finite"),
+    (lambda s: command(s, [0.0, 0.0, 0.0], NAMES + ["ankle"]), "joints"),
+    (lambda s: command(s, [0.0]), "joints"),
+    (lambda s: command(s, [0.0, 0.0], ["hip_flexion", "elbow"]), "unknown joint"),
+])
+def test_bad_command_is_rejected_and_plant_holds(harness, bad, expect):
+    def answer(s):
+        return bad(s) if ri.step_of(s.header.stamp, 1000.0) == 5 else gravity_hold(s)
+
+    probe = Probe(harness, answer)
+    plant = make_plant(harness)
+    assert harness.spin_until(lambda: len(probe.states) >= 20)
+    msgs = probe.diag_messages("rejected command")
+    assert msgs and expect in msgs[0], msgs
+    # It stepped on (no deadlock, no timeout) with its hold torque, and the
+    # hold torque is gravity compensation of the nominal model.
+    assert plant.counters["lockstep_timeouts"] == 0
+    assert plant.counters["rejected_commands"] == 1
+    applied = np.array(probe.states[6].effort)
+    assert np.all(np.isfinite(applied))
+    assert np.allclose(probe.states[19].position, Q0, atol=2e-3)
+    assert plant.sim.safety.state == 0
+
+
+def test_missing_commands_trip_the_watchdog_and_leg_is_held(harness):
+    # Answer the first 10 steps, then go silent.
+    def answer(s):
+        return gravity_hold(s) if ri.step_of(s.header.stamp, 1000.0) < 10 else None
+
+    probe = Probe(harness, answer)
+    plant = make_plant(harness, lockstep_timeout_s=0.01, watchdog_s=0.005)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 40, timeout=20)
+    assert plant.counters["lockstep_timeouts"] >= 20
+    assert plant.sim.safety.state == 1  # SAFE_HOLD
+    assert "watchdog" in plant.sim.safety.reason
+    assert harness.spin_until(lambda: any(s.state == SafetyStatus.STATE_SAFE_HOLD for s in probe.safety))
+    assert probe.diag_messages("safety")
+    # Safe hold keeps the leg where it was: never dropped.
+    assert np.allclose(probe.states[-1].position, Q0, atol=5e-3)
+
+
+def test_emergency_stop_latches_until_reset(harness):
+    probe = Probe(harness, gravity_hold)
+    plant = make_plant(harness)
+    client = probe.node.create_client(StopReset, ri.ESTOP_SERVICE)
+    reset = probe.node.create_client(StopReset, ri.RESET_SERVICE)
+    assert harness.spin_until(lambda: len(probe.states) >= 10)
+    fut = client.call_async(StopReset.Request(requester="test", reason="patient pressed the button"))
+    assert harness.spin_until(fut.done)
+    assert fut.result().success
+    n = len(probe.states)
+    assert harness.spin_until(lambda: len(probe.states) >= n + 30)
+    after = probe.states[-1]
+    assert plant.sim.safety.state == 2
+    assert np.allclose(after.velocity, 0.0) and np.allclose(after.effort, 0.0)  # brakes, torque off
+    assert harness.spin_until(lambda: any(s.state == SafetyStatus.STATE_ESTOP for s in probe.safety))
+    # Commands do not clear it; an explicit reset does.
+    assert plant.sim.safety.state == 2
+    fut = reset.call_async(StopReset.Request(requester="therapist", reason="checked"))
+    assert harness.spin_until(fut.done)
+    assert plant.sim.safety.state == 0
+
+
+def test_torque_is_saturated(harness):
+    probe = Probe(harness, lambda s: command(s, [1e4, -1e4]))
+    plant = make_plant(harness, effort_limits=[50.0, 30.0], velocity_limits=[100.0, 100.0])
+    assert harness.spin_until(lambda: len(probe.states) >= 3)
+    assert probe.states[2].effort == pytest.approx([50.0, -30.0])
+    assert plant.sim.safety.saturations >= 2
+
+
+def test_invalid_parameter_refuses_to_start(harness):
+    with pytest.raises(ValueError, match="patient_share"):
+        PlantNode(parameter_overrides=params(patient_share=2.0))
+    with pytest.raises(ValueError, match="initial_positions"):
+        PlantNode(parameter_overrides=params(initial_positions=[0.1, 0.2, 0.3]))
+    with pytest.raises(ValueError, match="joint limits"):
+        PlantNode(parameter_overrides=params(initial_positions=[0.1, 1.0]))
