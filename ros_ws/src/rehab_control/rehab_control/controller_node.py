@@ -9,9 +9,7 @@ from __future__ import annotations
 
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -65,7 +63,7 @@ class ControllerNode(Node):
         self.create_subscription(ControlMode, ri.MODE, self.on_mode, ri.LATCHED_QOS)
         self.wrench_sub = None
         if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate)
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
         if self.p["compensate_voluntary"]:
             self.wrench_sub = self.create_subscription(
                 WrenchStamped, self.p["wrench_topic"], self.on_wrench, ri.LOOP_QOS)
@@ -182,8 +180,10 @@ class ControllerNode(Node):
         if self.pub_cmd.get_subscription_count() >= self.p["wait_subscribers"]:
             self.gate_open = True
             self.destroy_timer(self.gate_timer)
-            for k in sorted(self.states):
-                self.try_compute(k)
+            if self.states:  # answer only the newest state: older ones are stale
+                newest = max(self.states)
+                self.states = {newest: self.states[newest]}
+                self.try_compute(newest)
 
     # ------------------------------------------------------------ the step
     def try_compute(self, k: int) -> None:
@@ -249,25 +249,7 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f"controller: {exc}", flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
+    return ri.run_node(ControllerNode, args)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -10,8 +10,6 @@ eq. 11); every clamp is counted on /diagnostics.
 from __future__ import annotations
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -57,7 +55,7 @@ class InterpolatorNode(Node):
         self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
         self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
         if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate)
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
 
     def check_gate(self) -> None:
         if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
@@ -130,25 +128,7 @@ class InterpolatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = InterpolatorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f"interpolator: {exc}", flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
+    return ri.run_node(InterpolatorNode, args)
 
 if __name__ == "__main__":
     raise SystemExit(main())

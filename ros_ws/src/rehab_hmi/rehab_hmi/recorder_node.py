@@ -10,16 +10,12 @@ file.
 """
 from __future__ import annotations
 
-import signal
 import time
 from datetime import datetime
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
 
 from rehab_control import ros_interface as ri
 from rehab_hmi.core.bag_writer import SessionBagWriter, stamp_ns_from_cdr
@@ -113,6 +109,10 @@ class RecorderNode(Node):
         self.received += 1
         self.last_message = time.monotonic()
 
+    def draining(self) -> bool:
+        """After a stop signal: go on while messages still came recently."""
+        return time.monotonic() - self.last_message < self.p["drain_s"]
+
     def close(self) -> None:
         self.writer.close()
         counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()) if n)
@@ -120,40 +120,7 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):  # noqa: ARG001
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    node = None
-    code = 0
-    try:
-        node = RecorderNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not stop["flag"]:
-            executor.spin_once(timeout_sec=0.1)
-        # Drain: keep reading until the queues are quiet.
-        quiet = node.p["drain_s"]
-        end = time.monotonic() + 30.0
-        while rclpy.ok() and time.monotonic() - node.last_message < quiet and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-    except FileExistsError as exc:
-        print(f"recorder: {exc}", flush=True)
-        code = 2
-    except ValueError as exc:
-        print(f"recorder: {exc}", flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
+    return ri.run_node(RecorderNode, args, drain=RecorderNode.draining, on_exit=RecorderNode.close)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -19,9 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -171,9 +169,9 @@ class PlantNode(Node):
         self.wall_start = 0.0
 
         if self.lockstep:
-            self.create_timer(0.005, self.lockstep_supervise)
+            self.create_timer(0.005, self.lockstep_supervise, clock=ri.WALL_CLOCK)
         else:
-            self.create_timer(1.0 / self.rate_hz, self.realtime_tick)
+            self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=ri.WALL_CLOCK)
         self.get_logger().info(
             f"plant '{p['robot']}' ({n} joints: {', '.join(self.names)}), {p['mode']} at {self.rate_hz:g} Hz")
 
@@ -419,31 +417,7 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlantNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not (node.finished and node.p["exit_when_finished"]):
-            executor.spin_once(timeout_sec=0.1)
-        # Let reliable subscribers take the last messages before we go.
-        end = time.monotonic() + 0.5
-        while rclpy.ok() and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:  # invalid configuration: refuse to start
-        print(f"plant: {exc}", flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
-    return code
-
+    return ri.run_node(PlantNode, args, done=lambda n: n.finished and n.p["exit_when_finished"], linger_s=0.5)
 
 if __name__ == "__main__":
     raise SystemExit(main())
