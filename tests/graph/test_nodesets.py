@@ -1,0 +1,143 @@
+"""Multi-process tests: the installed executables brought up as a node set,
+exactly as `rehab up` runs them; every process is cleaned up by the runner
+(SIGINT, wait, kill), also when an assertion fails afterwards."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from rehab_hmi.analysis import analyze_bag
+from rehab_hmi.core.typestore import rehab_typestore
+from rehab_hmi.nodeset import NodeSetError, list_nodesets, load_nodeset
+from rehab_hmi.runner import run_nodeset
+
+ROOT = Path(__file__).resolve().parents[2]
+DURATION = 1.0
+
+
+def _domain(offset: int) -> int:
+    return 1 + (os.getpid() + offset) % 100
+
+
+def _payloads(bag: Path, topic: str) -> list[bytes]:
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        conns = [c for c in r.connections if c.topic == topic]
+        return [raw for _, _, raw in r.messages(connections=conns)]
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """The default node set run twice, 1 s of simulated time each."""
+    base = tmp_path_factory.mktemp("runs")
+    results = []
+    for i in range(2):
+        bag = base / f"run{i}"
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=DURATION, bag=bag, log=lambda m: None,
+                          domain_id=_domain(i), wall_timeout_s=120)
+        results.append(res)
+    return results
+
+
+def test_default_nodeset_is_listed():
+    assert "zhang2011" in list_nodesets()
+
+
+def test_session_runs_clean_and_records_every_step(two_runs):
+    res = two_runs[0]
+    assert res.ok, res.problems
+    assert all(n.returncode == 0 for n in res.nodes), [(n.name, n.returncode) for n in res.nodes]
+    summary = analyze_bag(res.bag, after_s=0.5)
+    steps = int(DURATION * 1000) + 1
+    assert summary["topics"]["/joint_states"] == steps
+    assert summary["topics"]["/rehab/command"] == steps
+    assert summary["topics"]["/rehab/reference"] >= steps
+    assert summary["samples"] == steps
+    assert summary["faults"] == 0
+    # Computed torque PD on the 20 %-off model: bounded tracking (the RBF term
+    # of zhang2011 is what brings it under 5 mrad; without it ~0.25 rad).
+    for j in summary["joints"]:
+        assert summary["per_joint"][j]["mae_rad"] < 0.5
+
+
+def test_lockstep_is_deterministic(two_runs):
+    a, b = (_payloads(r.bag, "/joint_states") for r in two_runs)
+    assert len(a) == len(b) == int(DURATION * 1000) + 1
+    assert a == b
+    ca, cb = (_payloads(r.bag, "/rehab/command") for r in two_runs)
+    assert ca == cb
+
+
+def test_unknown_override_is_refused_before_anything_starts():
+    ns = load_nodeset("zhang2011")
+    with pytest.raises(NodeSetError, match="no node"):
+        ns.apply_overrides(["no_such_parameter=1"])
+    with pytest.raises(NodeSetError, match="maximum"):
+        load_nodeset("zhang2011").apply_overrides(["patient_share=3"])
+    with pytest.raises(NodeSetError, match="has no parameter"):
+        load_nodeset("zhang2011").apply_overrides(["plant.kp=[1]"])
+    ns = load_nodeset("zhang2011")
+    ns.apply_overrides(["kp=[20, 30]", "plant.seed=7"])
+    assert ns.node("controller").parameters["kp"] == [20.0, 30.0]
+    assert ns.node("plant").parameters["seed"] == 7
+
+
+def _rehab(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(50)))
+    return subprocess.run([sys.executable, "-m", "rehab_hmi.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
+
+
+def test_cli_up_json_and_analyze(tmp_path):
+    bag = tmp_path / "cli_run"
+    r = _rehab("up", "zhang2011", "--duration", "0.5", "--bag", str(bag), "--set", "plant.seed=3", "--json",
+               "--after", "0.25")
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = json.loads(r.stdout)
+    assert out["ok"] and out["analysis"]["samples"] == 501
+    a = _rehab("analyze", str(bag), "--json", "--after", "0.25")
+    assert a.returncode == 0, a.stderr
+    result = json.loads(a.stdout)  # nothing but one JSON object on stdout
+    keys = {"mae_rad", "sae_rad", "rms_rad", "mae_after_rad", "mat_nm", "mart_nm_s", "mart_0p1s_nm_s"}
+    for j in result["joints"]:
+        assert keys <= set(result["per_joint"][j])
+    assert {"duration_s", "samples", "joints"} <= set(result)
+    text = _rehab("analyze", str(bag))
+    assert text.returncode == 0 and "hip_flexion" in text.stdout
+
+
+def test_cli_up_fails_when_a_node_reports_a_fault(tmp_path):
+    # Gains of the wrong length: the controller refuses its law (an ERROR on
+    # /diagnostics), the plant holds the leg on its own, and `rehab up` fails.
+    r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "bad"),
+               "--set", "controller.kp=[1, 2, 3]", "--set", "plant.lockstep_timeout_s=0.01")
+    assert r.returncode != 0
+    assert "fault" in r.stdout
+
+
+def test_cli_errors_are_clear(tmp_path):
+    r = _rehab("up", "no_such_set")
+    assert r.returncode == 2 and "unknown node set" in r.stderr
+    r = _rehab("analyze", str(tmp_path))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    r = _rehab("up", "zhang2011", "--set", "bogus=1")
+    assert r.returncode == 2 and "bogus" in r.stderr
+
+
+def test_reference_and_state_align_on_the_circle(two_runs):
+    """The recorded reference is the zhang2011 circle through IK."""
+    from rehab_control.core.circle_trajectory import FootCircle
+
+    with AnyReader([two_runs[0].bag], default_typestore=rehab_typestore()) as r:
+        conns = [c for c in r.connections if c.topic == "/rehab/reference"]
+        refs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conns)]
+    circle = FootCircle()
+    for msg in refs[::97]:
+        q, _, _ = circle.sample(msg.step * 1e-3)
+        assert np.allclose(msg.position, q, atol=1e-12)
