@@ -360,6 +360,9 @@ class PlantNode(Node):
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
         self.publish_safety(force=True, finished=True)
+        self.diag.report(ri.OK, "finished", f"{self.sim.step_index} steps in {wall:.3f} s wall", stamp=self.stamp(),
+                         values={"steps": self.sim.step_index, "sim_s": f"{self.sim.t:.6f}", "wall_s": f"{wall:.6f}",
+                                 "real_time_factor": f"{rtf:.4f}", **self.counters}, log=False)
         self.get_logger().info(
             f"finished: {self.sim.step_index} steps, {self.sim.t:.3f} s simulated in {wall:.2f} s wall "
             f"(real-time factor {rtf:.2f}); timeouts {self.counters['lockstep_timeouts']}, "
