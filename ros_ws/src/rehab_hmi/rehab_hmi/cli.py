@@ -3,6 +3,7 @@
     rehab nodesets
     rehab up NODESET [--duration S] [--mode lockstep|realtime] [--bag DIR] [--set NAME=VALUE ...]
     rehab analyze BAG [--json] [--after S]
+    rehab params [NODE]
     rehab bench --loop [--json]
 """
 from __future__ import annotations
@@ -87,6 +88,35 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+NODE_MODULES = {
+    "plant": "rehab_hw_sim.plant_node",
+    "controller": "rehab_control.controller_node",
+    "interpolator": "rehab_control.interpolator_node",
+    "recorder": "rehab_hmi.recorder_node",
+}
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    """Every declared parameter of the nodes, with default, range and meaning."""
+    import importlib
+
+    names = [args.node] if args.node else list(NODE_MODULES)
+    for name in names:
+        if name not in NODE_MODULES:
+            print(f"rehab params: unknown node '{name}'; nodes: {', '.join(NODE_MODULES)}", file=sys.stderr)
+            return 2
+        mod = importlib.import_module(NODE_MODULES[name])
+        print(f"{name} ({NODE_MODULES[name]}):")
+        for p in mod.PARAMETERS:
+            rng = ""
+            if p.choices:
+                rng = " | ".join(p.choices)
+            elif p.min is not None:
+                rng = f"[{p.min:g}, {p.max:g}]"
+            print(f"  {p.name:<24} {json.dumps(p.default):<26} {rng:<22} {p.description}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from rehab_hmi.bench.loop import run_loop_bench
 
@@ -121,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="one JSON object on stdout and nothing else")
     s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
     s.set_defaults(func=cmd_analyze)
+
+    s = sub.add_parser("params", help="the parameters every node declares")
+    s.add_argument("node", nargs="?", default=None)
+    s.set_defaults(func=cmd_params)
 
     s = sub.add_parser("bench", help="benchmarks that print figures")
     s.add_argument("--loop", action="store_true", help="transport round trip and lockstep steps per second")
