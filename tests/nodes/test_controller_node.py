@@ -81,13 +81,14 @@ class Rig:
         if command_sub:
             self.subscribe_commands()
         n.create_subscription(InteractionState, ri.INTERACTION, self.inter.append, ri.LOOP_QOS)
-        n.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
-                              ri.DIAGNOSTICS_QOS)
+        diag_sub = n.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
+                                         ri.DIAGNOSTICS_QOS)
         if mode is not None:
             self.pub_mode.publish(mode)
         self.node = harness.add(ControllerNode(parameter_overrides=params(**overrides)))
-        loop_pubs = [self.pub_state, self.pub_ref, self.pub_wrench]
-        assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in loop_pubs))
+        loop_pubs = [self.pub_state, self.pub_ref] + ([self.pub_wrench] if self.node.wrench_sub else [])
+        assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in loop_pubs)
+                                  and diag_sub.get_publisher_count() >= 1)
         if urdf:
             self.send_urdf()
         if command_sub:
@@ -102,7 +103,7 @@ class Rig:
 
     # -- the three inputs of step k
     def state(self, k: int, names=NAMES) -> None:
-        order = [NAMES.index(x) for x in names]
+        order = [NAMES.index(x) if x in NAMES else 0 for x in names]
         m = JointState(name=list(names), position=q_of(k)[order].tolist(), velocity=v_of(k)[order].tolist(),
                        effort=[0.0, 0.0])
         m.header.stamp = stamp(k)
@@ -141,6 +142,13 @@ class Rig:
 
     def diag(self, what: str) -> list[DiagnosticStatus]:
         return [d for d in self.diags if what in d.name]
+
+    def wait_diag(self, what: str) -> list[DiagnosticStatus]:
+        """The diagnostics named `what`, once at least one came (topics are not ordered)."""
+        assert self.harness.spin_until(lambda: self.diag(what), timeout=5.0), \
+            f"no '{what}' diagnostic; got {[d.name for d in self.diags]}"
+        self.harness.spin_for(0.02)  # and any duplicate
+        return self.diag(what)
 
 
 def assert_effort(cmd: EffortCommand, expected) -> None:
@@ -314,7 +322,7 @@ def test_bad_reference_is_rejected_and_last_valid_position_held(harness, bad, ex
     rig = Rig(harness)
     assert_effort(rig.step(0), expected_effort(0, force=force_of(0)))
     cmd = rig.step(1, **bad)
-    msgs = rig.diag("rejected reference")
+    msgs = rig.wait_diag("rejected reference")
     assert len(msgs) == 1 and expect in msgs[0].message, [d.message for d in rig.diags]
     assert msgs[0].level == DiagnosticStatus.WARN
     hold = (ref_of(0)[0], np.zeros(2), np.zeros(2))
@@ -343,7 +351,7 @@ def test_bad_reference_ahead_of_its_step_holds_the_last_valid_one(harness):
 def test_first_reference_rejected_holds_the_measured_position(harness):
     rig = Rig(harness)
     cmd = rig.step(0, position=[math.nan, 0.0])
-    assert rig.diag("rejected reference")
+    assert rig.wait_diag("rejected reference")
     hold = (q_of(0), np.zeros(2), np.zeros(2))
     assert_effort(cmd, expected_effort(0, ref=hold, force=force_of(0)))
 
@@ -355,7 +363,7 @@ def test_nan_wrench_gives_zero_voluntary_torque(harness):
     rig.wrench(2, [math.nan, 0.0, -50.0])
     cmd = rig.command(2)
     assert_effort(cmd, expected_effort(2))  # no voluntary torque subtracted
-    d = rig.diag("rejected wrench")
+    d = rig.wait_diag("rejected wrench")
     assert len(d) == 1 and d[0].level == DiagnosticStatus.WARN
     harness.spin_for(0.05)
     assert not rig.inter  # no interaction estimate from a bad reading
@@ -367,8 +375,7 @@ def test_nan_wrench_gives_zero_voluntary_torque(harness):
 def test_unknown_law_on_mode_topic_is_rejected(harness):
     rig = Rig(harness)
     rig.pub_mode.publish(ControlMode(law="telepathy", kp=[1.0, 1.0]))
-    assert harness.spin_until(lambda: rig.diag("rejected mode"))
-    d = rig.diag("rejected mode")[0]
+    d = rig.wait_diag("rejected mode")[0]
     assert d.level == DiagnosticStatus.WARN and "telepathy" in d.message
     cmd = rig.step(0)
     assert cmd.law == "computed_torque"
@@ -386,7 +393,19 @@ def test_wrong_length_gains_are_refused(harness):
     assert rig.node.get_parameter("law").value == "computed_torque"
     # A bad gain vector on the mode topic is refused as well.
     rig.pub_mode.publish(ControlMode(law="pd_gravity", kp=[1.0, 2.0, 3.0]))
-    assert harness.spin_until(lambda: rig.diag("rejected mode"))
+    assert rig.wait_diag("rejected mode")
     cmd = rig.step(0)
     assert cmd.law == "computed_torque"
     assert_effort(cmd, expected_effort(0, force=force_of(0)))
+
+
+def test_bad_state_before_the_robot_description_is_rejected_when_it_arrives(harness):
+    rig = Rig(harness, urdf=False)
+    rig.state(0, names=["hip_flexion", "elbow"])
+    rig.ref(0)
+    rig.wrench(0)
+    harness.spin_for(0.1)
+    rig.send_urdf()  # must not raise out of the executor
+    assert "unknown joint" in rig.wait_diag("rejected joint state")[0].message
+    assert not rig.commands
+    assert_effort(rig.step(1), expected_effort(1, force=force_of(1)))

@@ -52,6 +52,7 @@ class ControllerNode(Node):
         self.refs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.wrenches: dict[int, np.ndarray] = {}
         self.last_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.pending_mode: ControlMode | None = None
         self.steps_done = 0
         self.gate_open = self.p["wait_subscribers"] == 0
 
@@ -84,6 +85,19 @@ class ControllerNode(Node):
         self.names = list(model.joint_names)
         self.index = {n: i for i, n in enumerate(self.names)}
         self.get_logger().info(f"model loaded ({', '.join(self.names)}); law {law.name}")
+        if self.pending_mode is not None:  # a latched mode that came before the model
+            mode, self.pending_mode = self.pending_mode, None
+            self.on_mode(mode)
+        # Inputs that came before the model: check them now, references in step order.
+        for k in sorted(self.refs):
+            if isinstance(self.refs[k], tuple) and len(self.refs[k]) == 2 and self.refs[k][0] == "raw":
+                self.refs[k] = self.parse_reference(self.refs[k][1])
+        for k in sorted(self.states):
+            names, (pos, vel), stamp = self.states[k]
+            reason = self.check_joint_vectors(names, [pos, vel], "joint state")
+            if reason:
+                self.diag.report(ri.WARN, "rejected joint state", reason, stamp=stamp)
+                del self.states[k]
         for k in sorted(self.states):
             self.try_compute(k)
 
@@ -108,6 +122,7 @@ class ControllerNode(Node):
             self.diag.report(ri.WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {list(LAWS)}")
             return
         if self.model is None:
+            self.pending_mode = msg  # latched: it is not sent again, apply it once the model is there
             return
         name = msg.law or self.p["law"]
         kp = list(msg.kp) or self.p["kp"]
@@ -150,7 +165,10 @@ class ControllerNode(Node):
         order = [self.index[n] for n in msg.name]
         out = np.empty((3, len(self.names)))
         out[:, order] = np.array([msg.position, msg.velocity, msg.acceleration], dtype=float)
-        return (out[0], out[1], out[2])
+        # The last valid reference as received: a bad reference k+1 may come
+        # before step k is answered (the interpolator runs a step ahead).
+        self.last_ref = (out[0], out[1], out[2])
+        return self.last_ref
 
     def on_wrench(self, msg: WrenchStamped) -> None:
         k = ri.step_of(msg.header.stamp, self.rate_hz)
@@ -190,8 +208,6 @@ class ControllerNode(Node):
         if self.model is None or not self.gate_open or k not in self.states:
             return
         ref = self.refs.get(k)
-        if isinstance(ref, tuple) and len(ref) == 2 and ref[0] == "raw":
-            ref = self.refs[k] = self.parse_reference(ref[1])
         if k not in self.refs:
             return
         if self.wrench_sub is not None and k not in self.wrenches:
@@ -208,8 +224,6 @@ class ControllerNode(Node):
         q[order], v[order] = pos, vel
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
-        else:
-            self.last_ref = ref
         x = LawInput(t=ri.stamp_to_ns(stamp) * 1e-9, q=q, v=v, qd=ref[0], vd=ref[1], ad=ref[2],
                      dt=1.0 / self.rate_hz)
         tau = self.law.compute(x)

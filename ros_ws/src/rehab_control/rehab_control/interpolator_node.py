@@ -73,7 +73,7 @@ class InterpolatorNode(Node):
     def on_description(self, msg: String) -> None:
         try:
             model = RobotModel.from_urdf_string(msg.data)
-            lengths = model.link_lengths()
+            lengths = model.link_lengths(self.p["end_frame"])
             if model.nq != 2 or len(lengths) < 2:
                 raise ValueError(f"the circle source needs a planar 2-link robot, this one has {model.nq} joints")
             source = FootCircle(center_x=self.p["circle_center_x"], center_y=self.p["circle_center_y"],
@@ -92,7 +92,7 @@ class InterpolatorNode(Node):
 
     def on_state(self, msg: JointState) -> None:
         if self.model is None or not self.gate_open:
-            self.pending.append(msg)
+            self.pending = [msg]  # only the newest state matters; memory stays bounded
             return
         k = ri.step_of(msg.header.stamp, self.rate_hz)
         if self.published_up_to < k:

@@ -362,6 +362,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
         if node is not None:
             if on_exit is not None:
                 on_exit(node)
+            import resource
+
+            ru = resource.getrusage(resource.RUSAGE_SELF)
+            node.get_logger().info(f"exit: cpu user {ru.ru_utime:.2f} s, system {ru.ru_stime:.2f} s, "
+                                   f"max rss {ru.ru_maxrss / 1024:.0f} MiB")
             node.destroy_node()
         rclpy.try_shutdown()
     return code

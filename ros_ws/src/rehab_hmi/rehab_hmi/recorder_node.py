@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from rehab_control import ros_interface as ri
-from rehab_hmi.core.bag_writer import SessionBagWriter, stamp_ns_from_cdr
+from rehab_hmi.core.bag_writer import SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
 
 # The session topics and their types; anything else is found in the graph.
 SESSION_TOPICS: dict[str, str] = {
@@ -88,7 +88,11 @@ class RecorderNode(Node):
         qos = self.qos_for(topic)
         self.writer.add_topic(topic, msgtype, _qos_yaml(qos))
         cls = ri.message_class(msgtype)
-        self.create_subscription(cls, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+        # Only a leading Header/Time is a stamp: the first bytes of e.g. a
+        # std_msgs/String are its length and text.
+        stamped = has_leading_stamp(msgtype, self.writer.typestore)
+        self.create_subscription(cls, topic, lambda data, t=topic, s=stamped: self.on_message(t, data, s),
+                                 qos, raw=True)
 
     def discover(self) -> None:
         if not self.pending:
@@ -99,8 +103,8 @@ class RecorderNode(Node):
                 self.subscribe(topic, known[topic][0])
                 self.pending.remove(topic)
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        stamp = stamp_ns_from_cdr(data)
+    def on_message(self, topic: str, data: bytes, stamped: bool = True) -> None:
+        stamp = stamp_ns_from_cdr(data) if stamped else None
         if stamp is None or stamp == 0:
             stamp = self.last_stamp_ns
         else:

@@ -65,8 +65,8 @@ PARAMETERS: list[ri.Param] = [
       0.001, 60.0),
     P("wait_subscribers", 1, "lockstep: start stepping once /joint_states has this many matched subscribers",
       0, 100),
-    P("start_timeout_s", 30.0, "lockstep: start anyway (with an ERROR) after this long waiting for the graph",
-      0.0, 600.0),
+    P("start_timeout_s", 30.0, "lockstep: start anyway (with an ERROR) after this long waiting for the graph; "
+      "also how long step 0 waits for its command", 0.001, 600.0),
     P("start_grace_s", 0.3, "wall time between the graph being ready and step 0 (discovery settles)", 0.0, 10.0),
     P("clock_every", 10, "publish /clock every N steps (nodes are driven by message stamps, /clock serves "
       "their timers and logs)", 1, 1000),
@@ -291,12 +291,15 @@ class PlantNode(Node):
                                  f"{self.sub_cmd.get_publisher_count()} command publishers); starting anyway")
                 self.start()
             return
-        if now - self.wait_since > self.p["lockstep_timeout_s"]:
+        # The first step may wait as long as the graph needs to settle (the
+        # controller holds its first command until all its readers matched).
+        limit = self.p["start_timeout_s"] if self.sim.step_index == 0 else self.p["lockstep_timeout_s"]
+        if now - self.wait_since > limit:
             missing = "command" if not self.command_resolved else "reference"
             self.counters["lockstep_timeouts"] += 1
             self.diag.report(ri.WARN, "lockstep timeout",
                              f"no {missing} for step {self.sim.step_index} within "
-                             f"{self.p['lockstep_timeout_s']} s: stepping with the hold torque",
+                             f"{limit} s: stepping with the hold torque",
                              stamp=self.stamp())
             if not self.command_resolved:
                 self.command, self.command_resolved = None, True
@@ -304,7 +307,7 @@ class PlantNode(Node):
 
     def start(self) -> None:
         self.started = True
-        self.wall_start = time.monotonic()
+        self.wall_start = self.wait_since = time.monotonic()
         self.publish_measurement()
 
     def try_advance(self) -> None:

@@ -65,9 +65,16 @@ class RealPlant:
         self.viscous_friction: np.ndarray = kr
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ = (s_M M)⁻¹ (τ − s_C C(q, q̇) q̇ − s_G g(q) − k_r q̇)."""
+        """q̈ = (s_M M)⁻¹ (τ − s_C C(q, q̇) q̇ − s_G g(q) − k_r q̇).
+
+        When the three scales are equal (zhang2011: 0.8 each) this is the
+        nominal model's forward dynamics of (τ − k_r q̇)/s: one ABA call.
+        """
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
+        if self.mass_scale == self.coriolis_scale == self.gravity_scale:
+            tau_eff = (np.asarray(tau, dtype=float) - self.viscous_friction * v) / self.mass_scale
+            return self.model.forward_dynamics(q, v, tau_eff)
         m = self.model.mass_matrix(q)
         grav = self.model.gravity(q)
         cor = self.model.nonlinear_effects(q, v) - grav

@@ -1,0 +1,202 @@
+"""The recorder node, launch-free: publish a known session, close the bag as
+run_node's on_exit does, read it back with rosbags and with the mcap reader."""
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pytest
+import yaml
+from conftest import LEG_URDF, params
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from rehab_control import ros_interface as ri
+from rehab_hmi.core.typestore import rehab_typestore
+from rehab_hmi.recorder_node import RecorderNode
+from rehab_msgs.msg import ControlMode, EffortCommand, Reference
+
+NAMES = ["hip_flexion", "knee_flexion"]
+MS = 1_000_000
+T0 = 3 * 10**9 + 1  # stamps start at 3 s (+1 ns: the nanoseconds must survive)
+# topic -> (type, number of messages, stamp of message i [ns])
+SESSION = {
+    ri.JOINT_STATES: ("sensor_msgs/msg/JointState", 30, lambda i: T0 + i * MS),
+    ri.COMMAND: ("rehab_msgs/msg/EffortCommand", 20, lambda i: T0 + i * MS),
+    ri.REFERENCE: ("rehab_msgs/msg/Reference", 25, lambda i: T0 + (i + 1) * MS),
+    ri.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", 4, lambda i: T0 + 7 * i * MS + 300_000),
+}
+QOS = {ri.JOINT_STATES: ri.LOOP_QOS, ri.COMMAND: ri.LOOP_QOS, ri.REFERENCE: ri.LOOP_QOS,
+       ri.DIAGNOSTICS: ri.DIAGNOSTICS_QOS}
+
+
+def make(topic: str, i: int):
+    ns = SESSION[topic][2](i)
+    if topic == ri.JOINT_STATES:
+        m = JointState(name=NAMES, position=[0.5 + i / 1024, -1.0 + i / 2048], velocity=[i / 8, -i / 16],
+                       effort=[float(i), -float(i)])
+        m.header.frame_id = "base_link"
+    elif topic == ri.COMMAND:
+        m = EffortCommand(step=i, name=NAMES, effort=[10.0 + i, -5.0 - i / 4], law="computed_torque")
+    elif topic == ri.REFERENCE:
+        m = Reference(step=i + 1, name=NAMES[::-1], position=[-1.0 + i / 64, 0.5], velocity=[0.25, i / 32],
+                      acceleration=[0.0, -1.0], method=Reference.METHOD_ANALYTIC, plan_id="zhang2011_circle",
+                      repetition=i // 10)
+    else:
+        m = DiagnosticArray(status=[DiagnosticStatus(
+            level=DiagnosticStatus.WARN, name=f"controller: rejected reference {i}", message="holding",
+            hardware_id="rehab_control", values=[KeyValue(key="count", value=str(i + 1))])])
+    m.header.stamp = ri.ns_to_stamp(ns)
+    return m
+
+
+def check_payload(topic: str, i: int, got) -> None:
+    """A decoded message (rosbags or mcap_ros2 object) equals what was sent."""
+    sent = make(topic, i)
+    assert got.header.stamp.sec == sent.header.stamp.sec
+    assert got.header.stamp.nanosec == sent.header.stamp.nanosec
+    if topic == ri.JOINT_STATES:
+        assert list(got.name) == NAMES and got.header.frame_id == "base_link"
+        for f in ("position", "velocity", "effort"):
+            np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(sent, f)))
+    elif topic == ri.COMMAND:
+        assert got.step == i and list(got.name) == NAMES and got.law == "computed_torque"
+        np.testing.assert_array_equal(np.asarray(got.effort), np.asarray(sent.effort))
+    elif topic == ri.REFERENCE:
+        assert got.step == i + 1 and list(got.name) == NAMES[::-1]
+        assert got.method == Reference.METHOD_ANALYTIC and got.plan_id == "zhang2011_circle"
+        assert got.repetition == i // 10
+        for f in ("position", "velocity", "acceleration"):
+            np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(sent, f)))
+    else:
+        (status,) = got.status
+        assert status.name == f"controller: rejected reference {i}" and status.message == "holding"
+        assert status.level in (1, b"\x01")
+        assert [(v.key, v.value) for v in status.values] == [("count", str(i + 1))]
+
+
+class Session:
+    """Helper publishers of every session topic, matched with the recorder."""
+
+    def __init__(self, harness, tmp_path, topics=tuple(SESSION), **overrides) -> None:
+        self.harness = harness
+        self.bag = tmp_path / "session"
+        n = harness.helper("session_probe")
+        self.pubs = {t: n.create_publisher(ri.message_class(SESSION[t][0]), t, QOS[t]) for t in topics}
+        self.pubs[ri.ROBOT_DESCRIPTION] = n.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
+        self.pubs[ri.MODE] = n.create_publisher(ControlMode, ri.MODE, ri.LATCHED_QOS)
+        self.node = harness.add(RecorderNode(parameter_overrides=params(bag_path=str(self.bag), **overrides)))
+        assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in self.pubs.values()))
+
+    def wait_received(self, n: int) -> None:
+        assert self.harness.spin_until(lambda: self.node.received >= n, timeout=10.0), \
+            f"recorder got {self.node.received} of {n}"
+        self.harness.spin_for(0.05)
+        assert self.node.received == n
+
+    def metadata(self) -> dict:
+        return yaml.safe_load((self.bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+
+    def mcap_path(self):
+        (f,) = self.metadata()["relative_file_paths"]
+        return self.bag / f
+
+
+@pytest.fixture
+def recorded(harness, tmp_path):
+    s = Session(harness, tmp_path)
+    # Interleave the topics as a session does.
+    total = 0
+    for i in range(max(n for _, n, _ in SESSION.values())):
+        for topic, (_, n, _) in SESSION.items():
+            if i < n:
+                s.pubs[topic].publish(make(topic, i))
+                total += 1
+    s.wait_received(total)
+    s.node.close()  # what run_node's on_exit does
+    return s
+
+
+EXPECTED = {t: n for t, (_, n, _) in SESSION.items()}
+
+
+def test_metadata_counts_match_the_file(recorded):
+    meta = recorded.metadata()
+    assert meta["storage_identifier"] == "mcap"
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    # Every session topic is in the bag; the ones nobody published are empty.
+    assert {t: c for t, c in counts.items() if c} == EXPECTED
+    assert counts[ri.ROBOT_DESCRIPTION] == 0 and counts[ri.CLOCK] == 0
+    assert meta["message_count"] == sum(EXPECTED.values())
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == T0
+    assert meta["duration"]["nanoseconds"] == 29 * MS
+    types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"] for t in meta["topics_with_message_count"]}
+    assert all(types[t] == SESSION[t][0] for t in SESSION)
+    with recorded.mcap_path().open("rb") as f:
+        summary = make_reader(f).get_summary()
+    in_file = {c.topic: summary.statistics.channel_message_counts.get(cid, 0) for cid, c in summary.channels.items()}
+    assert in_file == counts
+    assert recorded.node.writer.counts == counts
+
+
+def test_bag_reads_back_with_rosbags(recorded):
+    got: dict[str, list] = {}
+    with AnyReader([recorded.bag], default_typestore=rehab_typestore()) as reader:
+        for conn, log_ns, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            assert conn.msgtype == SESSION[conn.topic][0]
+            assert log_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec  # log time = stamp
+            got.setdefault(conn.topic, []).append(msg)
+    assert {t: len(v) for t, v in got.items()} == EXPECTED
+    for topic, msgs in got.items():
+        for i, m in enumerate(msgs):
+            check_payload(topic, i, m)
+
+
+def test_bag_reads_back_with_the_mcap_reader(recorded):
+    got: dict[str, list] = {}
+    with recorded.mcap_path().open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+            assert schema.name == SESSION[channel.topic][0]
+            stamp = decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec
+            assert message.log_time == stamp == SESSION[channel.topic][2](len(got.get(channel.topic, [])))
+            got.setdefault(channel.topic, []).append(decoded)
+    assert {t: len(v) for t, v in got.items()} == EXPECTED
+    for topic, msgs in got.items():
+        for i, m in enumerate(msgs):
+            check_payload(topic, i, m)
+
+
+def test_unstamped_messages_get_the_latest_stamp(harness, tmp_path):
+    s = Session(harness, tmp_path, topics=(ri.JOINT_STATES,))
+    s.pubs[ri.JOINT_STATES].publish(make(ri.JOINT_STATES, 7))
+    s.wait_received(1)
+    urdf = LEG_URDF.read_text()
+    s.pubs[ri.ROBOT_DESCRIPTION].publish(String(data=urdf))  # std_msgs/String: no header at all
+    s.pubs[ri.MODE].publish(ControlMode(law="pd_gravity"))   # a header left at zero
+    s.wait_received(3)
+    s.node.close()
+    with AnyReader([s.bag], default_typestore=rehab_typestore()) as reader:
+        got = {c.topic: (log, reader.deserialize(raw, c.msgtype)) for c, log, raw in reader.messages()}
+    latest = SESSION[ri.JOINT_STATES][2](7)
+    assert got[ri.ROBOT_DESCRIPTION][0] == latest
+    assert got[ri.ROBOT_DESCRIPTION][1].data == urdf
+    assert got[ri.MODE][0] == latest
+    assert got[ri.MODE][1].law == "pd_gravity"
+
+
+def test_existing_bag_path_is_refused(harness, tmp_path):
+    old = tmp_path / "old_session"
+    old.mkdir()
+    (old / "metadata.yaml").write_text("keep me\n")
+    with pytest.raises(FileExistsError, match="exists already; refusing to overwrite"):
+        RecorderNode(parameter_overrides=params(bag_path=str(old)))
+    gc.collect()  # the half-built node
+    assert (old / "metadata.yaml").read_text() == "keep me\n"
+    assert sorted(p.name for p in old.iterdir()) == ["metadata.yaml"]
