@@ -141,3 +141,45 @@ def test_reference_and_state_align_on_the_circle(two_runs):
     for msg in refs[::97]:
         q, _, _ = circle.sample(msg.step * 1e-3)
         assert np.allclose(msg.position, q, atol=1e-12)
+
+
+def test_cli_up_fails_when_a_node_dies(tmp_path):
+    # A start position outside the joint limits: the plant refuses to start
+    # (exit code 2) and the runner reports it and stops the others.
+    r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "dead"),
+               "--set", "plant.initial_positions=[5.0, 5.0]")
+    assert r.returncode != 0
+    assert "node 'plant' exited early with code 2" in r.stdout
+
+
+def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):
+    """The recorder executable, alone, stopped by SIGTERM: the bag is valid
+    and its metadata counts match the MCAP file."""
+    import signal
+    import time
+
+    import yaml
+    from mcap.reader import make_reader
+
+    from rehab_hmi.nodeset import NodeSpec
+
+    exe = NodeSpec("recorder", "rehab_hmi", "recorder").executable_path()
+    bag = tmp_path / "term"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(70)))
+    p = subprocess.Popen([str(exe), "--ros-args", "-p", f"bag_path:={bag}"], env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not (bag / "metadata.yaml").exists() and not any(bag.glob("*.mcap")) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)
+        p.send_signal(signal.SIGTERM)
+        out, _ = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, out
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert meta["message_count"] == summary.statistics.message_count

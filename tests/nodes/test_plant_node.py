@@ -171,3 +171,22 @@ def test_invalid_parameter_refuses_to_start(harness):
         PlantNode(parameter_overrides=params(initial_positions=[0.1, 0.2, 0.3]))
     with pytest.raises(ValueError, match="joint limits"):
         PlantNode(parameter_overrides=params(initial_positions=[0.1, 1.0]))
+
+
+def test_realtime_counts_deadline_misses_and_holds_the_last_command(harness):
+    # Answer only the first 20 steps, then go silent: every later period is a
+    # deadline miss with the previous command held, until the watchdog trips.
+    def answer(s):
+        return gravity_hold(s) if ri.step_of(s.header.stamp, 200.0) < 20 else None
+
+    probe = Probe(harness, answer)
+    plant = make_plant(harness, mode="realtime", rate_hz=200.0, watchdog_s=0.05)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 120, timeout=20)
+    assert plant.counters["deadline_misses"] >= 80
+    assert plant.sim.safety.state == 1 and "watchdog" in plant.sim.safety.reason
+    # Safe hold compensates gravity on the nominal model (25 % above the real
+    # plant's), so the stiff PD settles a little above the hold position:
+    # the leg is held, never dropped.
+    q = np.array(probe.states[-1].position)
+    assert np.all(np.abs(q - Q0) < 0.02), q
+    assert q[0] >= Q0[0] - 1e-3

@@ -59,8 +59,8 @@ PARAMETERS: list[ri.Param] = [
     P("effort_limits", [0.0], "torque saturation per joint [N m]; [0] = the URDF's effort limits"),
     P("velocity_limits", [0.0], "overspeed limit per joint [rad/s]; [0] = the URDF's velocity limits"),
     P("watchdog_s", 0.05, "no valid command for this long (simulated time) -> latched safe hold [s]", 0.001, 10.0),
-    P("hold_kp", 400.0, "safe-hold stiffness [N m/rad]", 1.0, 1e5),
-    P("hold_kd", 40.0, "safe-hold damping [N m s/rad]", 0.0, 1e4),
+    P("hold_kp", 2000.0, "safe-hold stiffness [N m/rad]", 1.0, 1e5),
+    P("hold_kd", 100.0, "safe-hold damping [N m s/rad]", 0.0, 1e4),
     P("lockstep_timeout_s", 0.5, "lockstep: wall time to wait for a command before stepping with the hold torque",
       0.001, 60.0),
     P("wait_subscribers", 1, "lockstep: start stepping once /joint_states has this many matched subscribers",
@@ -146,6 +146,10 @@ class PlantNode(Node):
         self.pub_safety = self.create_publisher(SafetyStatus, ri.SAFETY, ri.SAFETY_QOS)
         self.pub_description = self.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
         self.pub_description.publish(String(data=self.urdf))
+        self.msg_state = JointState(name=self.names)
+        self.msg_patient = JointState(name=self.names)
+        self.msg_wrench = WrenchStamped()
+        self.msg_wrench.header.frame_id = p["pedal_frame"]
 
         # Inputs
         self.sub_cmd = self.create_subscription(EffortCommand, ri.COMMAND, self.on_command, ri.LOOP_QOS)
@@ -373,28 +377,28 @@ class PlantNode(Node):
 
     # ------------------------------------------------------------------ outputs
     def publish_measurement(self) -> None:
+        """Publish step k's measurements: what the controller waits for first
+        (state, wrench), then what only the recorder reads. The message
+        objects are reused: building fresh ones costs more than the physics."""
         m = self.sim.measure()
         stamp = self.stamp(m.step)
-        if m.step % self.p["clock_every"] == 0:
-            self.pub_clock.publish(Clock(clock=stamp))
-        js = JointState()
+        js = self.msg_state
         js.header.stamp = stamp
-        js.name = self.names
         js.position = m.q.tolist()
         js.velocity = m.v.tolist()
         js.effort = m.effort.tolist()
         self.pub_state.publish(js)
-        pe = JointState()
-        pe.header.stamp = stamp
-        pe.name = self.names
-        pe.effort = m.patient_torque.tolist()
-        self.pub_patient.publish(pe)
         if self.pub_wrench is not None:
-            w = WrenchStamped()
+            w = self.msg_wrench
             w.header.stamp = stamp
-            w.header.frame_id = self.p["pedal_frame"]
             w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(f) for f in m.pedal_force)
             self.pub_wrench.publish(w)
+        pe = self.msg_patient
+        pe.header.stamp = stamp
+        pe.effort = m.patient_torque.tolist()
+        self.pub_patient.publish(pe)
+        if m.step % self.p["clock_every"] == 0:
+            self.pub_clock.publish(Clock(clock=stamp))
         self.publish_safety(force=m.step % self.p["safety_every"] == 0)
 
     def publish_safety(self, force: bool = False, finished: bool = False) -> None:

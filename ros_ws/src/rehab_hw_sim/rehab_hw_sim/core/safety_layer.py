@@ -39,8 +39,8 @@ class SafetyLimits:
     upper: np.ndarray
     velocity: np.ndarray        # |qdot| <= velocity [rad/s]
     watchdog_s: float = 0.05    # no valid command for this long -> safe hold
-    hold_kp: float = 400.0      # safe-hold stiffness [N m/rad]
-    hold_kd: float = 40.0       # safe-hold damping [N m s/rad]
+    hold_kp: float = 2000.0     # safe-hold stiffness [N m/rad]
+    hold_kd: float = 100.0      # safe-hold damping [N m s/rad]
 
     def __post_init__(self) -> None:
         for name in ("effort", "lower", "upper", "velocity"):

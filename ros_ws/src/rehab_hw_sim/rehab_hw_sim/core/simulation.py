@@ -48,8 +48,8 @@ class PlantConfig:
     effort_limits: tuple[float, ...] = ()   # empty: the URDF's
     velocity_limits: tuple[float, ...] = ()
     watchdog_s: float = 0.05
-    hold_kp: float = 400.0
-    hold_kd: float = 40.0
+    hold_kp: float = 2000.0
+    hold_kd: float = 100.0
 
 
 @dataclass
