@@ -85,6 +85,8 @@ class Rig:
                                          ri.DIAGNOSTICS_QOS)
         if mode is not None:
             self.pub_mode.publish(mode)
+        # Instant law switches unless a test asks for the bumpless blend.
+        overrides = {"switch_blend_s": 0.0, **overrides}
         self.node = harness.add(ControllerNode(parameter_overrides=params(**overrides)))
         loop_pubs = [self.pub_state, self.pub_ref] + ([self.pub_wrench] if self.node.wrench_sub else [])
         assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in loop_pubs)
@@ -409,3 +411,17 @@ def test_bad_state_before_the_robot_description_is_rejected_when_it_arrives(harn
     assert "unknown joint" in rig.wait_diag("rejected joint state")[0].message
     assert not rig.commands
     assert_effort(rig.step(1), expected_effort(1, force=force_of(1)))
+
+
+def test_law_switch_is_bumpless(harness):
+    """With the blend on, the first command after a switch equals the last
+    one of the old law, and the difference then decays to the new law."""
+    rig = Rig(harness, switch_blend_s=0.002)
+    before = np.array(rig.step(0).effort)
+    assert rig.node.set_parameters([Parameter("law", value="pd_gravity")])[0].successful
+    first = np.array(rig.step(1).effort)
+    assert np.allclose(first, before, atol=1e-9)
+    pd_new = expected_effort(1, PDGravityLaw, force=force_of(1))
+    assert np.max(np.abs(pd_new - before)) > 0.1  # a real jump avoided
+    later = np.array(rig.step(30).effort)
+    assert np.allclose(later, expected_effort(30, PDGravityLaw, force=force_of(30)), atol=1e-3)

@@ -15,26 +15,30 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_control import ros_interface as ri
-from rehab_control.core.laws import LAWS, LawInput
+from rehab_control.core.controller_core import ControllerCore
+from rehab_control.core.laws import LAWS
+from rehab_control.core.laws.parameters import LAW_PARAMETERS
 from rehab_control.core.robot_model import RobotModel
-from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
 from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
 
 P = ri.Param
-PARAMETERS: list[ri.Param] = [
-    P("law", "computed_torque", "control law", choices=tuple(LAWS)),
-    P("kp", [16.0], "proportional gain per joint (one value: all joints) (zhang2011: 16)"),
-    P("kv", [8.0], "derivative gain per joint (zhang2011: 8)"),
+NODE_PARAMETERS: list[ri.Param] = [
+    P("law", "computed_torque", "control law", choices=tuple(sorted(LAWS))),
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("compensate_voluntary", True,
       "estimate the patient's voluntary torque from the force sensor and supply only the rest (zhang2011 eqs. 6-7)"),
-    P("wrench_topic", ri.WRENCH_PREFIX + "pedal", "force sensor used for the voluntary-torque estimate"),
+    P("wrench_topic", ri.WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and impedance laws; "
+      "empty = none"),
     P("sensor_frame", "foot", "URDF frame of that force sensor"),
     P("thigh_mass_kg", 15.2, "m_t of zhang2011 eq. 6 (not given: m1)", 0.0, 200.0),
     P("crus_mass_kg", 12.51, "m_c of zhang2011 eq. 6 (not given: m2)", 0.0, 200.0),
     P("wait_subscribers", 1, "hold the first command until /rehab/command has this many matched subscribers "
       "(plant, recorder): no command of a session is lost", 0, 100),
 ]
+# Every law's parameters (core/laws/parameters.py), declared on the node too.
+LAW_NODE_PARAMETERS: list[ri.Param] = [P(p.name, p.default, p.description, p.min, p.max) for p in LAW_PARAMETERS]
+PARAMETERS: list[ri.Param] = NODE_PARAMETERS + LAW_NODE_PARAMETERS
+LAW_KEYS = {p.name for p in LAW_PARAMETERS}
 
 
 class ControllerNode(Node):
@@ -45,7 +49,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(ri.parameter_guard(PARAMETERS, self.on_parameters))
         self.rate_hz = float(self.p["rate_hz"])
         self.model: RobotModel | None = None
-        self.law = None
+        self.core: ControllerCore | None = None
         self.names: list[str] = []
         self.index: dict[str, int] = {}
         self.states: dict[int, tuple[np.ndarray, np.ndarray, object]] = {}
@@ -65,9 +69,14 @@ class ControllerNode(Node):
         self.wrench_sub = None
         if not self.gate_open:
             self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
-        if self.p["compensate_voluntary"]:
+        if self.p["wrench_topic"]:
             self.wrench_sub = self.create_subscription(
                 WrenchStamped, self.p["wrench_topic"], self.on_wrench, ri.LOOP_QOS)
+
+    @property
+    def law(self):
+        """The law in use (None before the robot description arrived)."""
+        return None if self.core is None else self.core.law
 
     # ------------------------------------------------------------ configuration
     def on_description(self, msg: String) -> None:
@@ -77,14 +86,14 @@ class ControllerNode(Node):
             self.diag.report(ri.ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
             return
         try:
-            law = self.make_law(self.p["law"], model, self.p["kp"], self.p["kv"])
+            core = self.make_core(model, self.p)
         except ValueError as exc:
             self.diag.report(ri.ERROR, "bad gains", str(exc))
             return
-        self.model, self.law = model, law
+        self.model, self.core = model, core
         self.names = list(model.joint_names)
         self.index = {n: i for i, n in enumerate(self.names)}
-        self.get_logger().info(f"model loaded ({', '.join(self.names)}); law {law.name}")
+        self.get_logger().info(f"model loaded ({', '.join(self.names)}); law {core.law_name}")
         if self.pending_mode is not None:  # a latched mode that came before the model
             mode, self.pending_mode = self.pending_mode, None
             self.on_mode(mode)
@@ -102,38 +111,59 @@ class ControllerNode(Node):
             self.try_compute(k)
 
     @staticmethod
-    def make_law(name: str, model: RobotModel, kp, kv):
-        return LAWS[name](model, kp=list(kp), kv=list(kv))
+    def make_core(model: RobotModel, p: dict) -> ControllerCore:
+        return ControllerCore(model, p["law"], {k: p[k] for k in LAW_KEYS}, p["compensate_voluntary"],
+                              p["sensor_frame"], p["thigh_mass_kg"], p["crus_mass_kg"])
 
     def on_parameters(self, changes: dict) -> str | None:
-        if self.model is None:
-            self.p.update(changes)
-            return None
         p = {**self.p, **changes}
+        if self.core is None:
+            self.p = p
+            return None
         try:
-            law = self.make_law(p["law"], self.model, p["kp"], p["kv"])
+            self.core.select(p["law"], {k: p[k] for k in LAW_KEYS})
         except ValueError as exc:
             return str(exc)
-        self.p, self.law = p, law
+        for key in ("compensate_voluntary", "sensor_frame", "thigh_mass_kg", "crus_mass_kg"):
+            setattr(self.core, key, p[key])
+        self.p = p
         return None
 
     def on_mode(self, msg: ControlMode) -> None:
+        """A mode message switches the law and re-tunes it; a bad one is
+        rejected with a diagnostic and the previous law kept."""
         if msg.law and msg.law not in LAWS:
-            self.diag.report(ri.WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {list(LAWS)}")
+            self.diag.report(ri.WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {sorted(LAWS)}")
             return
-        if self.model is None:
+        if self.core is None:
             self.pending_mode = msg  # latched: it is not sent again, apply it once the model is there
             return
-        name = msg.law or self.p["law"]
-        kp = list(msg.kp) or self.p["kp"]
-        kv = list(msg.kd) or self.p["kv"]
+        n = len(self.names)
+        changes: dict = {}
+        for field_name, key in (("kp", "kp"), ("ki", "ki"), ("kd", "kv"), ("impedance_mass", "impedance_mass"),
+                                ("impedance_damping", "impedance_damping"),
+                                ("impedance_stiffness", "impedance_stiffness")):
+            values = [float(v) for v in getattr(msg, field_name)]
+            if not values:
+                continue
+            if len(values) not in (1, n) or not all(np.isfinite(values)) or any(v < 0 for v in values):
+                self.diag.report(ri.WARN, "rejected mode",
+                                 f"{field_name} {values}: needs 1 or {n} finite non-negative values; law kept")
+                return
+            changes[key] = values
+        for name, value in zip(msg.parameter_names, msg.parameter_values):
+            if name not in LAW_KEYS:
+                self.diag.report(ri.WARN, "rejected mode", f"unknown law parameter '{name}'; law kept")
+                return
+            changes[name] = [float(value)] if isinstance(self.p[name], list) else float(value)
+        name = msg.law or self.core.law_name
         try:
-            self.law = self.make_law(name, self.model, kp, kv)
+            self.core.select(name, changes)
         except ValueError as exc:
-            self.diag.report(ri.WARN, "rejected mode", str(exc))
+            self.diag.report(ri.WARN, "rejected mode", f"{exc}; law kept")
             return
-        self.p.update(law=name, kp=kp, kv=kv)
-        self.get_logger().info(f"mode: law {name}, kp {kp}, kv {kv}")
+        self.p.update(law=name, **changes)
+        self.get_logger().info(f"mode: exercise '{msg.exercise}', law {name}, {changes}")
 
     # ------------------------------------------------------------ inputs
     def on_state(self, msg: JointState) -> None:
@@ -205,16 +235,18 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------ the step
     def try_compute(self, k: int) -> None:
-        if self.model is None or not self.gate_open or k not in self.states:
+        if self.core is None or not self.gate_open or k not in self.states:
             return
         ref = self.refs.get(k)
         if k not in self.refs:
             return
-        if self.wrench_sub is not None and k not in self.wrenches:
+        needs_force = self.wrench_sub is not None and (
+            self.core.compensate_voluntary or getattr(self.core.law, "uses_force", False))
+        if needs_force and k not in self.wrenches:
             return
         names, (pos, vel), stamp = self.states.pop(k)
         self.refs.pop(k)
-        force = self.wrenches.pop(k, None)
+        force = self.wrenches.pop(k, None) if needs_force else None
         for d in (self.states, self.refs, self.wrenches):
             for old in [s for s in d if s < k]:
                 del d[old]
@@ -224,18 +256,11 @@ class ControllerNode(Node):
         q[order], v[order] = pos, vel
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
-        x = LawInput(t=ri.stamp_to_ns(stamp) * 1e-9, q=q, v=v, qd=ref[0], vd=ref[1], ad=ref[2],
-                     dt=1.0 / self.rate_hz)
-        tau = self.law.compute(x)
-        tau_vol = np.zeros_like(tau)
-        inter = None
-        if self.wrench_sub is not None and force is not None:
-            tau_vol, f_vol, fs, pressing = estimate_voluntary_torque(
-                self.model, self.p["sensor_frame"], q, force, self.p["thigh_mass_kg"], self.p["crus_mass_kg"])
-            inter = (f_vol, fs, pressing)
-        robot = tau - tau_vol
+        out = self.core.step(ri.stamp_to_ns(stamp) * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2],
+                             force)
+        robot = out.tau
         if not np.all(np.isfinite(robot)):
-            self.diag.report(ri.ERROR, "law output", f"{self.law.name} produced a non-finite torque; "
+            self.diag.report(ri.ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=stamp)
             return
         cmd = EffortCommand()
@@ -243,22 +268,20 @@ class ControllerNode(Node):
         cmd.step = k
         cmd.name = self.names
         cmd.effort = robot.tolist()
-        cmd.law = self.law.name
+        cmd.law = self.core.law_name
         self.pub_cmd.publish(cmd)
         self.steps_done += 1
-        if inter is not None:
-            f_vol, fs, pressing = inter
+        if out.voluntary_force is not None:
             m = InteractionState()
             m.header.stamp = stamp
             m.step = k
             m.name = self.names
-            m.voluntary_torque = tau_vol.tolist()
+            m.voluntary_torque = out.tau_voluntary.tolist()
             m.robot_torque = robot.tolist()
-            m.voluntary_force.x, m.voluntary_force.z = float(f_vol[0]), float(f_vol[1])
-            m.static_force = float(fs)
-            m.measured_force = float(pressing)
-            m.mode = InteractionState.MODE_ASSIST if interaction_mode(pressing, fs) == "assist" \
-                else InteractionState.MODE_RESIST
+            m.voluntary_force.x, m.voluntary_force.z = float(out.voluntary_force[0]), float(out.voluntary_force[1])
+            m.static_force = out.static_force
+            m.measured_force = out.pressing_force
+            m.mode = InteractionState.MODE_ASSIST if out.mode == "assist" else InteractionState.MODE_RESIST
             self.pub_inter.publish(m)
 
 

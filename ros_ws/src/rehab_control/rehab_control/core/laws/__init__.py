@@ -1,15 +1,22 @@
 """Control laws: plain classes with no rclpy, one concept each.
 
 Every law maps a :class:`~rehab_control.core.laws.base.LawInput` to joint
-torques; the controller node only moves messages in and out.
+torques and is built from the controller's parameter table with
+``from_params(model, params)``; the controller node only moves messages.
 """
+from rehab_control.core.laws.admittance_pid import AdmittancePIDLaw
 from rehab_control.core.laws.base import ControlLaw, LawInput
 from rehab_control.core.laws.computed_torque import ComputedTorqueLaw
+from rehab_control.core.laws.impedance import ImpedanceLaw
 from rehab_control.core.laws.pd_gravity import PDGravityLaw
+from rehab_control.core.laws.pid_gravity import PIDGravityLaw
+from rehab_control.core.laws.rbf_computed_torque import RBFComputedTorqueLaw
 
 LAWS: dict[str, type] = {
-    ComputedTorqueLaw.name: ComputedTorqueLaw,
-    PDGravityLaw.name: PDGravityLaw,
+    law.name: law
+    for law in (ComputedTorqueLaw, RBFComputedTorqueLaw, PDGravityLaw, PIDGravityLaw, AdmittancePIDLaw,
+                ImpedanceLaw)
 }
 
-__all__ = ["ControlLaw", "LawInput", "ComputedTorqueLaw", "PDGravityLaw", "LAWS"]
+__all__ = ["ControlLaw", "LawInput", "LAWS", "ComputedTorqueLaw", "RBFComputedTorqueLaw", "PDGravityLaw",
+           "PIDGravityLaw", "AdmittancePIDLaw", "ImpedanceLaw"]

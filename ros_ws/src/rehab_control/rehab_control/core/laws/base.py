@@ -18,6 +18,10 @@ class LawInput:
     vd: np.ndarray         # desired velocity
     ad: np.ndarray         # desired acceleration [rad/s^2]
     dt: float = 0.001
+    # Interaction torque: the force the limb applies on the sensor, mapped to
+    # the joints with the sensor frame's Jacobian transpose (tau_ext = J^T F).
+    # None when the law has no force input this step.
+    tau_ext: np.ndarray | None = None
 
 
 class ControlLaw(Protocol):

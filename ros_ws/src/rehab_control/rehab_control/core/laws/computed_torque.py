@@ -21,6 +21,10 @@ class ComputedTorqueLaw:
         self.kp = gain_vector(kp, model.nq, "kp")
         self.kv = gain_vector(kv, model.nq, "kv")
 
+    @classmethod
+    def from_params(cls, model: RobotModel, p) -> "ComputedTorqueLaw":
+        return cls(model, p["kp"], p["kv"])
+
     def compute(self, x: LawInput) -> np.ndarray:
         e = x.q - x.qd
         de = x.v - x.vd

@@ -21,6 +21,10 @@ class PDGravityLaw:
         self.kp = gain_vector(kp, model.nq, "kp")
         self.kv = gain_vector(kv, model.nq, "kv")
 
+    @classmethod
+    def from_params(cls, model: RobotModel, p) -> "PDGravityLaw":
+        return cls(model, p["kp"], p["kv"])
+
     def compute(self, x: LawInput) -> np.ndarray:
         return -self.kp * (x.q - x.qd) - self.kv * (x.v - x.vd) + self.model.gravity(x.q)
 

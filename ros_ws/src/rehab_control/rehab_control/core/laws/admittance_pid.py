@@ -1,0 +1,57 @@
+"""Position-based impedance (admittance) feeding the PID (pan2013 eqs. 4-5).
+
+The measured interaction shapes the reference: per joint
+
+    Md Δq̈ + Dd Δq̇ + Kd Δq = τ_ext,      q_r = qd + Δq               (4)
+
+with τ_ext = Jᵀ F the force the limb applies on the sensor mapped to the
+joints, and the PID with gravity compensation tracks q_r (eq. 5). Sign
+convention: a push of the limb on the sensor in a direction makes the
+reference — and so the robot — yield in that direction (tested). Δq is
+integrated with semi-implicit Euler at the control period. pan2013 does not
+give Md, Dd, Kd: they are parameters (choose them on a calibration case).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.pid_gravity import PIDGravityLaw
+from rehab_control.core.robot_model import RobotModel
+
+
+class AdmittancePIDLaw:
+    name = "admittance_pid"
+
+    uses_force = True  # the controller waits for the wrench of every step
+
+    def __init__(self, model: RobotModel, kp=300.0, ki=0.5, kv=1.5, integral_limit=1.0,
+                 mass=1.0, damping=20.0, stiffness=100.0) -> None:
+        self.model = model
+        n = model.nq
+        self.pid = PIDGravityLaw(model, kp, ki, kv, integral_limit)
+        self.md = gain_vector(mass, n, "impedance_mass")
+        if np.any(self.md <= 0):
+            raise ValueError("impedance_mass must be positive")
+        self.dd = gain_vector(damping, n, "impedance_damping")
+        self.kd = gain_vector(stiffness, n, "impedance_stiffness")
+        self.dq = np.zeros(n)
+        self.dv = np.zeros(n)
+
+    @classmethod
+    def from_params(cls, model: RobotModel, p) -> "AdmittancePIDLaw":
+        return cls(model, p["kp"], p["ki"], p["kv"], p["integral_limit"], p["impedance_mass"],
+                   p["impedance_damping"], p["impedance_stiffness"])
+
+    def compute(self, x: LawInput) -> np.ndarray:
+        tau_ext = np.zeros_like(x.q) if x.tau_ext is None else x.tau_ext
+        acc = (tau_ext - self.dd * self.dv - self.kd * self.dq) / self.md
+        self.dv = self.dv + acc * x.dt
+        self.dq = self.dq + self.dv * x.dt
+        shaped = LawInput(t=x.t, q=x.q, v=x.v, qd=x.qd + self.dq, vd=x.vd + self.dv, ad=x.ad + acc, dt=x.dt)
+        return self.pid.compute(shaped)
+
+    def reset(self) -> None:
+        self.pid.reset()
+        self.dq[:] = 0.0
+        self.dv[:] = 0.0
