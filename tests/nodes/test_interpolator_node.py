@@ -152,7 +152,7 @@ def test_reference_is_clamped_to_the_maximum_step(harness):
     assert harness.spin_until(lambda: rig.diag("reference clamped"))
     d = rig.diag("reference clamped")
     assert d[0].level == DiagnosticStatus.WARN
-    assert rig.node.guard.clamps == 20
+    assert rig.node.stream.guard.clamps == 20
     assert len(d) == 1  # every clamp is counted, the first one reported (then every 1000th)
 
 
@@ -163,7 +163,7 @@ def test_reference_inside_the_limits_is_not_clamped(harness):
     for r in rig.wait_refs(6):
         assert_circle(r, r.step)
     assert not rig.diag("reference clamped")
-    assert rig.node.guard.clamps == 0
+    assert rig.node.stream.guard.clamps == 0
 
 
 def test_unknown_end_frame_is_rejected(harness):

@@ -15,8 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_control import ros_interface as ri
-from rehab_control.core.circle_trajectory import FootCircle
-from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.reference_stream import ReferenceStream, build_stream
 from rehab_control.core.robot_model import RobotModel
 from rehab_msgs.msg import Reference
 
@@ -46,8 +45,7 @@ class InterpolatorNode(Node):
         self.rate_hz = float(self.p["rate_hz"])
         self.dt = ri.period_ns(self.rate_hz) * 1e-9
         self.model: RobotModel | None = None
-        self.source = None
-        self.guard: ReferenceGuard | None = None
+        self.stream: ReferenceStream | None = None
         self.pending: list[JointState] = []
         self.published_up_to = -1
         self.gate_open = self.p["wait_subscribers"] == 0
@@ -73,21 +71,11 @@ class InterpolatorNode(Node):
     def on_description(self, msg: String) -> None:
         try:
             model = RobotModel.from_urdf_string(msg.data)
-            lengths = model.link_lengths(self.p["end_frame"])
-            if model.nq != 2 or len(lengths) < 2:
-                raise ValueError(f"the circle source needs a planar 2-link robot, this one has {model.nq} joints")
-            source = FootCircle(center_x=self.p["circle_center_x"], center_y=self.p["circle_center_y"],
-                                radius=self.p["circle_radius"], period_s=self.p["circle_period_s"],
-                                a1=lengths[0], a2=lengths[1])
-            vmax = self.p["max_velocity"]
-            vmax = np.asarray(model.velocity_limit if (len(vmax) == 1 and vmax[0] == 0) else vmax, dtype=float)
-            guard = ReferenceGuard(model.lower + self.p["limit_margin_rad"],
-                                   model.upper - self.p["limit_margin_rad"], vmax * self.dt)
-            source.sample(0.0)  # raises if the circle is out of reach
+            stream = build_stream(model, self.p, self.dt)
         except Exception as exc:  # noqa: BLE001 - a bad description is rejected, not fatal
             self.diag.report(ri.ERROR, "rejected configuration", str(exc))
             return
-        self.model, self.source, self.guard = model, source, guard
+        self.model, self.stream = model, stream
         self.flush_pending()
 
     def on_state(self, msg: JointState) -> None:
@@ -99,30 +87,28 @@ class InterpolatorNode(Node):
             self.publish(k)
         self.publish(k + 1)
 
-    def publish(self, k: int) -> None:
-        t = k * self.dt
+    def publish(self, k: int, q_actual: np.ndarray | None = None) -> None:
         try:
-            q, qd, qdd = self.source.sample(t)
+            r = self.stream.sample(k, q_actual)
         except ValueError as exc:
-            self.diag.report(ri.ERROR, "reference", f"cannot sample the reference at t={t:.3f}: {exc}")
+            self.diag.report(ri.ERROR, "reference", f"cannot sample the reference of step {k}: {exc}")
             return
-        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
-        if clamped:
-            n = self.guard.clamps
+        stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        if r.clamped:
+            n = self.stream.guard.clamps
             if n == 1 or n % 1000 == 0:
                 self.diag.report(ri.WARN, "reference clamped",
                                  f"reference for step {k} clamped to the joint limits / max step ({n} so far)",
-                                 stamp=ri.ns_to_stamp(k * ri.period_ns(self.rate_hz)),
-                                 values={"clamps": n}, log=n == 1)
+                                 stamp=stamp, values={"clamps": n}, log=n == 1)
         msg = Reference()
-        msg.header.stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        msg.header.stamp = stamp
         msg.step = k
         msg.name = self.model.joint_names
-        msg.position = q.tolist()
-        msg.velocity = qd.tolist()
-        msg.acceleration = qdd.tolist()
-        msg.method = Reference.METHOD_ANALYTIC
-        msg.plan_id = "zhang2011_circle"
+        msg.position = r.q.tolist()
+        msg.velocity = r.qd.tolist()
+        msg.acceleration = r.qdd.tolist()
+        msg.method = r.method
+        msg.plan_id = self.stream.plan_id
         self.pub.publish(msg)
         self.published_up_to = max(self.published_up_to, k)
 
