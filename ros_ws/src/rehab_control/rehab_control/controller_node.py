@@ -112,8 +112,7 @@ class ControllerNode(Node):
 
     @staticmethod
     def make_core(model: RobotModel, p: dict) -> ControllerCore:
-        return ControllerCore(model, p["law"], {k: p[k] for k in LAW_KEYS}, p["compensate_voluntary"],
-                              p["sensor_frame"], p["thigh_mass_kg"], p["crus_mass_kg"])
+        return ControllerCore.from_params(model, p)
 
     def on_parameters(self, changes: dict) -> str | None:
         p = {**self.p, **changes}

@@ -83,9 +83,12 @@ class InterpolatorNode(Node):
             self.pending = [msg]  # only the newest state matters; memory stays bounded
             return
         k = ri.step_of(msg.header.stamp, self.rate_hz)
+        q_actual = None
+        if list(msg.name) == self.model.joint_names and len(msg.position) == self.model.nq:
+            q_actual = np.asarray(msg.position, dtype=float)
         if self.published_up_to < k:
-            self.publish(k)
-        self.publish(k + 1)
+            self.publish(k, q_actual)
+        self.publish(k + 1, q_actual)
 
     def publish(self, k: int, q_actual: np.ndarray | None = None) -> None:
         try:

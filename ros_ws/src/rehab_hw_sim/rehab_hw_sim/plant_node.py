@@ -14,9 +14,7 @@ miss and the previous command is held for that period.
 from __future__ import annotations
 
 import math
-import os
 import time
-from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -29,6 +27,7 @@ from std_srvs.srv import Trigger
 from rehab_control import ros_interface as ri
 from rehab_control.core.robot_model import RobotModel
 from rehab_hw_sim.core.safety_layer import SafetyState
+from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import StopReset
@@ -74,36 +73,6 @@ PARAMETERS: list[ri.Param] = [
 ]
 
 
-def _vec(values, n: int, name: str) -> tuple[float, ...]:
-    vals = [float(v) for v in values]
-    if not vals or (len(vals) == 1 and vals[0] == 0.0 and n != 1):
-        return ()
-    if len(vals) != n:
-        raise ValueError(f"parameter {name} needs {n} values, got {len(vals)}")
-    return tuple(vals)
-
-
-def resolve_robot_urdf(robot: str) -> Path:
-    """A built-in robot name -> its URDF in this package's share (or source)."""
-    p = Path(robot)
-    if p.suffix == ".urdf" or os.sep in robot:
-        if not p.is_file():
-            raise ValueError(f"robot URDF file not found: {robot}")
-        return p
-    candidates = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("rehab_hw_sim")) / "urdf" / f"{robot}.urdf")
-    except Exception:  # noqa: BLE001 - not installed: use the source tree
-        pass
-    candidates.append(Path(__file__).resolve().parents[1] / "urdf" / f"{robot}.urdf")
-    for c in candidates:
-        if c.is_file():
-            return c
-    raise ValueError(f"unknown robot '{robot}': no {robot}.urdf in rehab_hw_sim/urdf")
-
-
 class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("plant", **kwargs)
@@ -116,18 +85,7 @@ class PlantNode(Node):
         n = self.model.nq
         self.rate_hz = float(p["rate_hz"])
         self.period_ns = ri.period_ns(self.rate_hz)
-        cfg = PlantConfig(
-            dt=self.period_ns * 1e-9, mass_scale=p["mass_scale"], coriolis_scale=p["coriolis_scale"],
-            gravity_scale=p["gravity_scale"], viscous_friction=p["viscous_friction"],
-            patient_share=p["patient_share"], encoder_resolution_rad=p["encoder_resolution_rad"],
-            pedal_frame=p["pedal_frame"], pedal_noise_std_n=p["pedal_noise_std_n"],
-            pedal_bias_n=tuple(float(b) for b in (p["pedal_bias_n"] or [0.0, 0.0, 0.0])),
-            thigh_mass_kg=p["thigh_mass_kg"], crus_mass_kg=p["crus_mass_kg"], seed=int(p["seed"]),
-            initial_positions=_vec(p["initial_positions"], n, "initial_positions"),
-            effort_limits=_vec(p["effort_limits"], n, "effort_limits"),
-            velocity_limits=_vec(p["velocity_limits"], n, "velocity_limits"),
-            watchdog_s=p["watchdog_s"], hold_kp=p["hold_kp"], hold_kd=p["hold_kd"],
-        )
+        cfg = PlantConfig.from_params(p, n, self.period_ns * 1e-9)
         self.sim = PlantSimulation(self.model, cfg)
         self.names = list(self.model.joint_names)
         self.name_index = {nm: i for i, nm in enumerate(self.names)}

@@ -53,6 +53,12 @@ class ControllerCore:
         self.blend_t0 = 0.0
         self.switch_pending = False
 
+    @classmethod
+    def from_params(cls, model: RobotModel, p: dict[str, Any]) -> "ControllerCore":
+        """From the controller node's parameter table (names as there)."""
+        return cls(model, p["law"], {k: p[k] for k in DEFAULTS}, p["compensate_voluntary"], p["sensor_frame"],
+                   p["thigh_mass_kg"], p["crus_mass_kg"])
+
     def build(self, name: str, params: dict[str, Any]):
         if name not in LAWS:
             raise ValueError(f"unknown law '{name}'; laws are {sorted(LAWS)}")

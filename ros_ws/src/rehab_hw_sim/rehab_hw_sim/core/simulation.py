@@ -51,6 +51,32 @@ class PlantConfig:
     hold_kp: float = 2000.0
     hold_kd: float = 100.0
 
+    @classmethod
+    def from_params(cls, p: dict, n: int, dt: float) -> "PlantConfig":
+        """From the plant node's parameter table (names as there)."""
+        return cls(
+            dt=dt, mass_scale=p["mass_scale"], coriolis_scale=p["coriolis_scale"],
+            gravity_scale=p["gravity_scale"], viscous_friction=p["viscous_friction"],
+            patient_share=p["patient_share"], encoder_resolution_rad=p["encoder_resolution_rad"],
+            pedal_frame=p["pedal_frame"], pedal_noise_std_n=p["pedal_noise_std_n"],
+            pedal_bias_n=tuple(float(b) for b in (p["pedal_bias_n"] or [0.0, 0.0, 0.0])),
+            thigh_mass_kg=p["thigh_mass_kg"], crus_mass_kg=p["crus_mass_kg"], seed=int(p["seed"]),
+            initial_positions=_vec(p["initial_positions"], n, "initial_positions"),
+            effort_limits=_vec(p["effort_limits"], n, "effort_limits"),
+            velocity_limits=_vec(p["velocity_limits"], n, "velocity_limits"),
+            watchdog_s=p["watchdog_s"], hold_kp=p["hold_kp"], hold_kd=p["hold_kd"],
+        )
+
+
+def _vec(values, n: int, name: str) -> tuple[float, ...]:
+    """A per-joint parameter: [] or [0] (for n > 1) means "use the default"."""
+    vals = [float(v) for v in values]
+    if not vals or (len(vals) == 1 and vals[0] == 0.0 and n != 1):
+        return ()
+    if len(vals) != n:
+        raise ValueError(f"parameter {name} needs {n} values, got {len(vals)}")
+    return tuple(vals)
+
 
 @dataclass
 class Measurement:
