@@ -1,9 +1,10 @@
 # The default node set: the zhang2011 2-link leg tracking its 4 s foot circle
-# under computed-torque PD (eq. 8) on the nominal model, against the "real"
-# plant (M, V, G 20 % low, viscous friction 1.2) with the patient supplying
-# 20 % of the torque, estimated from the pedal and left out of the command.
+# under computed torque with RBF compensation (eqs. 14-20) on the nominal
+# model, against the "real" plant (M, V, G 20 % low, viscous friction 1.2)
+# with the patient supplying 20 % of the torque, estimated from the pedal and
+# left out of the command. `--set law=computed_torque` is eq. 8 without RBF.
 name: zhang2011
-description: zhang2011 2-link leg, 4 s foot circle, computed-torque PD, patient 20 %
+description: zhang2011 2-link leg, 4 s foot circle, computed torque + RBF, patient 20 %
 duration_s: 15.0
 nodes:
   plant:
@@ -18,7 +19,7 @@ nodes:
     package: rehab_control
     executable: controller
     parameters:
-      law: computed_torque
+      law: computed_torque_rbf
       kp: [16.0]
       kv: [8.0]
       compensate_voluntary: true
