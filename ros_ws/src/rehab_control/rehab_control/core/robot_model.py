@@ -73,6 +73,18 @@ class RobotModel:
         """Build from a URDF file path."""
         return cls.from_urdf_string(Path(path).read_text(encoding="utf-8"))
 
+    def with_payload(self, frame: str, mass_kg: float) -> "RobotModel":
+        """A copy of this model with a point mass at `frame` (e.g. the relaxed
+        hand's 1 kg at the wrist handle, pehlivan2013). The URDF text stays the
+        one without it: what the plant simulates, not what it publishes."""
+        if not np.isfinite(mass_kg) or mass_kg < 0:
+            raise ValueError(f"payload mass must be finite and >= 0, got {mass_kg}")
+        model = self.model.copy()
+        fid = self.frame_id(frame)
+        f = model.frames[fid]
+        model.inertias[f.parentJoint] += pin.Inertia(float(mass_kg), f.placement.translation.copy(), np.zeros((3, 3)))
+        return RobotModel(model, self.urdf)
+
     # ------------------------------------------------------------------ helpers
     def frame_id(self, frame: str) -> int:
         """Pinocchio id of ``frame`` (cached); ValueError if the model has no such frame."""

@@ -31,6 +31,16 @@ LAW_PARAMETERS: list[LawParam] = [
     LawParam("impedance_mass", [1.0], "impedance/admittance Md per joint [kg m^2]", 1e-6, 1e6),
     LawParam("impedance_damping", [20.0], "impedance/admittance Dd per joint [N m s/rad]", 0.0, 1e7),
     LawParam("impedance_stiffness", [100.0], "impedance/admittance Kd per joint [N m/rad]", 0.0, 1e8),
+    LawParam("sl_lambda", [10.0], "Slotine-Li Λ per joint [1/s] (pehlivan2013: not given)", 0.0, 1e4),
+    LawParam("sl_kd", [1.0], "Slotine-Li K_D per joint [N m s/rad] (pehlivan2013: not given)", 0.0, 1e6),
+    LawParam("sl_gamma_a", 0.1, "Slotine-Li Γ⁻¹ of the inertia-like block I_a", 0.0, 1e9),
+    LawParam("sl_gamma_v", 0.1, "Slotine-Li Γ⁻¹ of the velocity-like block I_v", 0.0, 1e9),
+    LawParam("sl_gamma_rbf", 5.0, "Slotine-Li Γ⁻¹ of the patient RBF block", 0.0, 1e9),
+    LawParam("sl_rbf_count", 80, "Gaussian RBFs per DOF (pehlivan2013: 80)", 1, 100000),
+    LawParam("sl_rbf_sigma", 0.05, "RBF smoothing constant σ [rad] (pehlivan2013: not given)", 1e-6, 1e3),
+    LawParam("sl_rbf_min", [-0.4], "RBF centres from (per joint) [rad]", -1e3, 1e3),
+    LawParam("sl_rbf_max", [0.4], "RBF centres to (per joint) [rad]", -1e3, 1e3),
+    LawParam("sl_theta_bound", 1000.0, "bound on every adapted parameter", 1e-9, 1e12),
     LawParam("switch_blend_s", 0.1, "bumpless switch: the torque difference at a law switch decays with this "
              "time constant [s]", 0.0, 10.0),
 ]
