@@ -425,3 +425,21 @@ def test_law_switch_is_bumpless(harness):
     assert np.max(np.abs(pd_new - before)) > 0.1  # a real jump avoided
     later = np.array(rig.step(30).effort)
     assert np.allclose(later, expected_effort(30, PDGravityLaw, force=force_of(30)), atol=1e-3)
+
+
+@pytest.mark.parametrize("mode, expect", [
+    (ControlMode(law="pd_gravity", kp=[float("nan"), 1.0]), "kp"),
+    (ControlMode(law="pd_gravity", kd=[-5.0]), "kd"),
+    (ControlMode(law="impedance", impedance_mass=[1.0, 1.0, 1.0]), "impedance_mass"),
+    (ControlMode(law="impedance", impedance_stiffness=[float("inf")]), "impedance_stiffness"),
+    (ControlMode(law="impedance", impedance_mass=[0.0]), "impedance_mass"),
+    (ControlMode(law="pd_gravity", parameter_names=["no_such_gain"], parameter_values=[1.0]), "no_such_gain"),
+])
+def test_bad_mode_messages_are_rejected_and_the_law_kept(harness, mode, expect):
+    rig = Rig(harness)
+    rig.pub_mode.publish(mode)
+    d = rig.wait_diag("rejected mode")[0]
+    assert d.level == DiagnosticStatus.WARN and expect in d.message, d.message
+    cmd = rig.step(0)
+    assert cmd.law == "computed_torque"
+    assert_effort(cmd, expected_effort(0, force=force_of(0)))
