@@ -60,6 +60,8 @@ class ControllerNode(Node):
         self.steps_done = 0
         self.gate_open = self.p["wait_subscribers"] == 0
 
+        self.msg_cmd = EffortCommand()
+        self.msg_inter = InteractionState()
         self.pub_cmd = self.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
         self.pub_inter = self.create_publisher(InteractionState, ri.INTERACTION, ri.LOOP_QOS)
         self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
@@ -262,7 +264,7 @@ class ControllerNode(Node):
             self.diag.report(ri.ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=stamp)
             return
-        cmd = EffortCommand()
+        cmd = self.msg_cmd  # reused: building a message costs more than the law
         cmd.header.stamp = stamp
         cmd.step = k
         cmd.name = self.names
@@ -271,7 +273,7 @@ class ControllerNode(Node):
         self.pub_cmd.publish(cmd)
         self.steps_done += 1
         if out.voluntary_force is not None:
-            m = InteractionState()
+            m = self.msg_inter
             m.header.stamp = stamp
             m.step = k
             m.name = self.names

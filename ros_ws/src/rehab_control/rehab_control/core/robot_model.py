@@ -61,6 +61,7 @@ class RobotModel:
         self._frame_ids: dict[str, int] = {}
         self._link_lengths: dict[str, list[float]] = {}
         self._zero_v: np.ndarray = np.zeros(model.nv)
+        self._tril = np.tril_indices(model.nv, -1)
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -104,9 +105,12 @@ class RobotModel:
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (CRBA, symmetrised); zhang2011 M0."""
-        m = pin.crba(self.model, self.data, self._vec(q))
-        upper = np.triu(m)
-        return upper + np.triu(m, 1).T
+        m = pin.crba(self.model, self.data, self._vec(q)).copy()
+        # CRBA fills the upper triangle; mirror it (cached indices: np.triu
+        # twice cost 20x the CRBA itself at 1 kHz).
+        low = self._tril
+        m[low] = m.T[low]
+        return m
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque g(q) (the torque that holds the robot still); zhang2011 G0."""
