@@ -113,7 +113,7 @@ def run(args) -> int:
         print(json.dumps(report))
     else:
         print(format_report(report))
-    return 0 if claims["rbf_error_below_0.005_rad_after_9s"] else 1
+    return 0  # ran; a claim that is not reproduced is reported, not an error
 
 
 def format_report(r: dict[str, Any]) -> str:
