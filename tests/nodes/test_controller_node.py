@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import LEG_URDF, params
+from node_harness import LEG_URDF, params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import params
+from node_harness import params
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String

@@ -7,7 +7,7 @@ import gc
 import numpy as np
 import pytest
 import yaml
-from conftest import LEG_URDF, params
+from node_harness import LEG_URDF, params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory

@@ -16,14 +16,14 @@ that message; anything that does not fit falls back to rosbags' own
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection, Nodetype
 from rosbags.typesys.store import Typestore
 
@@ -31,11 +31,15 @@ from .core.typestore import rehab_typestore
 
 __all__ = [
     "BagReadError",
+    "BagStream",
     "COMMAND_TOPIC",
     "DIAGNOSTICS_TOPIC",
     "JOINT_STATES_TOPIC",
     "REFERENCE_TOPIC",
     "Session",
+    "TopicChunk",
+    "TopicInfo",
+    "TopicSpec",
     "load_session",
 ]
 
@@ -161,6 +165,8 @@ class _Group:
     rows: NDArray[np.intp]
     values: dict[str, NDArray[Any]]
     names: tuple[str, ...]
+    #: requested string fields, one value for the whole group
+    strings: dict[str, Any] = field(default_factory=dict)
 
 
 def _align(pos: int, size: int) -> int:
@@ -262,8 +268,13 @@ def _decode_topic(
     store: Typestore,
     wanted: Sequence[str],
     names_path: str = "name",
+    string_paths: Sequence[str] = (),
 ) -> list[_Group]:
-    """Decode the ``wanted`` numeric fields of all messages of one topic."""
+    """Decode the ``wanted`` numeric fields of all messages of one topic.
+
+    ``string_paths`` are string fields wanted too: messages of one group
+    share them (they are part of the byte layout).
+    """
     n = len(raws)
     if n == 0:
         return []
@@ -296,11 +307,12 @@ def _decode_topic(
                 arr = arr.astype(dt.newbyteorder("="), copy=False)
                 values[path] = arr[:, 0] if scalar else arr
             names = layout.strings.get(names_path, ())
-            groups.append(_Group(idx[pending[match]], values, tuple(names)))
+            strs = {p: layout.strings[p] for p in string_paths if p in layout.strings}
+            groups.append(_Group(idx[pending[match]], values, tuple(names), strs))
             pending = pending[~match]
         slow.extend(int(i) for i in idx[pending])
     if slow:
-        groups.extend(_decode_slow(raws, sorted(slow), msgtype, store, wanted, names_path))
+        groups.extend(_decode_slow(raws, sorted(slow), msgtype, store, wanted, names_path, string_paths))
     return groups
 
 
@@ -311,8 +323,9 @@ def _decode_slow(
     store: Typestore,
     wanted: Sequence[str],
     names_path: str,
+    string_paths: Sequence[str] = (),
 ) -> list[_Group]:
-    """rosbags' per-message decoding, grouped by names and array lengths."""
+    """rosbags' per-message decoding, grouped by names, strings and array lengths."""
     buckets: dict[tuple[Any, ...], tuple[list[int], list[list[Any]]]] = {}
     for i in rows:
         msg = store.deserialize_cdr(raws[i], msgtype)
@@ -323,18 +336,25 @@ def _decode_slow(
             except AttributeError:
                 vals.append(None)
         names = tuple(getattr(msg, names_path, ()) or ())
-        key = (names, tuple(None if v is None else v.shape for v in vals))
+        strs = []
+        for path in string_paths:
+            try:
+                value = _getpath(msg, path)
+            except AttributeError:
+                continue
+            strs.append((path, tuple(value) if isinstance(value, list) else value))
+        key = (names, tuple(strs), tuple(None if v is None else v.shape for v in vals))
         bucket = buckets.setdefault(key, ([], []))
         bucket[0].append(i)
         bucket[1].append(vals)
     groups = []
-    for (names, _), (idx, rowvals) in buckets.items():
+    for (names, strs, _), (idx, rowvals) in buckets.items():
         values = {}
         for k, path in enumerate(wanted):
             if rowvals[0][k] is None:
                 continue
             values[path] = np.stack([r[k] for r in rowvals])
-        groups.append(_Group(np.asarray(idx, dtype=np.intp), values, names))
+        groups.append(_Group(np.asarray(idx, dtype=np.intp), values, names, dict(strs)))
     return groups
 
 
@@ -376,18 +396,42 @@ def _scalars(groups: list[_Group], n: int, path: str, dtype: type) -> NDArray[An
 # loading
 # ---------------------------------------------------------------------------
 def _open_reader(path: Path, store: Typestore) -> AnyReader:
+    """Open ``path`` with rosbags, or raise :class:`BagReadError` saying why not."""
     if not path.exists():
         raise BagReadError(f"{path} does not exist")
     if path.is_dir() and not (path / "metadata.yaml").is_file():
+        files = sorted(p.name for p in path.iterdir() if p.suffix in (".mcap", ".db3"))
+        if files:
+            raise BagReadError(
+                f"{path} is not a rosbag2 bag: the directory has no metadata.yaml but holds "
+                f"{', '.join(files)}: the recording was not closed (was the recorder killed?)"
+            )
+        raise BagReadError(f"{path} is not a rosbag2 bag: the directory has no metadata.yaml")
+    if path.is_file() and path.suffix not in (".mcap", ".db3"):
         raise BagReadError(
-            f"{path} is not a rosbag2 bag: the directory has no metadata.yaml"
+            f"{path} is not a rosbag2 bag: give a bag directory (with metadata.yaml), "
+            "an .mcap or a .db3 file"
         )
     try:
         reader = AnyReader([path], default_typestore=store)
         reader.open()
-    except (AnyReaderError, OSError, ValueError, KeyError) as exc:
-        raise BagReadError(f"{path} is not a readable rosbag2 bag: {exc}") from exc
+    except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds for corrupt files
+        raise BagReadError(f"{path} is not a readable rosbag2 bag: {_explain(exc)}") from exc
     return reader
+
+
+def _explain(exc: BaseException) -> str:
+    """rosbags' message for a broken bag, with what it usually means."""
+    text = str(exc) or type(exc).__name__
+    lowered = text.lower()
+    if "end magic" in lowered or "footer" in lowered or "not enough bytes" in lowered or "read_exact" in lowered:
+        return (f"{text} (the MCAP file is truncated: the recorder was probably killed or the disk "
+                "filled before the bag was closed)")
+    if "seems to be empty" in lowered:
+        return f"{text} (the storage file has no data at all)"
+    if "file magic" in lowered:
+        return f"{text} (the storage file is not an MCAP file)"
+    return text
 
 
 def _complete_types(reader: AnyReader, store: Typestore, msgtypes: Iterable[str]) -> None:
@@ -506,3 +550,218 @@ def load_session(path: Path | str, typestore: Typestore | None = None) -> Sessio
         start_ns=start_ns,
         end_ns=end_ns,
     )
+
+
+# ---------------------------------------------------------------------------
+# streaming: a bag of any length in chunks, in constant memory
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TopicSpec:
+    """What to decode of one topic when streaming (:meth:`BagStream.chunks`).
+
+    ``fields`` are numeric field paths (``"position"``, ``"wrench.force.x"``)
+    decoded as columns; ``strings`` string fields wanted per row (``"law"``);
+    with ``objects`` every message is deserialised by rosbags instead (for
+    low-rate topics with nested sequences: safety, diagnostics, mode).
+    ``stamp`` is the path of the message's time stamp.
+    """
+
+    msgtype: str
+    fields: tuple[str, ...] = ()
+    strings: tuple[str, ...] = ()
+    objects: bool = False
+    stamp: str = "header.stamp"
+    names_path: str = "name"
+
+
+@dataclass
+class TopicChunk:
+    """The messages of one topic in one chunk, decoded per its :class:`TopicSpec`."""
+
+    topic: str
+    spec: TopicSpec
+    n: int
+    groups: list[_Group] = field(default_factory=list)
+    #: deserialised messages (``spec.objects``) in reading order
+    messages: list[Any] = field(default_factory=list)
+    #: log times [ns], in reading order
+    log_ns: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    def stamps_ns(self) -> NDArray[np.int64]:
+        """Stamp of every message [ns], in reading order."""
+        if self.spec.objects:
+            out = np.zeros(self.n, dtype=np.int64)
+            for i, msg in enumerate(self.messages):
+                st = _getpath(msg, self.spec.stamp)
+                out[i] = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            return out
+        sec, nsec = self.spec.stamp + ".sec", self.spec.stamp + ".nanosec"
+        out = np.zeros(self.n, dtype=np.int64)
+        for g in self.groups:
+            out[g.rows] = g.values[sec].astype(np.int64) * 1_000_000_000 + g.values[nsec].astype(np.int64)
+        return out
+
+    def columns(self, path: str, joint_names: Sequence[str]) -> NDArray[np.float64]:
+        """(n, J) per-joint field, columns by joint name (NaN where absent)."""
+        return _columns(self.groups, self.n, path, joint_names)
+
+    def scalars(self, path: str, dtype: type = np.float64) -> NDArray[Any]:
+        """(n,) numeric field (0 where absent)."""
+        return _scalars(self.groups, self.n, path, dtype)
+
+    def strings(self, path: str) -> list[Any]:
+        """A string field of every message ('' where absent)."""
+        out: list[Any] = [""] * self.n
+        for g in self.groups:
+            value = g.strings.get(path, "")
+            for r in g.rows:
+                out[r] = value
+        return out
+
+    def names(self) -> list[str]:
+        """Joint names in the order they first appear."""
+        seen: list[str] = []
+        for g in sorted(self.groups, key=lambda g: int(g.rows.min())):
+            seen.extend(x for x in g.names if x not in seen)
+        return seen
+
+
+@dataclass
+class TopicInfo:
+    """One topic of a bag: type, message count, offered QoS profiles."""
+
+    topic: str
+    msgtype: str
+    count: int
+    #: rosbags ``Qos`` tuples as recorded (empty when the bag has none)
+    qos: list[Any] = field(default_factory=list)
+
+
+class BagStream:
+    """An open bag, read in log-time order in chunks of bounded size.
+
+    Example::
+
+        with BagStream(path) as bag:
+            specs = {"/joint_states": TopicSpec(JOINT_STATE_TYPE, ("position",))}
+            for chunk in bag.chunks(specs):
+                q = chunk["/joint_states"].columns("position", names)
+
+    Raises:
+        BagReadError: not a readable bag (also while reading: a file cut
+            short is found only when its messages are read).
+    """
+
+    def __init__(self, path: Path | str, typestore: Typestore | None = None) -> None:
+        self.path = Path(path)
+        self._store = typestore if typestore is not None else rehab_typestore()
+        self.reader = _open_reader(self.path, self._store)
+        self.topics: dict[str, TopicInfo] = {}
+        for conn in self.reader.connections:
+            info = self.topics.get(conn.topic)
+            qos = list(getattr(conn.ext, "offered_qos_profiles", None) or [])
+            if info is None:
+                self.topics[conn.topic] = TopicInfo(conn.topic, conn.msgtype, conn.msgcount, qos)
+            else:
+                info.count += conn.msgcount
+                info.qos.extend(qos)
+        self.message_count = int(self.reader.message_count)
+        self.start_ns = int(self.reader.start_time) if self.message_count else 0
+        self.end_ns = int(self.reader.end_time) if self.message_count else 0
+        #: (topic, type in the bag, type expected) of topics skipped by :meth:`chunks`
+        self.mismatched: list[tuple[str, str, str]] = []
+        self.messages_read = 0
+
+    @property
+    def storage(self) -> str:
+        """'mcap' or 'sqlite3' (from metadata.yaml or the file's suffix)."""
+        meta = self.path / "metadata.yaml"
+        if meta.is_file():
+            import yaml
+
+            try:
+                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+                return str(info.get("storage_identifier", ""))
+            except (yaml.YAMLError, KeyError, TypeError):
+                return ""
+        return {".mcap": "mcap", ".db3": "sqlite3"}.get(self.path.suffix, "")
+
+    def chunks(
+        self, specs: Mapping[str, TopicSpec], chunk_messages: int = 20000
+    ) -> Iterator[dict[str, TopicChunk]]:
+        """Decoded chunks of at most ``chunk_messages`` messages of the ``specs`` topics.
+
+        A topic whose type in the bag is not its spec's is skipped and listed
+        in :attr:`mismatched`. Topics without messages in a chunk are absent
+        from it.
+        """
+        conns = []
+        for conn in self.reader.connections:
+            spec = specs.get(conn.topic)
+            if spec is None:
+                continue
+            if conn.msgtype != spec.msgtype:
+                item = (conn.topic, conn.msgtype, spec.msgtype)
+                if item not in self.mismatched:
+                    self.mismatched.append(item)
+                continue
+            conns.append(conn)
+        if not conns:
+            return
+        _complete_types(self.reader, self._store, {c.msgtype for c in conns})
+        store = self.reader.typestore
+        topics = sorted({c.topic for c in conns})
+        raws: dict[str, list[bytes]] = {t: [] for t in topics}
+        logs: dict[str, list[int]] = {t: [] for t in topics}
+        # per connection: the bound append methods of its topic's lists
+        sinks = {id(c): (raws[c.topic].append, logs[c.topic].append) for c in conns}
+        pending = 0
+
+        def flush() -> dict[str, TopicChunk]:
+            out = {}
+            for topic in topics:
+                if raws[topic]:
+                    out[topic] = self._decode(topic, specs[topic], raws[topic], logs[topic], store)
+                    raws[topic].clear()
+                    logs[topic].clear()
+            return out
+
+        try:
+            for conn, log_ns, raw in self.reader.messages(connections=conns):
+                add_raw, add_log = sinks.get(id(conn)) or (raws[conn.topic].append, logs[conn.topic].append)
+                add_raw(raw)
+                add_log(log_ns)
+                pending += 1
+                if pending >= chunk_messages:
+                    self.messages_read += pending
+                    pending = 0
+                    yield flush()
+        except BagReadError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds for corrupt data
+            raise BagReadError(
+                f"{self.path}: reading failed after {self.messages_read + pending} messages: {_explain(exc)}"
+            ) from exc
+        self.messages_read += pending
+        if pending:
+            yield flush()
+
+    @staticmethod
+    def _decode(topic: str, spec: TopicSpec, items: list[bytes], logs: list[int],
+                store: Typestore) -> TopicChunk:
+        log_ns = np.asarray(logs, dtype=np.int64)
+        if spec.objects:
+            msgs = [store.deserialize_cdr(raw, spec.msgtype) for raw in items]
+            return TopicChunk(topic, spec, len(items), messages=msgs, log_ns=log_ns)
+        fields = (spec.stamp + ".sec", spec.stamp + ".nanosec") + tuple(spec.fields)
+        groups = _decode_topic(items, spec.msgtype, store, fields, spec.names_path, spec.strings)
+        return TopicChunk(topic, spec, len(items), groups=groups, log_ns=log_ns)
+
+    def close(self) -> None:
+        self.reader.close()
+
+    def __enter__(self) -> BagStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

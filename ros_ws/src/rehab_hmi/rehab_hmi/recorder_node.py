@@ -104,8 +104,12 @@ class RecorderNode(Node):
                 self.pending.remove(topic)
 
     def on_message(self, topic: str, data: bytes, stamped: bool = True) -> None:
+        # A stamped message is logged at its stamp, 0 included (step 0 of a
+        # lockstep session); an unstamped one — or a latched configuration
+        # message (mode, plan) whose header was left at zero — at the latest
+        # stamp seen.
         stamp = stamp_ns_from_cdr(data) if stamped else None
-        if stamp is None or stamp == 0:
+        if stamp is None or (stamp == 0 and topic in LATCHED):
             stamp = self.last_stamp_ns
         else:
             self.last_stamp_ns = max(self.last_stamp_ns, stamp)

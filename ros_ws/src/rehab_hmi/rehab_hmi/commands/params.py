@@ -11,6 +11,8 @@ NODE_MODULES = {
     "controller": "rehab_control.controller_node",
     "interpolator": "rehab_control.interpolator_node",
     "recorder": "rehab_hmi.recorder_node",
+    "player": "rehab_hmi.player_node",
+    "hmi": "rehab_hmi.hmi_node",
 }
 
 

@@ -1,0 +1,83 @@
+"""The streaming accumulators equal the batch indices of rehab_hmi.core.metrics
+in any chunking; bounded thinning; step functions; the synthetic bench bag."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rehab_hmi.core import metrics
+from rehab_hmi.core.step_function import StepFunction
+from rehab_hmi.core.streaming import Decimator, RateMax, RunningStats, WindowRateMax
+
+
+def _chunks(n: int, rng) -> list[slice]:
+    cuts = np.sort(rng.choice(np.arange(1, n), size=rng.integers(1, 40), replace=False))
+    edges = [0, *cuts.tolist(), n]
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_accumulators_equal_the_batch_indices(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(50, 3000))
+    t = np.cumsum(rng.uniform(0.0005, 0.003, n))
+    x = rng.normal(0, 3, n)
+    stats, rate, win = RunningStats(), RateMax(), WindowRateMax(0.1)
+    for s in _chunks(n, rng):
+        stats.add(x[s])
+        rate.add(t[s], x[s])
+        win.add(t[s], x[s])
+    assert stats.peak == metrics.mae(x)[0] == metrics.mat(x)[0]
+    assert stats.sum_abs == pytest.approx(metrics.sae(x)[0], rel=1e-12)
+    assert stats.rms == pytest.approx(metrics.rms(x)[0], rel=1e-12)
+    assert rate.result == pytest.approx(metrics.mart(t, x)[0], rel=1e-12)
+    if t[-1] - t[0] >= 0.1:
+        assert win.result == pytest.approx(metrics.mart_window(t, x, 0.1)[0], rel=1e-12)
+
+
+def test_nan_samples_are_skipped_and_empty_is_none():
+    s, r, w = RunningStats(), RateMax(), WindowRateMax()
+    s.add(np.array([np.nan, np.nan]))
+    r.add(np.array([0.0, 1.0]), np.array([np.nan, 2.0]))
+    assert s.peak is None and s.rms is None and r.result is None and w.result is None
+    r.add(np.array([2.0]), np.array([6.0]))
+    assert r.result == 4.0
+
+
+def test_decimator_is_bounded_and_even():
+    d = Decimator(capacity=100)
+    for start in range(0, 10_000, 333):
+        idx = np.arange(start, min(start + 333, 10_000))
+        d.add(idx.astype(float))
+    (kept,) = d.columns()
+    assert len(kept) <= 100 and d.stride == 128
+    assert np.all(np.diff(kept) == d.stride) and kept[0] == 0
+
+
+def test_step_function():
+    f = StepFunction(default=-1)
+    f.add(np.array([10, 20, 30]), np.array([1, 1, 2]))
+    f.add(np.array([25]), np.array([3]))  # out of order
+    np.testing.assert_array_equal(f.at(np.array([0, 10, 22, 26, 31])), [-1, 1, 1, 3, 2])
+    assert f.changes() == [(10, 1), (25, 3), (30, 2)]
+    f.prune(27)
+    np.testing.assert_array_equal(f.at(np.array([27, 40])), [3, 2])
+
+
+def test_synthetic_bench_bag_decodes_like_rosbags(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    from rehab_hmi.analysis import analyze_bag
+    from rehab_hmi.bench.synthetic import write_synthetic_session
+    from rehab_hmi.core.typestore import rehab_typestore
+
+    bag = tmp_path / "syn"
+    counts = write_synthetic_session(bag, 2.0)
+    assert counts["/joint_states"] == 2001 and counts["/clock"] == 201 and counts["/rehab/safety"] == 21
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        conns = [c for c in r.connections if c.topic == "/rehab/reference"]
+        refs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conns)]
+    assert [m.step for m in refs] == list(range(2001)) and refs[5].name == ["hip_flexion", "knee_flexion"]
+    res = analyze_bag(bag, after_s=1.0)
+    assert res["samples"] == 2001 and res["missing"] == []
+    assert 0.001 < res["per_joint"]["hip_flexion"]["mae_rad"] < 0.01
