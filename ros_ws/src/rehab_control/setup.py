@@ -18,6 +18,7 @@ setup(
         "console_scripts": [
             "controller = rehab_control.controller_node:main",
             "interpolator = rehab_control.interpolator_node:main",
+            "pstil_evaluator = rehab_control.pstil_evaluator_node:main",
         ],
     },
 )

@@ -1,13 +1,31 @@
 """interpolator: turns the exercise into a reference stream.
 
-Its first source is the zhang2011 foot circle through inverse kinematics.
+Sources (parameter ``source``):
+
+- ``circle``: the zhang2011 foot circle through inverse kinematics;
+- ``plan``: an exercise plan through via points, with the ``method`` LSPB,
+  linear, pulse linear (pan2013 eq. 3), cubic or quintic spline, or
+  pan2013's ``dynamic`` strategy (LSPB, linear under small and pulse linear
+  under large disturbance, from the PSTIL). The plan comes from the
+  ``plan_*`` parameters and/or an ExercisePlan on /rehab/plan (transient
+  local); a plan is checked when it arrives (reachable via points, positive
+  durations, finite values, the sampled trajectory inside the limits and the
+  maximum step per period) and one that fails is rejected with a WARN on
+  /diagnostics while the last safe plan goes on.
+
 When it receives the joint state of step k it publishes the reference for
 step k+1, so the reference is never on the critical path of a step (the very
-first state also gets its own step's reference). Every reference is clamped
-to the joint limits and to a maximum step per control period (pehlivan2013
-eq. 11); every clamp is counted on /diagnostics.
+first state also gets its own step's reference). The dynamic strategy's
+choice for reference k+1 uses the PSTIL of step k (published by the
+evaluator on state k−1): the node waits for that message if it is late (at
+most ``pstil_timeout_s`` of wall time, then it keeps the last level and
+warns), so the references never depend on message timing. Every reference
+is clamped to the joint limits and to a maximum step per control period
+(pehlivan2013 eq. 11); every clamp is counted on /diagnostics.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -15,13 +33,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_control import ros_interface as ri
+from rehab_control.core.interpolation.plan import METHODS, PlanError, make_plan
 from rehab_control.core.reference_stream import ReferenceStream, build_stream
 from rehab_control.core.robot_model import RobotModel
-from rehab_msgs.msg import Reference
+from rehab_msgs.msg import ExercisePlan, PstilState, Reference
 
 P = ri.Param
 PARAMETERS: list[ri.Param] = [
-    P("source", "circle", "reference source", choices=("circle",)),
+    P("source", "circle", "reference source: circle (zhang2011) or plan (via points)", choices=("circle", "plan")),
     P("rate_hz", 1000.0, "plant rate [Hz]", 10.0, 10000.0),
     P("circle_center_x", 0.63, "foot circle centre, horizontal [m] (zhang2011: 0.63)", -5.0, 5.0),
     P("circle_center_y", 0.0, "foot circle centre, vertical [m] (zhang2011: 0; the paper misprints 0.63)",
@@ -33,7 +52,32 @@ PARAMETERS: list[ri.Param] = [
       "(pehlivan2013 eq. 11); [0] = the URDF's velocity limits"),
     P("limit_margin_rad", 0.0, "keep references this far inside the joint limits [rad]", 0.0, 1.0),
     P("wait_subscribers", 1, "hold the first reference until /rehab/reference has this many matched "
-      "subscribers (controller, plant, recorder)", 0, 100),
+      "subscribers (controller, plant, evaluator, recorder)", 0, 100),
+    # plan source
+    P("method", "lspb", "plan method (when the plan does not name one): lspb, linear, pulse_linear (pan2013 "
+      "eq. 3), cubic, quintic, dynamic (pan2013)", choices=METHODS),
+    P("plan_positions", [], "via points of the parameter plan, flattened (K x joints) [rad]; [] = none until "
+      "an ExercisePlan arrives"),
+    P("plan_times_s", [], "time from start of each via point [s] (first 0); [] = from plan_speed"),
+    P("plan_speed", 0.0, "joint speed for a plan without times [rad/s]", 0.0, 1e3),
+    P("plan_blend_time_s", 0.0, "LSPB blend time of the parameter plan [s]; 0 = lspb_blend_time_s", 0.0, 1e3),
+    P("plan_repetitions", 1, "repetitions of the parameter plan (it must end where it starts)", 1, 1000000),
+    P("plan_id", "", "id of the parameter plan (in every reference)"),
+    P("plan_rom_min", [], "range of motion the parameter plan must stay in, per joint [rad]; [] = joint limits"),
+    P("plan_rom_max", [], "range of motion, upper ends [rad]; [] = joint limits"),
+    P("lspb_blend_time_s", 0.5, "LSPB blend time when the plan gives none [s] (not given by pan2013)", 1e-4, 1e3),
+    P("lspb_acceleration", 0.0, "> 0: LSPB blends from this acceleration [rad/s^2] instead of the blend time",
+      0.0, 1e6),
+    P("pulse_points_per_s", 0.0, "pulse linear (eq. 3): interpolation points per second, n_k = segment "
+      "duration * this; 0 = the control rate", 0.0, 1e6),
+    P("dwell_s", 0.5, "dynamic: a method stays at least this long after its level was last seen [s]", 0.0, 1e3),
+    P("method_switch_s", 0.5, "dynamic: bumpless switch, the difference decays over this [s] (two periods of the "
+      "pan2013 arm's 3.6 Hz PID mode, so a switch does not ring); 0 = hard switch",
+      0.0, 100.0),
+    P("dynamic_methods", ["lspb", "linear", "pulse_linear"], "dynamic: methods for no, small, large disturbance "
+      "(pan2013)", choices=("lspb", "linear", "pulse_linear", "cubic", "quintic")),
+    P("pstil_timeout_s", 0.5, "dynamic: wall time to wait for a late PSTIL before keeping the last level", 0.001,
+      60.0),
 ]
 
 
@@ -42,16 +86,25 @@ class InterpolatorNode(Node):
         super().__init__("interpolator", **kwargs)
         self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
         self.p = ri.declare_parameters(self, PARAMETERS)
+        if len(self.p["dynamic_methods"]) != 3:
+            raise ValueError("parameter dynamic_methods needs three methods (no, small, large disturbance)")
         self.rate_hz = float(self.p["rate_hz"])
         self.dt = ri.period_ns(self.rate_hz) * 1e-9
         self.model: RobotModel | None = None
         self.stream: ReferenceStream | None = None
         self.pending: list[JointState] = []
+        self.waiting: list[tuple[JointState, float]] = []   # states waiting for their PSTIL
+        self.pstil: dict[int, PstilState] = {}
+        self.last_pstil_step = -1
+        self.pending_plan: ExercisePlan | None = None
         self.published_up_to = -1
         self.gate_open = self.p["wait_subscribers"] == 0
         self.pub = self.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
         self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
         self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        self.create_subscription(ExercisePlan, ri.PLAN, self.on_plan, ri.LATCHED_QOS)
+        self.create_subscription(PstilState, ri.PSTIL, self.on_pstil, ri.LOOP_QOS)
+        self.create_timer(0.05, self.check_pstil_timeout, clock=ri.WALL_CLOCK)
         if not self.gate_open:
             self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
 
@@ -76,23 +129,91 @@ class InterpolatorNode(Node):
             self.diag.report(ri.ERROR, "rejected configuration", str(exc))
             return
         self.model, self.stream = model, stream
+        if self.pending_plan is not None:
+            plan, self.pending_plan = self.pending_plan, None
+            self.on_plan(plan)
         self.flush_pending()
 
+    # ------------------------------------------------------------------ plans
+    def on_plan(self, msg: ExercisePlan) -> None:
+        if self.model is None:
+            self.pending_plan = msg  # latched: apply once the robot is known
+            return
+        what = msg.plan_id or "(no id)"
+        if not hasattr(self.stream, "set_plan"):
+            self.diag.report(ri.WARN, "rejected plan", f"plan {what}: this interpolator's source is "
+                             f"'{self.p['source']}', not 'plan'")
+            return
+        try:
+            method = msg.method or self.p["method"]
+            last = self.stream.guard.last
+            plan = make_plan(
+                list(msg.joint_names), self.model.joint_names, [list(w.positions) for w in msg.waypoints],
+                [w.time_from_start.sec + w.time_from_start.nanosec * 1e-9 for w in msg.waypoints],
+                method=method, speed=float(msg.speed),
+                velocities=[list(w.velocities) for w in msg.waypoints] if all(w.velocities for w in msg.waypoints)
+                and msg.waypoints else None,
+                accelerations=[list(w.accelerations) for w in msg.waypoints]
+                if all(w.accelerations for w in msg.waypoints) and msg.waypoints else None,
+                blend_time_s=float(msg.blend_time), repetitions=int(msg.repetitions), plan_id=msg.plan_id,
+                rom_min=list(msg.rom_min), rom_max=list(msg.rom_max),
+                start_position=None if last is None else last.copy())
+            start = max(self.published_up_to + 1, ri.step_of(msg.header.stamp, self.rate_hz))
+            self.stream.set_plan(plan, start)
+        except (PlanError, ValueError) as exc:
+            self.diag.report(ri.WARN, "rejected plan", f"plan {what}: {exc}; the last safe plan goes on")
+            return
+        self.diag.report(ri.OK, "plan", f"plan {what}: {plan.method}, {len(plan.times)} via points, "
+                         f"{plan.duration_s:g} s from step {start}", log=True)
+
+    # ------------------------------------------------------------------ PSTIL
+    def on_pstil(self, msg: PstilState) -> None:
+        k = int(msg.step)
+        if k <= self.last_pstil_step:
+            return
+        self.pstil[k] = msg
+        if self.waiting:
+            waiting, self.waiting = self.waiting, []
+            for js, _ in waiting:
+                self.on_state(js)
+
+    def check_pstil_timeout(self) -> None:
+        if not self.waiting or time.monotonic() - self.waiting[0][1] < self.p["pstil_timeout_s"]:
+            return
+        waiting, self.waiting = self.waiting, []
+        js = waiting[0][0]
+        k = ri.step_of(js.header.stamp, self.rate_hz)
+        self.diag.report(ri.WARN, "late PSTIL", f"no PSTIL for step {k} within {self.p['pstil_timeout_s']} s: "
+                         "keeping the last disturbance level", stamp=js.header.stamp)
+        self.pstil[k] = None
+        for js, _ in waiting:
+            self.on_state(js)
+
+    # ------------------------------------------------------------------ steps
     def on_state(self, msg: JointState) -> None:
         if self.model is None or not self.gate_open:
             self.pending = [msg]  # only the newest state matters; memory stays bounded
             return
         k = ri.step_of(msg.header.stamp, self.rate_hz)
+        pstil = None
+        if getattr(self.stream, "needs_pstil", False) and k >= 1 and self.published_up_to >= 0:
+            if self.waiting or k not in self.pstil:
+                self.waiting.append((msg, time.monotonic()))
+                return
+            pstil = self.pstil.pop(k)
+            self.last_pstil_step = k
+            for old in [s for s in self.pstil if s < k]:
+                del self.pstil[old]
         q_actual = None
         if list(msg.name) == self.model.joint_names and len(msg.position) == self.model.nq:
             q_actual = np.asarray(msg.position, dtype=float)
         if self.published_up_to < k:
             self.publish(k, q_actual)
-        self.publish(k + 1, q_actual)
+        self.publish(k + 1, q_actual, pstil)
 
-    def publish(self, k: int, q_actual: np.ndarray | None = None) -> None:
+    def publish(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> None:
         try:
-            r = self.stream.sample(k, q_actual)
+            r = self.stream.sample(k, q_actual, pstil)
         except ValueError as exc:
             self.diag.report(ri.ERROR, "reference", f"cannot sample the reference of step {k}: {exc}")
             return
@@ -112,6 +233,7 @@ class InterpolatorNode(Node):
         msg.acceleration = r.qdd.tolist()
         msg.method = r.method
         msg.plan_id = self.stream.plan_id
+        msg.repetition = int(getattr(r, "repetition", 0))
         self.pub.publish(msg)
         self.published_up_to = max(self.published_up_to, k)
 

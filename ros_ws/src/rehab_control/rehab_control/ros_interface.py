@@ -159,8 +159,13 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
             # An empty list has no type for rclpy: declare its type explicitly.
             from rclpy.parameter import Parameter
 
+            from rclpy.exceptions import ParameterUninitializedException
+
             node.declare_parameter(p.name, Parameter.Type.DOUBLE_ARRAY, p.descriptor())
-            value = node.get_parameter(p.name).value
+            try:
+                value = node.get_parameter(p.name).value
+            except ParameterUninitializedException:  # declared by type only and not given: empty
+                value = None
             value = [] if value is None else list(value)
         else:
             # Descriptor ranges are enforced by rclpy at declare time too; check

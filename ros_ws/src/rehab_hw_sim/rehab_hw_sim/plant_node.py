@@ -10,6 +10,11 @@ reference for that step). It never waits forever: after
 ``lockstep_timeout_s`` of wall time it steps with its own hold torque.
 Realtime: it steps on the wall clock; a late command is a counted deadline
 miss and the previous command is held for that period.
+
+Disturbance episodes (pan2013; ``core/disturbance.py``) are published on
+/diagnostics (level OK, name ``plant: disturbance episodes``, one key/value
+group ``episode<i>.<field>`` per episode) when stepping starts and again when
+the session finishes, so a recorded bag says which parts were disturbed.
 """
 from __future__ import annotations
 
@@ -70,6 +75,23 @@ PARAMETERS: list[ri.Param] = [
     P("clock_every", 10, "publish /clock every N steps (nodes are driven by message stamps, /clock serves "
       "their timers and logs)", 1, 1000),
     P("safety_every", 100, "publish /rehab/safety every N steps (and on every change)", 1, 100000),
+    P("force_sensor", "pedal", "force sensor model at pedal_frame: pedal (zhang2011 eq. 6, 2-link leg) or "
+      "contact (any robot: what the patient's torque adds, plus the resting limb's weight)",
+      choices=("pedal", "contact")),
+    P("contact_mass_kg", 0.0, "contact sensor: mass of the limb resting on the support [kg]", 0.0, 200.0),
+    P("disturbances", "", "patient disturbance episodes 'kind start_s duration_s size_nm; ...', kind twitch, "
+      "tremor or push (against the motion); empty = none (pan2013)"),
+    P("disturbance_scale", 1.0, "multiplies every episode's size (a session's small vs large)", 0.0, 100.0),
+    P("disturbance_joint", 0, "joint index the disturbance acts on", 0, 64),
+    P("disturbance_jitter", 0.2, "relative seeded jitter of each episode's and pulse's size", 0.0, 0.99),
+    P("twitch_pulse_s", 0.05, "duration of one twitch half-sine pulse [s]", 0.001, 10.0),
+    P("twitch_rate_hz", 3.0, "mean rate of twitch pulses inside a twitch episode [Hz]", 0.01, 1000.0),
+    P("tremor_hz", [5.0, 7.0], "tremor frequency range [Hz]: each burst draws one uniformly"),
+    P("disturbance_ramp_s", 0.15, "raised-cosine ramp of tremor and push episodes [s]", 0.0, 10.0),
+    P("push_velocity_scale", 0.02, "push against the motion: -size tanh(qdot / this) [rad/s]", 1e-6, 100.0),
+    P("limb_scenario", "", "akdogan2011: YAML file of the limb's scenario (simulated patient, therapist's hand, "
+      "thigh and calf sensors: rehab_hw_sim.core.limb_interaction); publishes /rehab/wrench/thigh and "
+      "/rehab/wrench/calf; needs patient_share > 0; empty = none"),
 ]
 
 
@@ -87,6 +109,11 @@ class PlantNode(Node):
         self.period_ns = ri.period_ns(self.rate_hz)
         cfg = PlantConfig.from_params(p, n, self.period_ns * 1e-9)
         self.sim = PlantSimulation(self.model, cfg)
+        self.limb = None
+        if p["limb_scenario"]:
+            from rehab_hw_sim.core.limb_interaction import LimbInteraction, attach
+
+            self.limb = attach(self.sim, LimbInteraction.from_file(self.model, p["limb_scenario"]))
         self.names = list(self.model.joint_names)
         self.name_index = {nm: i for i, nm in enumerate(self.names)}
         self.lockstep = p["mode"] == "lockstep"
@@ -101,6 +128,8 @@ class PlantNode(Node):
             self.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + p["wrench_sensor"], ri.LOOP_QOS)
             if p["pedal_frame"] else None
         )
+        self.pub_limb = ({name: self.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + name, ri.LOOP_QOS)
+                          for name in ("thigh", "calf")} if self.limb is not None else {})
         self.pub_safety = self.create_publisher(SafetyStatus, ri.SAFETY, ri.SAFETY_QOS)
         self.pub_description = self.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
         self.pub_description.publish(String(data=self.urdf))
@@ -111,7 +140,11 @@ class PlantNode(Node):
 
         # Inputs
         self.sub_cmd = self.create_subscription(EffortCommand, ri.COMMAND, self.on_command, ri.LOOP_QOS)
-        self.sub_ref = self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+        # The reference is read only when the patient model follows it: one
+        # reader less on the loop's busiest topic otherwise (every delivery
+        # costs CPU on the loop, DESIGN.md).
+        self.sub_ref = (self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+                        if self.need_reference else None)
         self.create_service(StopReset, ri.ESTOP_SERVICE, self.on_estop)
         self.create_service(StopReset, ri.RESET_SERVICE, self.on_reset)
         self.create_service(Trigger, ri.TARE_SERVICE, self.on_tare)
@@ -224,6 +257,11 @@ class PlantNode(Node):
         return response
 
     def on_tare(self, request: Trigger.Request, response: Trigger.Response):
+        if self.limb is not None:
+            self.limb.tare()
+            if self.sim.pedal is None:
+                response.success, response.message = True, "thigh and calf force sensors tared"
+                return response
         if self.sim.pedal is None:
             response.success, response.message = False, "this plant has no force sensor"
             return response
@@ -270,7 +308,22 @@ class PlantNode(Node):
     def start(self) -> None:
         self.started = True
         self.wall_start = self.wait_since = time.monotonic()
+        self.publish_episodes()
         self.publish_measurement()
+
+    def publish_episodes(self) -> None:
+        """The disturbance episodes on /diagnostics (OK), for the bag's analysis."""
+        d = self.sim.disturbance
+        if not d.episodes:
+            return
+        values: dict = {"scale": d.scale, "seed": self.p["seed"], "joint": self.names[d.joint],
+                        "episodes": len(d.episodes)}
+        for i, ep in enumerate(d.describe()):
+            for key, v in ep.items():
+                values[f"episode{i}.{key}"] = v
+        kinds = ", ".join(f"{e['kind']} {e['start_s']:g}+{e['duration_s']:g} s" for e in d.describe())
+        self.diag.report(ri.OK, "disturbance episodes", f"{len(d.episodes)} episode(s): {kinds}",
+                         stamp=self.stamp(), values=values, log=False)
 
     def try_advance(self) -> None:
         if not self.started or self.finished or not self.command_resolved:
@@ -296,6 +349,7 @@ class PlantNode(Node):
         if not self.started:
             self.started = True
             self.wall_start = time.monotonic()
+            self.publish_episodes()
             self.publish_measurement()
             return
         cmd, fresh = self.command, self.command is not None
@@ -322,6 +376,7 @@ class PlantNode(Node):
 
     def finish(self) -> None:
         self.finished = True
+        self.publish_episodes()
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
         self.publish_safety(force=True, finished=True)
@@ -351,6 +406,12 @@ class PlantNode(Node):
             w.header.stamp = stamp
             w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(f) for f in m.pedal_force)
             self.pub_wrench.publish(w)
+        for name, pub in self.pub_limb.items():
+            lw = WrenchStamped()
+            lw.header.stamp = stamp
+            lw.header.frame_id = name + "_sensor"
+            lw.wrench.force.x, lw.wrench.force.y, lw.wrench.force.z = (float(f) for f in self.limb.readings[name])
+            pub.publish(lw)
         pe = self.msg_patient
         pe.header.stamp = stamp
         pe.effort = m.patient_torque.tolist()

@@ -115,3 +115,62 @@ class PedalForceSensor:
     def tare(self) -> None:
         """Zero the sensor offset; in simulation this removes the bias (see class docstring)."""
         self._offset = self.bias_n.copy()
+
+
+class ContactForceSensor:
+    """Force sensor at the limb's contact point of any robot (pan2013: the 3-D
+    force sensor on the WAM's end effector under the arm support).
+
+    Convention as for the pedal: the force the limb applies ON the sensor,
+    world axes, newtons. The limb's weight rests on the support:
+    F_static = (0, 0, −m g) with m = ``static_mass_kg`` (it produces no torque
+    about a vertical axis). A patient joint torque τ_h (voluntary effort,
+    disturbance) adds the minimum-norm force F_h with J_vᵀ F_h = τ_h, J_v the
+    3×n linear Jacobian of ``frame`` (least squares):
+
+        read(q, τ_h) = F_static + F_h + bias − tare offset + N(0, σ² I₃)
+
+    The limb's own inertia is part of the robot's rigid body (the URDF), so
+    the sensor does not read its inertial reaction: it reads what the
+    patient's muscles add. Noise is seeded (``default_rng(seed)``), tare
+    removes the bias.
+    """
+
+    def __init__(self, model: RobotModel, frame: str, noise_std_n: float = 0.2,
+                 bias_n: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0), seed: int = 0,
+                 static_mass_kg: float = 0.0) -> None:
+        model.frame_id(frame)  # raises for an unknown frame
+        noise = float(noise_std_n)
+        if not math.isfinite(noise) or noise < 0.0:
+            raise ValueError(f"noise_std_n must be finite and >= 0, got {noise}")
+        bias = np.asarray(bias_n, dtype=float)
+        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
+            raise ValueError(f"bias_n must be 3 finite values, got {bias_n!r}")
+        if not math.isfinite(static_mass_kg) or static_mass_kg < 0:
+            raise ValueError(f"static_mass_kg must be finite and >= 0, got {static_mass_kg}")
+        self.model = model
+        self.frame = frame
+        self.noise_std_n = noise
+        self.bias_n = bias
+        self.static_mass_kg = float(static_mass_kg)
+        self._offset = np.zeros(3)
+        self._rng = np.random.default_rng(seed)
+
+    def true_force(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        # (Pinocchio hands a 1-joint robot's 6x1 Jacobian back as a vector: keep it a matrix.)
+        jac = np.reshape(self.model.frame_jacobian(q, self.frame), (6, self.model.nq))[:3]
+        tau_h = np.asarray(tau_h, dtype=float)
+        try:  # minimum-norm solution J (JᵀJ)⁻¹ τ; least squares where JᵀJ is singular
+            f_h = jac @ np.linalg.solve(jac.T @ jac, tau_h)
+        except np.linalg.LinAlgError:
+            f_h = np.linalg.lstsq(jac.T, tau_h, rcond=None)[0]
+        return f_h + np.array([0.0, 0.0, -self.static_mass_kg * self.model.g])
+
+    def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        force = self.true_force(q, tau_h) + self.bias_n - self._offset
+        if self.noise_std_n > 0.0:
+            force += self._rng.normal(0.0, self.noise_std_n, 3)
+        return force
+
+    def tare(self) -> None:
+        self._offset = self.bias_n.copy()

@@ -9,11 +9,13 @@ Order of one step k (period dt, time t_k = k dt):
    the motor torque, or engages the brakes;
 2. the patient adds its voluntary torque, from the reference of step k
    (zhang2011: 20 % of the inverse-dynamics torque of the reference on the
-   nominal model);
+   nominal model), and its disturbance episodes' torque at t_k from the state
+   (pan2013; ``core/disturbance.py``);
 3. RK4 integrates the "real" plant (scaled M, V, G and viscous friction) over
    dt with both torques held;
-4. the sensors are read at t_{k+1}: the encoder quantises q; the pedal reads
-   the leg's weight and the voluntary torque applied during the step.
+4. the sensors are read at t_{k+1}: the encoder quantises q; the force sensor
+   (zhang2011's pedal, or a contact sensor at any frame) reads the limb's
+   weight and the patient's torque applied during the step.
 """
 from __future__ import annotations
 
@@ -22,11 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rehab_control.core.robot_model import RobotModel
+from rehab_hw_sim.core.disturbance import DisturbanceModel, parse_episodes
 from rehab_hw_sim.core.integrator import rk4_step
 from rehab_hw_sim.core.patient import VoluntaryTorqueModel
 from rehab_hw_sim.core.real_plant import RealPlant
 from rehab_hw_sim.core.safety_layer import SafetyLayer, SafetyLimits, SafetyState
-from rehab_hw_sim.core.sensors import Encoder, PedalForceSensor
+from rehab_hw_sim.core.sensors import ContactForceSensor, Encoder, PedalForceSensor
 
 
 @dataclass
@@ -50,6 +53,17 @@ class PlantConfig:
     watchdog_s: float = 0.05
     hold_kp: float = 2000.0
     hold_kd: float = 100.0
+    force_sensor: str = "pedal"      # pedal (zhang2011 eq. 6) | contact (any frame, e.g. pan2013's handle)
+    contact_mass_kg: float = 0.0     # contact sensor: mass of the limb resting on the support
+    disturbances: str = ""           # "kind start_s duration_s size_nm; ..." (core/disturbance.py)
+    disturbance_scale: float = 1.0
+    disturbance_joint: int = 0
+    disturbance_jitter: float = 0.2
+    twitch_pulse_s: float = 0.05
+    twitch_rate_hz: float = 3.0
+    tremor_hz: tuple[float, float] = (5.0, 7.0)
+    disturbance_ramp_s: float = 0.15
+    push_velocity_scale: float = 0.02
 
     @classmethod
     def from_params(cls, p: dict, n: int, dt: float) -> "PlantConfig":
@@ -65,6 +79,14 @@ class PlantConfig:
             effort_limits=_vec(p["effort_limits"], n, "effort_limits"),
             velocity_limits=_vec(p["velocity_limits"], n, "velocity_limits"),
             watchdog_s=p["watchdog_s"], hold_kp=p["hold_kp"], hold_kd=p["hold_kd"],
+            force_sensor=p.get("force_sensor", "pedal"), contact_mass_kg=p.get("contact_mass_kg", 0.0),
+            disturbances=p.get("disturbances", ""), disturbance_scale=p.get("disturbance_scale", 1.0),
+            disturbance_joint=int(p.get("disturbance_joint", 0)),
+            disturbance_jitter=p.get("disturbance_jitter", 0.2), twitch_pulse_s=p.get("twitch_pulse_s", 0.05),
+            twitch_rate_hz=p.get("twitch_rate_hz", 3.0),
+            tremor_hz=tuple(float(f) for f in p.get("tremor_hz", [5.0, 7.0])),
+            disturbance_ramp_s=p.get("disturbance_ramp_s", 0.15),
+            push_velocity_scale=p.get("push_velocity_scale", 0.02),
         )
 
 
@@ -103,10 +125,24 @@ class PlantSimulation:
         self.plant = RealPlant(self.model, c.mass_scale, c.coriolis_scale, c.gravity_scale, c.viscous_friction)
         self.patient = VoluntaryTorqueModel(self.model, c.patient_share)
         self.encoder = Encoder(c.encoder_resolution_rad)
-        self.pedal = PedalForceSensor(
-            self.model, c.pedal_frame, c.thigh_mass_kg, c.crus_mass_kg,
-            c.pedal_noise_std_n, tuple(c.pedal_bias_n), c.seed,
-        ) if c.pedal_frame else None
+        if c.force_sensor not in ("pedal", "contact"):
+            raise ValueError(f"force_sensor must be 'pedal' or 'contact', not {c.force_sensor!r}")
+        if not c.pedal_frame:
+            self.pedal = None
+        elif c.force_sensor == "pedal":
+            self.pedal = PedalForceSensor(
+                self.model, c.pedal_frame, c.thigh_mass_kg, c.crus_mass_kg,
+                c.pedal_noise_std_n, tuple(c.pedal_bias_n), c.seed,
+            )
+        else:
+            self.pedal = ContactForceSensor(self.model, c.pedal_frame, c.pedal_noise_std_n, tuple(c.pedal_bias_n),
+                                            c.seed, c.contact_mass_kg)
+        if len(c.tremor_hz) != 2:
+            raise ValueError("tremor_hz needs two values (lowest, highest frequency)")
+        self.disturbance = DisturbanceModel(
+            parse_episodes(c.disturbances), n, c.disturbance_joint, c.seed, c.disturbance_scale,
+            c.disturbance_jitter, c.twitch_pulse_s, c.twitch_rate_hz, (c.tremor_hz[0], c.tremor_hz[1]),
+            c.disturbance_ramp_s, c.push_velocity_scale)
         effort = np.asarray(c.effort_limits or self.model.effort_limit, dtype=float)
         velocity = np.asarray(c.velocity_limits or self.model.velocity_limit, dtype=float)
         self.safety = SafetyLayer(
@@ -156,6 +192,8 @@ class PlantSimulation:
                 self.patient.torque(*reference) if reference is not None and self.config.patient_share > 0
                 else np.zeros_like(tau)
             )
+            if self.disturbance.active_any:
+                self.patient_torque = self.patient_torque + self.disturbance.torque(self.t, self.q, self.v)
             self.effort = tau
             total = tau + self.patient_torque
             self.q, self.v = rk4_step(self.plant.acceleration, self.q, self.v, total, self.config.dt)

@@ -41,6 +41,26 @@ LAW_PARAMETERS: list[LawParam] = [
     LawParam("sl_rbf_min", [-0.4], "RBF centres from (per joint) [rad]", -1e3, 1e3),
     LawParam("sl_rbf_max", [0.4], "RBF centres to (per joint) [rad]", -1e3, 1e3),
     LawParam("sl_theta_bound", 1000.0, "bound on every adapted parameter", 1e-9, 1e12),
+    # limb_impedance (akdogan2011 exercise modes; rehab_hmi rules set them per exercise)
+    LawParam("li_joint", -1.0, "limb_impedance: index of the exercise joint (-1 = none)", -1.0, 100.0),
+    LawParam("li_limb_gravity", 0.0, "limb_impedance: share of the limb's weight the robot carries on the exercise "
+             "joint (rules: limb_gravity)", 0.0, 1.0),
+    LawParam("li_friction_comp", 0.0, "limb_impedance: viscous friction compensated [N m s/rad]", 0.0, 1e4),
+    LawParam("li_load_torque", 0.0, "limb_impedance: constant torque on the limb, exercise joint [N m] "
+             "(isometric: F_g l_calf)", -1e4, 1e4),
+    LawParam("li_rom_min", -1000.0, "limb_impedance: ROM wall, lower [rad]", -1e3, 1e3),
+    LawParam("li_rom_max", 1000.0, "limb_impedance: ROM wall, upper [rad]", -1e3, 1e3),
+    LawParam("li_wall_stiffness", 0.0, "limb_impedance: ROM wall stiffness [N m/rad]", 0.0, 1e7),
+    LawParam("li_wall_damping", 0.0, "limb_impedance: ROM wall damping [N m s/rad]", 0.0, 1e6),
+    LawParam("li_iso_speed", 0.0, "limb_impedance: isokinetic set speed [rad/s] (0 = off)", 0.0, 100.0),
+    LawParam("li_iso_gain", 400.0, "limb_impedance: isokinetic resistance per rad/s above the set speed "
+             "[N m s/rad]", 0.0, 1e6),
+    LawParam("li_force_filter_s", 0.01, "limb_impedance: time constant of the sensed-torque filter [s]", 0.0, 1.0),
+    LawParam("li_force_gain", 1.0, "limb_impedance: gain on the sensed torque in the impedance", 0.0, 10.0),
+    LawParam("li_iso_cancel", 1.0, "limb_impedance: share of the sensed push cancelled above the isokinetic "
+             "speed", 0.0, 1.0),
+    LawParam("li_calf_estimate", 0.0, "limb_impedance: 1 = add the unsensed calf sensor's share from the limb "
+             "model (hip exercises sense the thigh only)", 0.0, 1.0),
     LawParam("switch_blend_s", 0.1, "bumpless switch: the torque difference at a law switch decays with this "
              "time constant [s]", 0.0, 10.0),
 ]

@@ -1,0 +1,218 @@
+"""An exercise plan as the interpolator uses it: via points, times, method.
+
+The HMI sends a ``rehab_msgs/ExercisePlan`` (or the interpolator's
+parameters give one); :func:`make_plan` turns its fields into a
+:class:`Plan` with SI arrays in the robot's joint order, and
+:func:`check_plan` rejects anything the interpolator must not run:
+
+- via points outside the joint limits (less the guard's margin) or outside
+  the plan's own range of motion (``rom_min``/``rom_max``): unreachable;
+- NaN/inf anywhere, fewer than two via points, zero or negative segment
+  durations (or no durations and no speed);
+- a trajectory that, sampled at the control period, leaves the limits
+  (splines can overshoot) or steps further than the guard's maximum step per
+  period (pehlivan2013 eq. 11), pulse linear's pulse included;
+- an LSPB whose blends do not fit in its segments, a repeated plan that does
+  not end where it starts.
+
+No rclpy here: the node converts the message, the in-process runner and the
+tests call the same functions.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+METHODS = ("lspb", "linear", "pulse_linear", "cubic", "quintic", "dynamic")
+
+#: rehab_msgs/Reference METHOD_* codes (pan2013 Fig. 8: 0 LSPB, 1 linear, 2 pulse linear).
+METHOD_CODES = {"lspb": 0, "linear": 1, "pulse_linear": 2, "cubic": 3, "quintic": 4}
+METHOD_ANALYTIC = 5
+METHOD_HOLD = 6
+CODE_NAMES = {v: k for k, v in METHOD_CODES.items()} | {METHOD_ANALYTIC: "analytic", METHOD_HOLD: "hold"}
+
+
+class PlanError(ValueError):
+    """A plan the interpolator refuses (the message says why)."""
+
+
+@dataclass
+class Plan:
+    """Via points of one repetition, expanded over the repetitions.
+
+    ``times`` [s] are relative to the plan's start (times[0] == 0),
+    ``positions`` [rad] have shape (K, n) in the robot's joint order;
+    ``velocities``/``accelerations`` are the waypoints' own (None when the
+    plan gives none: the method chooses them).
+    """
+
+    joint_names: list[str]
+    times: np.ndarray
+    positions: np.ndarray
+    method: str = "lspb"
+    velocities: np.ndarray | None = None
+    accelerations: np.ndarray | None = None
+    blend_time_s: float = 0.0          # LSPB blend time, 0 = the interpolator's default
+    repetitions: int = 1
+    rep_duration_s: float = 0.0        # duration of one repetition (set by make_plan)
+    plan_id: str = ""
+    rom_min: np.ndarray | None = None
+    rom_max: np.ndarray | None = None
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def n(self) -> int:
+        return int(self.positions.shape[1])
+
+
+def _finite(name: str, a: np.ndarray) -> None:
+    if not np.all(np.isfinite(a)):
+        raise PlanError(f"{name} contains NaN or inf")
+
+
+def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], positions: Sequence[Sequence[float]],
+              times: Sequence[float] | None = None, *, method: str = "lspb", speed: float = 0.0,
+              velocities: Sequence[Sequence[float]] | None = None,
+              accelerations: Sequence[Sequence[float]] | None = None, blend_time_s: float = 0.0,
+              repetitions: int = 1, plan_id: str = "", rom_min: Sequence[float] = (),
+              rom_max: Sequence[float] = (), start_position: Sequence[float] | None = None) -> Plan:
+    """A :class:`Plan` from plain fields (an ExercisePlan's, or parameters).
+
+    ``joint_names`` order the columns of ``positions``; they are reordered to
+    ``model_joint_names``. Times are each waypoint's time from start; when
+    they are all zero (or missing) and ``speed`` > 0, each segment lasts
+    max |Δq| / speed. A first waypoint later than 0 is reached from
+    ``start_position`` (the current reference, as ros2_control's joint
+    trajectory controller does), which is then prepended at time 0. Raises
+    :class:`PlanError` with the reason.
+    """
+    if method not in METHODS:
+        raise PlanError(f"unknown method '{method}'; methods are {list(METHODS)}")
+    names = list(joint_names) or list(model_joint_names)
+    if sorted(names) != sorted(model_joint_names) or len(set(names)) != len(names):
+        raise PlanError(f"plan joints {names} do not match the robot's {list(model_joint_names)}")
+    order = [names.index(j) for j in model_joint_names]
+    pos = np.asarray(positions, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != len(names):
+        raise PlanError(f"each via point needs {len(names)} positions, got shape {pos.shape}")
+    if pos.shape[0] < 2:
+        raise PlanError(f"a plan needs at least two via points, got {pos.shape[0]}")
+    _finite("via point positions", pos)
+    pos = pos[:, order]
+
+    def per_point(values, what):
+        if values is None:
+            return None
+        a = np.asarray(values, dtype=float)
+        if a.size == 0:
+            return None
+        if a.shape != (pos.shape[0], len(names)):
+            raise PlanError(f"{what} need shape {(pos.shape[0], len(names))}, got {a.shape}")
+        _finite(what, a)
+        return a[:, order]
+
+    vel = per_point(velocities, "waypoint velocities")
+    acc = per_point(accelerations, "waypoint accelerations")
+    t = np.zeros(pos.shape[0]) if times is None or len(times) == 0 else np.asarray(times, dtype=float)
+    if t.shape != (pos.shape[0],):
+        raise PlanError(f"{pos.shape[0]} via points but {t.size} times")
+    _finite("times", t)
+    if not math.isfinite(speed) or speed < 0:
+        raise PlanError(f"speed must be finite and >= 0, got {speed}")
+    if np.all(t == 0.0):
+        if speed <= 0:
+            raise PlanError("the plan has neither waypoint times nor a speed")
+        durations = np.max(np.abs(np.diff(pos, axis=0)), axis=1) / speed
+        t = np.concatenate(([0.0], np.cumsum(durations)))
+    if t[0] < 0:
+        raise PlanError(f"the first waypoint time {t[0]} is negative")
+    if t[0] > 0:
+        if start_position is None:
+            raise PlanError("the first waypoint is after time 0 and there is no current position to start from")
+        start = np.asarray(start_position, dtype=float).reshape(1, -1)
+        if start.shape[1] != pos.shape[1]:
+            raise PlanError(f"start position needs {pos.shape[1]} values, got {start.shape[1]}")
+        pos = np.concatenate((start, pos))
+        t = np.concatenate(([0.0], t))
+        if vel is not None:
+            vel = np.concatenate((np.zeros_like(start), vel))
+        if acc is not None:
+            acc = np.concatenate((np.zeros_like(start), acc))
+    d = np.diff(t)
+    if np.any(d <= 0):
+        bad = int(np.flatnonzero(d <= 0)[0])
+        raise PlanError(f"segment {bad} has a zero or negative duration ({d[bad]:g} s)")
+    if not math.isfinite(blend_time_s) or blend_time_s < 0:
+        raise PlanError(f"blend time must be finite and >= 0, got {blend_time_s}")
+    reps = max(1, int(repetitions))
+    rep_duration = float(t[-1])
+    if reps > 1:
+        if not np.allclose(pos[0], pos[-1], atol=1e-9, rtol=0):
+            raise PlanError("a repeated plan must end where it starts")
+        pos = np.concatenate([pos] + [pos[1:]] * (reps - 1))
+        t = np.concatenate([t] + [t[1:] + r * rep_duration for r in range(1, reps)])
+        if vel is not None:
+            vel = np.concatenate([vel] + [vel[1:]] * (reps - 1))
+        if acc is not None:
+            acc = np.concatenate([acc] + [acc[1:]] * (reps - 1))
+
+    def rom(values, what):
+        a = np.asarray(list(values), dtype=float)
+        if a.size == 0:
+            return None
+        if a.shape != (len(names),):
+            raise PlanError(f"{what} needs {len(names)} values, got {a.size}")
+        _finite(what, a)
+        return a[order]
+
+    return Plan(list(model_joint_names), t, pos, method, vel, acc, float(blend_time_s), reps, rep_duration,
+                plan_id, rom(rom_min, "rom_min"), rom(rom_max, "rom_max"))
+
+
+def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray, dt: float,
+               trajectories: dict[str, "object"], pulse_delta: np.ndarray | None = None) -> None:
+    """Raise :class:`PlanError` unless every via point is reachable and every
+    sampled trajectory of ``trajectories`` (method name -> object with
+    ``evaluate(t) -> (q, qd, qdd)``) stays in the limits with steps of at most
+    ``max_step`` per period ``dt`` (pehlivan2013 eq. 11). ``pulse_delta``
+    (per step of the plan, shape (N, n)) is pulse linear's δ_k, which can add
+    up to 2 δ_k to one step when the pulse changes sign."""
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    if plan.rom_min is not None:
+        lo = np.maximum(lo, plan.rom_min)
+    if plan.rom_max is not None:
+        hi = np.minimum(hi, plan.rom_max)
+    out = (plan.positions < lo - 1e-12) | (plan.positions > hi + 1e-12)
+    if np.any(out):
+        i, j = (int(x[0]) for x in np.nonzero(out))
+        raise PlanError(f"via point {i} of joint {plan.joint_names[j]} at {plan.positions[i, j]:.4g} rad is "
+                        f"unreachable: outside [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+    steps = int(math.floor(plan.duration_s / dt + 1e-9)) + 1
+    t = np.arange(steps) * dt
+    t = np.append(t, plan.duration_s) if t[-1] < plan.duration_s else t
+    max_step = np.broadcast_to(np.asarray(max_step, dtype=float), (plan.n,))
+    for name, traj in trajectories.items():
+        q, _, _ = traj.evaluate(t)
+        if not np.all(np.isfinite(q)):
+            raise PlanError(f"the {name} trajectory is not finite")
+        bad = (q < lo - 1e-9) | (q > hi + 1e-9)
+        if np.any(bad):
+            i, j = (int(x[0]) for x in np.nonzero(bad))
+            raise PlanError(f"the {name} trajectory reaches {q[i, j]:.4g} rad on joint {plan.joint_names[j]} at "
+                            f"t = {t[i]:.3f} s, outside [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+        step = np.abs(np.diff(q, axis=0))
+        if name == "pulse_linear" and pulse_delta is not None:
+            step = step + 2.0 * pulse_delta[: step.shape[0]]
+        worst = np.max(step, axis=0)
+        if np.any(worst > max_step + 1e-12):
+            j = int(np.argmax(worst / max_step))
+            raise PlanError(f"the {name} trajectory steps {worst[j]:.4g} rad in one period on joint "
+                            f"{plan.joint_names[j]}, above the maximum {max_step[j]:.4g} rad "
+                            f"({max_step[j] / dt:.4g} rad/s; pehlivan2013 eq. 11)")

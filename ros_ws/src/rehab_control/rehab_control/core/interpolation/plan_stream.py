@@ -1,0 +1,219 @@
+"""The interpolator's reference stream for an exercise plan.
+
+Step k of the plant is plan time τ = (k − start_step)·dt. The stream gives
+the guarded reference of each step with the plan's method (LSPB, linear,
+pulse linear, cubic, quintic) or, for ``dynamic``, the method the
+:class:`~rehab_control.core.interpolation.dynamic_switcher.MethodSwitcher`
+picks from the PSTIL.
+
+Which PSTIL (determinism): the interpolator computes reference k+1 when it
+receives the joint state of step k, and the dynamic choice for it uses the
+PSTIL *of step k*: eq. 1's features of step k are over the errors of steps
+k−n … k−1, which the evaluator publishes as soon as it has state and
+reference k−1, a full step earlier. The node waits for that message if it
+is late, so the choice never depends on what happened to arrive first, and
+the graph and the in-process runner give the same references. References 0
+and 1 (before any PSTIL) use the level-0 method.
+
+Before the plan starts and after it ends the reference holds the first/last
+via point at rest (``METHOD_HOLD``). Every sample passes the reference
+guard (joint limits and maximum step per period, pehlivan2013 eq. 11).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rehab_control.core.interpolation.dynamic_switcher import BumplessOffset, MethodSwitcher
+from rehab_control.core.interpolation.linear import linear
+from rehab_control.core.interpolation.lspb import lspb
+from rehab_control.core.interpolation.plan import METHOD_CODES, METHOD_HOLD, Plan, PlanError, check_plan
+from rehab_control.core.interpolation.pulse_linear import PulseLinear
+from rehab_control.core.interpolation.splines import cubic, quintic
+from rehab_control.core.reference_guard import ReferenceGuard
+
+CHUNK = 4096
+
+
+@dataclass
+class PlanSettings:
+    """The interpolator's parameters that shape a plan's trajectory."""
+
+    lspb_blend_time_s: float = 0.5        # used when the plan gives none
+    lspb_acceleration: float = 0.0        # > 0: blends from this |a| [rad/s^2] instead
+    pulse_points_per_s: float = 0.0       # n_k / segment duration; 0 = the control rate
+    dwell_s: float = 0.5                  # dynamic: hold a method at least this long after its level
+    method_switch_s: float = 0.5           # dynamic: bumpless switch duration; 0 = hard switch
+    dynamic_methods: tuple[str, str, str] = ("lspb", "linear", "pulse_linear")
+
+
+def build_trajectories(plan: Plan, settings: PlanSettings, dt: float) -> dict[str, object]:
+    """Every trajectory the plan's method needs (dynamic: its three methods)."""
+    names = list(settings.dynamic_methods) if plan.method == "dynamic" else [plan.method]
+    out: dict[str, object] = {}
+    blend = plan.blend_time_s if plan.blend_time_s > 0 else settings.lspb_blend_time_s
+    for name in names:
+        if name == "lspb":
+            acc = settings.lspb_acceleration if settings.lspb_acceleration > 0 else None
+            out[name] = lspb(plan.times, plan.positions, blend, acc)
+        elif name == "linear":
+            out[name] = linear(plan.times, plan.positions)
+        elif name == "pulse_linear":
+            pps = settings.pulse_points_per_s if settings.pulse_points_per_s > 0 else 1.0 / dt
+            out[name] = PulseLinear(plan.times, plan.positions, pps)
+        elif name == "cubic":
+            out[name] = cubic(plan.times, plan.positions, plan.velocities)
+        elif name == "quintic":
+            out[name] = quintic(plan.times, plan.positions, plan.velocities, plan.accelerations)
+        else:
+            raise PlanError(f"unknown method '{name}'")
+    return out
+
+
+@dataclass
+class _Raw:
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+class PlanStream:
+    """Reference stream of one plan (see the module docstring)."""
+
+    def __init__(self, plan: Plan, guard: ReferenceGuard, dt: float, settings: PlanSettings | None = None,
+                 start_step: int = 0) -> None:
+        self.settings = settings or PlanSettings()
+        self.guard = guard
+        self.dt = float(dt)
+        self.plan_id = plan.plan_id or f"plan_{plan.method}"
+        self.load(plan, start_step)
+
+    # ------------------------------------------------------------------ plan
+    def load(self, plan: Plan, start_step: int = 0) -> None:
+        """Check and take a new plan (raises PlanError and keeps the old one)."""
+        trajs = build_trajectories(plan, self.settings, self.dt)
+        pulse = trajs.get("pulse_linear")
+        delta = None
+        if pulse is not None:
+            steps = int(np.floor(plan.duration_s / self.dt + 1e-9)) + 2
+            delta = pulse.delta_at(np.arange(steps) * self.dt)
+        check_plan(plan, self.guard.lower, self.guard.upper, self.guard.max_step, self.dt, trajs, delta)
+        self.plan, self.trajectories, self.start_step = plan, trajs, int(start_step)
+        self.plan_id = plan.plan_id or f"plan_{plan.method}"
+        self._cache: dict[str, tuple[int, dict[str, np.ndarray]]] = {}
+        self.switcher = MethodSwitcher(tuple(self.settings.dynamic_methods), self.settings.dwell_s)
+        self.offset = BumplessOffset(plan.n, self.settings.method_switch_s)
+        self.current = self.settings.dynamic_methods[0] if plan.method == "dynamic" else plan.method
+        self.switches = 0
+        self.last_pstil_level = 0
+
+    @property
+    def needs_pstil(self) -> bool:
+        return self.plan.method == "dynamic"
+
+    # ------------------------------------------------------------------ sampling
+    def _chunk(self, name: str, i: int) -> tuple[int, dict[str, np.ndarray]]:
+        c = i // CHUNK
+        cached = self._cache.get(name)
+        if cached is None or cached[0] != c:
+            t = (c * CHUNK + np.arange(CHUNK)) * self.dt
+            traj = self.trajectories[name]
+            q, qd, qdd = traj.evaluate(t)
+            data = {"q": q, "qd": qd, "qdd": qdd}
+            if name == "pulse_linear":
+                data["delta"] = traj.delta_at(t)
+            cached = (c, data)
+            self._cache[name] = cached
+        return cached
+
+    def raw(self, name: str, i: int, q_actual: np.ndarray | None) -> _Raw:
+        """Method ``name`` at plan step i (0 ≤ i·dt ≤ T), before the guard."""
+        c, data = self._chunk(name, i)
+        j = i - c * CHUNK
+        q = data["q"][j]
+        if name == "pulse_linear":
+            q = PulseLinear.pulse(q, data["delta"][j], q_actual)
+        return _Raw(q.copy(), data["qd"][j].copy(), data["qdd"][j].copy())
+
+    def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None):
+        """The guarded reference of plant step k. ``pstil`` (an object with
+        ``level``) is the PSTIL of step k−1 — the one known when reference k is
+        computed on state k−1; None when there is none yet."""
+        from rehab_control.core.reference_stream import ReferenceSample
+
+        i = k - self.start_step
+        t = i * self.dt
+        end = int(np.floor(self.plan.duration_s / self.dt + 1e-9))
+        if i < 0 or i > end:
+            q = self.plan.positions[0] if i < 0 else self.plan.positions[-1]
+            zero = np.zeros(self.plan.n)
+            q, qd, qdd, clamped = self.guard.apply(q, zero, zero)
+            return ReferenceSample(k, q, qd, qdd, METHOD_HOLD, clamped, repetition=self._rep(t))
+        if self.plan.method == "dynamic":
+            if pstil is not None:
+                self.last_pstil_level = int(pstil.level)
+            name = self.switcher.update(t, self.last_pstil_level) if pstil is not None else self.current
+            r = self.raw(name, i, q_actual)
+            if name != self.current:
+                old = self.raw(self.current, i, q_actual)
+                d, dd, ddd = self.offset.value(t)
+                self.offset.start(t, old.q + d - r.q, old.qd + dd - r.qd, old.qdd + ddd - r.qdd)
+                self.current = name
+                self.switches += 1
+            d, dd, ddd = self.offset.value(t)
+            q, qd, qdd = r.q + d, r.qd + dd, r.qdd + ddd
+        else:
+            name = self.plan.method
+            r = self.raw(name, i, q_actual)
+            q, qd, qdd = r.q, r.qd, r.qdd
+        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
+        return ReferenceSample(k, q, qd, qdd, METHOD_CODES[name], clamped, repetition=self._rep(t))
+
+    def _rep(self, t: float) -> int:
+        if self.plan.rep_duration_s <= 0:
+            return 0
+        return int(min(max(t, 0.0) // self.plan.rep_duration_s, self.plan.repetitions - 1))
+
+
+class PlanSource:
+    """The interpolator's ``plan`` source: holds still until a plan is loaded,
+    then streams it; a new plan replaces the current one only if it passes
+    every check (else PlanError and the last safe plan goes on)."""
+
+    def __init__(self, guard: ReferenceGuard, dt: float, settings: PlanSettings | None = None,
+                 n: int | None = None) -> None:
+        self.guard = guard
+        self.dt = float(dt)
+        self.settings = settings or PlanSettings()
+        self.stream: PlanStream | None = None
+        self.hold_q: np.ndarray | None = None
+        self.n = n if n is not None else int(np.asarray(guard.lower).size)
+        self.plan_id = "none"
+
+    @property
+    def needs_pstil(self) -> bool:
+        return self.stream is not None and self.stream.needs_pstil
+
+    @property
+    def plan(self) -> Plan | None:
+        return None if self.stream is None else self.stream.plan
+
+    def set_plan(self, plan: Plan, start_step: int = 0) -> None:
+        stream = PlanStream(plan, self.guard, self.dt, self.settings, start_step)  # raises PlanError
+        self.stream = stream
+        self.plan_id = stream.plan_id
+
+    def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None):
+        from rehab_control.core.reference_stream import ReferenceSample
+
+        if self.stream is not None:
+            return self.stream.sample(k, q_actual, pstil)
+        if self.hold_q is None:
+            if q_actual is not None:
+                self.hold_q = np.asarray(q_actual, dtype=float).copy()
+            else:
+                self.hold_q = np.clip(np.zeros(self.n), self.guard.lower, self.guard.upper)
+        zero = np.zeros(self.n)
+        q, qd, qdd, clamped = self.guard.apply(self.hold_q, zero, zero)
+        return ReferenceSample(k, q, qd, qdd, METHOD_HOLD, clamped)

@@ -1,0 +1,169 @@
+"""Impedance control of Physiotherobot with the patient's limb in the braces
+(akdogan2011 section 5: "except in the passive (ROM) exercises, impedance
+control has been employed in all exercise types").
+
+Hogan's law in Yoshikawa's joint-space form (as :mod:`impedance`), on the
+robot-only model (the mechanism the controller knows), with the patient's
+interaction torque τ_ext = Σ Jᵀ F (F: the force the limb applies on the
+sensors, so a push makes the robot yield in its direction):
+
+    f  = g_F · LPF(τ_ext) + s · G_limb(q) + f_load + f_wall + f_iso
+    a  = Md⁻¹ [Dd (q̇d − q̇) + Kd (qd − q) + f] + q̈d
+    τ  = M_r(q) a + h_r(q, q̇) − LPF(τ_ext) + c_f q̇
+
+With the robot's own body M_r q̈ + h_r = τ + τ_ext this makes the robot move
+as Md ë + Dd ė + Kd e = f: the exercise's impedance against the patient.
+
+- ``li_limb_gravity`` s (rules: ``limb_gravity``): 1 = the robot also carries
+  the limb's weight (from the patient's data) on the exercise joint, 0 = only
+  the mechanism's (isometric, active, isokinetic). Held joints always carry it.
+- ``li_load_torque``: a constant torque the robot puts on the limb on the
+  exercise joint (isometric: τ = F_g l_calf, eqs. 15-16).
+- ``li_rom_min``/``li_rom_max`` with ``li_wall_stiffness``/``li_wall_damping``:
+  a one-sided wall at the therapist's ROM on the exercise joint: the limb
+  never goes past it.
+- ``li_iso_speed``, ``li_iso_gain``, ``li_iso_cancel``: isokinetic (section
+  5.4): above the set speed the sensed push along the motion is cancelled
+  (share ``li_iso_cancel``: "an equivalent counter-resistance force ... by
+  calculating the force value detected by the force sensor") and the excess
+  speed resisted, so the speed stays at the set value.
+- ``li_force_filter_s``: first-order filter of the sensed torque. The sensed
+  force carries the limb's inertia one period late; without a filter the
+  loop is unstable whenever the limb's inertia exceeds Md (hip: 3 kg m² vs
+  Md 0.7 kg m²); 10 ms makes it stable (tested).
+- ``li_friction_comp`` c_f: the mechanism's viscous friction, compensated.
+- ``li_joint``: the exercise joint. Only that joint is in impedance (its own
+  row, the others assumed still); the other joints are held by a stiff PD
+  (their impedance stiffness and damping) with the whole leg's gravity. The
+  controller senses one force sensor (the movement's: calf for the knee, thigh
+  for the hip): that sensor carries the exercise joint's whole row for the
+  knee; for the hip the calf's moment about the hip is not sensed (a second
+  wrench input of the controller would remove that limitation; meanwhile
+  ``li_calf_estimate`` = 1 adds the calf's share estimated from the limb
+  model for a still, relaxed calf, which is what a held knee has).
+  ``li_joint`` = -1: every joint in impedance (the coupled law above).
+
+Units are SI; the paper's Md kg, Kd N/°, Dd N s/° at the sensor radius are
+converted by the HMI (rehab_hmi.core.rules).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.limb_split import split_model
+from rehab_control.core.robot_model import RobotModel
+
+
+class LimbImpedanceLaw:
+    name = "limb_impedance"
+
+    uses_force = True
+
+    def __init__(self, model: RobotModel, mass=1.0, damping=20.0, stiffness=100.0, joint: int = -1,
+                 limb_gravity: float = 0.0, friction_comp: float = 0.0, load_torque: float = 0.0,
+                 rom_min: float = -1e3, rom_max: float = 1e3, wall_stiffness: float = 0.0, wall_damping: float = 0.0,
+                 iso_speed: float = 0.0, iso_gain: float = 400.0, force_filter_s: float = 0.01,
+                 force_gain: float = 1.0, calf_estimate: float = 0.0, iso_cancel: float = 1.0) -> None:
+        self.model = model
+        n = model.nq
+        self.md = gain_vector(mass, n, "impedance_mass")
+        if np.any(self.md <= 0):
+            raise ValueError("impedance_mass must be positive")
+        self.dd = gain_vector(damping, n, "impedance_damping")
+        self.kd = gain_vector(stiffness, n, "impedance_stiffness")
+        self.robot, self.limb, self.has_limb = split_model(model)
+        self.joint = int(round(joint))
+        if not -1 <= self.joint < n:
+            raise ValueError(f"li_joint {joint} is not a joint index of this {n}-joint robot (or -1)")
+        for nm, v in (("li_limb_gravity", limb_gravity), ("li_friction_comp", friction_comp),
+                      ("li_wall_stiffness", wall_stiffness), ("li_wall_damping", wall_damping),
+                      ("li_iso_speed", iso_speed), ("li_iso_gain", iso_gain), ("li_force_filter_s", force_filter_s),
+                      ("li_force_gain", force_gain)):
+            if not math.isfinite(v) or v < 0:
+                raise ValueError(f"{nm} must be finite and >= 0, got {v}")
+        if rom_min >= rom_max:
+            raise ValueError(f"li_rom_min {rom_min} must be below li_rom_max {rom_max}")
+        self.s = float(limb_gravity)
+        self.cf = float(friction_comp)
+        self.load = float(load_torque)
+        self.rom = (float(rom_min), float(rom_max))
+        self.wall = (float(wall_stiffness), float(wall_damping))
+        self.iso = (float(iso_speed), float(iso_gain))
+        self.tf = float(force_filter_s)
+        self.gf = float(force_gain)
+        self.calf_estimate = float(calf_estimate) > 0.5
+        self.iso_cancel = float(iso_cancel)
+        if self.calf_estimate and ("knee_flexion" not in model.joint_names or not model.model.existFrame("calf_sensor")):
+            raise ValueError("li_calf_estimate needs a knee_flexion joint and a calf_sensor frame")
+        self.filtered: np.ndarray | None = None
+
+    @classmethod
+    def from_params(cls, model: RobotModel, p) -> "LimbImpedanceLaw":
+        return cls(model, p["impedance_mass"], p["impedance_damping"], p["impedance_stiffness"], p["li_joint"],
+                   p["li_limb_gravity"], p["li_friction_comp"], p["li_load_torque"], p["li_rom_min"], p["li_rom_max"],
+                   p["li_wall_stiffness"], p["li_wall_damping"], p["li_iso_speed"], p["li_iso_gain"],
+                   p["li_force_filter_s"], p["li_force_gain"], p["li_calf_estimate"],
+                   p["li_iso_cancel"])
+
+    def compute(self, x: LawInput) -> np.ndarray:
+        n = self.model.nq
+        raw = np.zeros(n) if x.tau_ext is None else np.asarray(x.tau_ext, dtype=float)
+        if self.calf_estimate and self.has_limb:
+            raw = raw + self.unsensed_calf(x.q)
+        if self.filtered is None or self.tf <= 0:
+            self.filtered = raw.copy()
+        else:
+            self.filtered = self.filtered + (x.dt / (self.tf + x.dt)) * (raw - self.filtered)
+        tau_ext = self.filtered
+        f = self.gf * tau_ext
+        if self.has_limb:
+            g = self.limb.gravity(x.q)
+            if self.joint >= 0:
+                g[self.joint] *= self.s
+            f = f + g
+        j = self.joint
+        if j >= 0:
+            f[j] += self.load
+            lo, hi = self.rom
+            k, d = self.wall
+            if x.q[j] > hi:
+                f[j] += -k * (x.q[j] - hi) - d * max(x.v[j], 0.0)
+            elif x.q[j] < lo:
+                f[j] += -k * (x.q[j] - lo) - d * min(x.v[j], 0.0)
+            vset, gain = self.iso
+            if vset > 0:
+                speed = abs(x.v[j])
+                band = 0.02  # rad/s: the cancellation blends in just below the set speed
+                w = min(1.0, max(0.0, (speed - (vset - band)) / band))
+                if w > 0:
+                    sgn = math.copysign(1.0, x.v[j])
+                    push = max(0.0, sgn * f[j])
+                    f[j] -= self.iso_cancel * w * sgn * push + sgn * gain * max(0.0, speed - vset)
+        a = (self.dd * (x.vd - x.v) + self.kd * (x.qd - x.q) + f) / self.md + x.ad
+        if j < 0:
+            return self.robot.mass_matrix(x.q) @ a + self.robot.nonlinear_effects(x.q, x.v) - tau_ext + self.cf * x.v
+        # One exercise joint in impedance; the others held by a stiff PD with the whole leg's gravity
+        # (robot and limb): the controller senses one sensor, so a coupled multi-joint impedance would
+        # act on a partial interaction torque (see the module docstring).
+        nle = self.robot.nonlinear_effects(x.q, x.v)
+        tau = self.kd * (x.qd - x.q) + self.dd * (x.vd - x.v) + self.model.gravity(x.q) + self.cf * x.v
+        tau[j] = self.robot.mass_matrix(x.q)[j, j] * a[j] + nle[j] - tau_ext[j] + self.cf * x.v[j]
+        return tau
+
+    def unsensed_calf(self, q: np.ndarray) -> np.ndarray:
+        """Hip exercises sense the thigh only: the calf sensor's share, estimated from the
+        limb model for a still calf and no knee muscle torque (the knee is held): the calf
+        carries -G_limb,knee perpendicular to the calf (rehab_hw_sim.core.limb_sensors' split)."""
+        k = self.model.joint_names.index("knee_flexion")
+        jc = self.model.frame_jacobian(q, "calf_sensor")[:3]
+        col = jc[:, k]
+        f2 = col * (-self.limb.gravity(q)[k] / float(col @ col))
+        out = jc.T @ f2
+        out[k] = 0.0
+        return out
+
+    def reset(self) -> None:
+        self.filtered = None

@@ -1,0 +1,170 @@
+"""pstil_evaluator: the physical state of the training impaired limb (pan2013 §II).
+
+For each plant step k it waits for the joint state k and the reference k,
+takes the tracking errors e_p = q − q_ref and e_v = q̇ − q̇_ref per joint, and
+publishes on /rehab/pstil the PSTIL of step k+1: eq. 1's features over the
+last n errors (k+1−n … k), χp and χv (eq. 2, scaled into the paper's
+domains), ρ per joint from the Mamdani inference of Table 1, ρ_max and the
+disturbance level. The interpolator's dynamic strategy uses the PSTIL of
+step k for the reference of step k+1, which it computes on state k: this
+message comes a full step before it is needed. The computation is
+``core/pstil/evaluator.py``; this node only moves messages.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from rehab_control import ros_interface as ri
+from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
+from rehab_msgs.msg import PstilState, Reference
+
+P = ri.Param
+PARAMETERS: list[ri.Param] = [
+    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
+    P("window", 10, "samples of the sliding features (pan2013 eq. 1: n = 10)", 2, 10000),
+    P("k_p", 0.3, "eq. 2 ratio k_p of the error range in chi_p (not given by pan2013; our choice)", 0.0, 1e6),
+    P("k_v", 10.0, "eq. 2 ratio k_v of the error range in chi_v [1/s] (not given; our choice)", 0.0, 1e6),
+    P("chi_p_scale", 1.0, "chi_p = chi_p_min + scale (f_ep + k_p range) [1/rad] (fixed on a calibration seed)",
+      0.0, 1e9),
+    P("chi_v_scale", 1.0, "chi_v = chi_v_min + scale (f_ev + k_v range) [s/rad] (fixed on a calibration seed)",
+      0.0, 1e9),
+    P("chi_p_min", -0.1, "chi_p domain, lower end (pan2013: -0.1)", -1e3, 1e3),
+    P("chi_p_max", 1.0, "chi_p domain, upper end (pan2013: 1.0)", -1e3, 1e3),
+    P("chi_v_min", -0.2, "chi_v domain, lower end (pan2013: -0.2)", -1e3, 1e3),
+    P("chi_v_max", 1.2, "chi_v domain, upper end (pan2013: 1.2)", -1e3, 1e3),
+    P("rho_min", 0.0, "rho domain, lower end (pan2013: 0)", -1e3, 1e3),
+    P("rho_max", 1.0, "rho domain, upper end (pan2013: 1)", -1e3, 1e3),
+    P("resolution", 201, "points of the output domain for the centroid", 3, 100001),
+    P("rho_small", 0.3, "level small when rho_max >= this (not given; fixed on a calibration seed)", 0.0, 1.0),
+    P("rho_large", 0.6, "level large when rho_max >= this (not given; fixed on a calibration seed)", 0.0, 1.0),
+    P("rho_hysteresis", 0.02, "a level falls back only below its threshold minus this", 0.0, 1.0),
+    P("wait_subscribers", 1, "hold the first PSTIL until /rehab/pstil has this many matched subscribers "
+      "(interpolator, recorder)", 0, 100),
+]
+
+
+class PstilEvaluatorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("pstil_evaluator", **kwargs)
+        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
+        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.settings = PstilSettings.from_params(self.p)
+        PstilEvaluator(1, self.settings)  # raises ValueError for inconsistent settings: refuse to start
+        self.rate_hz = float(self.p["rate_hz"])
+        self.names: list[str] | None = None
+        self.evaluator: PstilEvaluator | None = None
+        self.states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.refs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.next_step: int | None = None
+        self.held: list[PstilState] = []
+        self.gate_open = self.p["wait_subscribers"] == 0
+        self.pub = self.create_publisher(PstilState, ri.PSTIL, ri.LOOP_QOS)
+        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+        if not self.gate_open:
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
+
+    def check_gate(self) -> None:
+        if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
+            self.gate_open = True
+            self.destroy_timer(self.gate_timer)
+            held, self.held = self.held, []
+            for m in held:
+                self.pub.publish(m)
+
+    def on_state(self, msg: JointState) -> None:
+        names = list(msg.name)
+        if self.names is None:
+            if len(set(names)) != len(names) or not names:
+                self.diag.report(ri.WARN, "rejected joint state", f"bad joint names {names}", stamp=msg.header.stamp)
+                return
+            self.names = names
+            self.evaluator = PstilEvaluator(len(names), self.settings)
+        vec = self.vectors(names, [msg.position, msg.velocity], "joint state", msg.header.stamp)
+        if vec is None:
+            return
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        self.states[k] = (vec[0], vec[1])
+        self.try_evaluate()
+
+    def on_reference(self, msg: Reference) -> None:
+        if self.names is None:
+            self.refs[int(msg.step)] = ("raw", msg)  # checked once the joint names are known
+            return
+        vec = self.vectors(list(msg.name), [msg.position, msg.velocity], "reference", msg.header.stamp)
+        if vec is None:
+            return
+        self.refs[int(msg.step)] = (vec[0], vec[1])
+        self.try_evaluate()
+
+    def vectors(self, names: list[str], values, what: str, stamp) -> list[np.ndarray] | None:
+        if sorted(names) != sorted(self.names) or len(names) != len(self.names):
+            self.diag.report(ri.WARN, f"rejected {what}", f"joints {names} do not match {self.names}", stamp=stamp)
+            return None
+        order = [self.names.index(n) for n in names]
+        out = []
+        for v in values:
+            reason = ri.check_vector(v, len(self.names), what)
+            if reason:
+                self.diag.report(ri.WARN, f"rejected {what}", reason, stamp=stamp)
+                return None
+            a = np.empty(len(self.names))
+            a[order] = v
+            out.append(a)
+        return out
+
+    def try_evaluate(self) -> None:
+        for k in sorted(self.refs):
+            r = self.refs[k]
+            if isinstance(r, tuple) and len(r) == 2 and isinstance(r[0], str):
+                msg = r[1]
+                vec = self.vectors(list(msg.name), [msg.position, msg.velocity], "reference", msg.header.stamp)
+                if vec is None:
+                    del self.refs[k]
+                else:
+                    self.refs[k] = (vec[0], vec[1])
+        while True:
+            ready = sorted(set(self.states) & set(self.refs))
+            if not ready:
+                return
+            k = ready[0]
+            if self.next_step is not None and k < self.next_step:
+                self.states.pop(k)
+                self.refs.pop(k)
+                continue
+            (q, v), (qr, vr) = self.states.pop(k), self.refs.pop(k)
+            for d in (self.states, self.refs):
+                for old in [s for s in d if s < k]:
+                    del d[old]
+            s = self.evaluator.update(k, q - qr, v - vr)
+            self.next_step = k + 1
+            self.publish(s)
+
+    def publish(self, s) -> None:
+        m = PstilState()
+        m.header.stamp = ri.ns_to_stamp(s.step * ri.period_ns(self.rate_hz))
+        m.step = s.step
+        m.name = self.names
+        m.position_feature = s.position_feature.tolist()
+        m.velocity_feature = s.velocity_feature.tolist()
+        m.error_range = s.error_range.tolist()
+        m.chi_p = s.chi_p.tolist()
+        m.chi_v = s.chi_v.tolist()
+        m.rho = s.rho.tolist()
+        m.rho_max = float(s.rho_max)
+        m.level = int(s.level)
+        if self.gate_open:
+            self.pub.publish(m)
+        else:
+            self.held.append(m)
+            del self.held[:-ri.LOOP_DEPTH]  # bounded while nobody listens
+
+
+def main(args: list[str] | None = None) -> int:
+    return ri.run_node(PstilEvaluatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

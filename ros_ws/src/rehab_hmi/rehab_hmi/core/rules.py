@@ -1,0 +1,460 @@
+"""The akdogan2011 rule base as data: loading, validation and look-ups.
+
+The rules live in ``rules/akdogan2011.yaml`` (installed to the package share):
+muscle tone -> exercises (Table 1), the device's ROM (Table 2) and actuators
+(Tables 3-4), the movements and what each can do (section 4: isometric knee
+only, abduction passive only), the isotonic resistance levels (section 5.3
+rules), the robototherapy impedance (last columns of Tables 6-7), the laws
+and gains per exercise, and the safety supervisor's limits and stop
+categories. Everything is validated on load (schema, units in the key
+names, ranges); a bad file raises :class:`RuleError` naming the file, the
+line and the reason, and :class:`RuleStore` keeps the last valid rules.
+
+Units: the file speaks the paper's units at the edge (degrees, N/deg,
+N s/deg, kg); :meth:`RuleBook.impedance_si` converts the paper's impedance at
+the sensor radius r to joint space SI (Md r^2 [kg m^2], Kd r^2 180/pi
+[N m/rad], Dd r^2 180/pi [N m s/rad]).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")
+EXERCISES = ("passive", "active", "active_assistive", "isometric", "isotonic", "isokinetic", "teach", "replay",
+             "reactive")
+LEVELS = ("low", "medium", "high", "very_high")
+LAWS = ("pid_gravity", "limb_impedance")
+SENSORS = ("thigh", "calf")
+STOP_EVENTS = ("emergency_button", "plant_fault", "angle_limit", "speed_limit", "force_limit",
+               "taught_force_limit", "sensor_fault")
+DEG = math.pi / 180.0
+
+
+class RuleError(ValueError):
+    """A rule file that cannot be used: ``<file>:<line>: <path>: <reason>``."""
+
+    def __init__(self, source: str, line: int | None, path: str, reason: str) -> None:
+        self.source, self.line, self.path, self.reason = source, line, path, reason
+        where = f"{source}:{line}" if line else source
+        super().__init__(f"{where}: {path or '<top>'}: {reason}")
+
+
+# --------------------------------------------------------------------------- YAML with line numbers
+def _compose(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
+    """Parse YAML (safe) and return (data, {key path: 1-based line})."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise RuleError(source, mark.line + 1 if mark else None, "", f"not valid YAML: {exc}") from exc
+    lines: dict[tuple, int] = {}
+    loader = yaml.SafeLoader("")
+
+    def build(node, path: tuple) -> Any:
+        lines[path] = node.start_mark.line + 1
+        if isinstance(node, yaml.MappingNode):
+            out = {}
+            for k, v in node.value:
+                key = loader.construct_object(k, deep=True)
+                if key in out:
+                    raise RuleError(source, k.start_mark.line + 1, _fmt(path + (key,)), "duplicate key")
+                out[key] = build(v, path + (key,))
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [build(v, path + (i,)) for i, v in enumerate(node.value)]
+        return loader.construct_object(node, deep=True)
+
+    if root is None:
+        raise RuleError(source, 1, "", "the rule file is empty")
+    return build(root, ()), lines
+
+
+def _fmt(path: tuple) -> str:
+    return ".".join(str(p) for p in path)
+
+
+class _Checker:
+    """Schema checks that know where each value came from."""
+
+    def __init__(self, data: dict, lines: dict[tuple, int], source: str) -> None:
+        self.data, self.lines, self.source = data, lines, source
+
+    def fail(self, path: tuple, reason: str):
+        line = None
+        p = path
+        while p and line is None:
+            line = self.lines.get(p)
+            p = p[:-1]
+        raise RuleError(self.source, line or self.lines.get(()), _fmt(path), reason)
+
+    def get(self, path: tuple, kind=dict) -> Any:
+        node = self.data
+        for i, key in enumerate(path):
+            if isinstance(node, list) and isinstance(key, int) and 0 <= key < len(node):
+                node = node[key]
+                continue
+            if not isinstance(node, dict) or key not in node:
+                self.fail(path[:i + 1], "missing")
+            node = node[key]
+        if kind is not None and not isinstance(node, kind) or isinstance(node, bool) and kind is not bool:
+            self.fail(path, f"must be a {kind.__name__ if isinstance(kind, type) else kind}, "
+                            f"got {type(node).__name__} {node!r}")
+        return node
+
+    def number(self, path: tuple, lo: float | None = None, hi: float | None = None, positive: bool = False) -> float:
+        v = self.get(path, kind=None)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            self.fail(path, f"must be a finite number, got {v!r}")
+        if positive and v <= 0:
+            self.fail(path, f"must be > 0, got {v}")
+        if lo is not None and v < lo:
+            self.fail(path, f"{v} is below the allowed minimum {lo}")
+        if hi is not None and v > hi:
+            self.fail(path, f"{v} is above the allowed maximum {hi}")
+        return float(v)
+
+    def keys(self, path: tuple, allowed, required=()) -> dict:
+        d = self.get(path)
+        for k in d:
+            if k not in allowed:
+                self.fail(path + (k,), f"unknown key; allowed: {', '.join(map(str, allowed))}")
+        for k in required:
+            if k not in d:
+                self.fail(path + (k,), "missing")
+        return d
+
+    def interval(self, path: tuple, lo: float, hi: float) -> tuple[float, float]:
+        v = self.get(path, list)
+        if len(v) != 2:
+            self.fail(path, f"needs [min, max], got {v!r}")
+        a = self.number(path + (0,), lo, hi)
+        b = self.number(path + (1,), lo, hi)
+        if a >= b:
+            self.fail(path, f"min {a} must be below max {b}")
+        return a, b
+
+
+IMP_KEYS = ("md_kg", "kd_n_per_deg", "dd_n_s_per_deg")
+
+
+def _check_impedance(c: _Checker, path: tuple, movement: str, ranges: dict | None) -> None:
+    d = c.keys(path, ("x", "z") if movement == "hip_flexion" else IMP_KEYS,
+               ("x", "z") if movement == "hip_flexion" else IMP_KEYS)
+    axes = [path + (a,) for a in ("x", "z")] if movement == "hip_flexion" else [path]
+    del d
+    for ax in axes:
+        c.keys(ax, IMP_KEYS, IMP_KEYS)
+        for k in IMP_KEYS:
+            v = c.number(ax + (k,), 0.0, 1e4)
+            if k == "md_kg" and v <= 0:
+                c.fail(ax + (k,), "the impedance mass must be > 0")
+            if ranges is not None:
+                lo, hi = ranges[k]
+                if not lo <= v <= hi:
+                    c.fail(ax + (k,), f"{v} is outside the paper's explored range [{lo}, {hi}] "
+                                      f"(Tables 6-7) for {movement}")
+
+
+def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
+    """Raise RuleError at the first problem (schema, units, ranges)."""
+    if not isinstance(data, dict):
+        raise RuleError(source, 1, "", "the rule file must be a mapping")
+    c = _Checker(data, lines, source)
+    c.keys((), ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "impedance_ranges",
+                "teach_impedance", "exercises", "hold", "rom_wall", "robototherapy", "defaults", "safety"),
+           ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "exercises", "safety",
+            "teach_impedance", "hold", "rom_wall", "robototherapy", "defaults", "impedance_ranges"))
+    if c.get(("study",), str) != "akdogan2011":
+        c.fail(("study",), "this rule engine reads akdogan2011 rules")
+    if c.get(("version",), int) != 1:
+        c.fail(("version",), "unsupported rule file version (this code reads version 1)")
+    # Table 1
+    tones = c.get(("muscle_tone",))
+    if sorted(tones) != list(range(6)):
+        c.fail(("muscle_tone",), f"needs the scores 0..5 exactly, got {sorted(tones, key=str)}")
+    for s in tones:
+        c.keys(("muscle_tone", s), ("description", "exercises"), ("description", "exercises"))
+        ex = c.get(("muscle_tone", s, "exercises"), list)
+        for i, e in enumerate(ex):
+            if e not in EXERCISES:
+                c.fail(("muscle_tone", s, "exercises", i), f"unknown exercise {e!r}; exercises: {', '.join(EXERCISES)}")
+    # device
+    c.keys(("device",), ("max_patient_mass_kg", "rom_deg", "limb_rom_deg", "actuators",
+                         "mechanism_friction_nm_s_rad"),
+           ("max_patient_mass_kg", "rom_deg", "actuators", "mechanism_friction_nm_s_rad"))
+    c.number(("device", "max_patient_mass_kg"), 1, 500)
+    c.number(("device", "mechanism_friction_nm_s_rad"), 0, 100)
+    for section in ("rom_deg", "limb_rom_deg"):
+        if section in c.get(("device",)):
+            c.keys(("device", section), JOINTS, JOINTS)
+            for j in JOINTS:
+                c.interval(("device", section, j), -180, 180)
+    c.keys(("device", "actuators"), JOINTS, JOINTS)
+    for j in JOINTS:
+        keys = ("stall_torque_nm", "gear_ratio", "gearbox_nominal_nm", "gearbox_max_nm", "motor_rpm")
+        c.keys(("device", "actuators", j), keys, keys)
+        for k in keys:
+            c.number(("device", "actuators", j, k), positive=True)
+        a = c.get(("device", "actuators", j))
+        if a["stall_torque_nm"] * a["gear_ratio"] > a["gearbox_max_nm"]:
+            c.fail(("device", "actuators", j), "motor torque x gear ratio exceeds the gearbox's maximum torque")
+    # movements
+    moves = c.keys(("movements",), JOINTS)
+    if not moves:
+        c.fail(("movements",), "no movement defined")
+    for m in moves:
+        c.keys(("movements", m), ("joint", "sensor", "hold_deg", "exercises"), ("joint", "sensor", "hold_deg",
+                                                                                "exercises"))
+        if c.get(("movements", m, "joint"), str) != m:
+            c.fail(("movements", m, "joint"), f"the {m} movement moves joint {m}")
+        if c.get(("movements", m, "sensor"), str) not in SENSORS:
+            c.fail(("movements", m, "sensor"), f"sensor must be one of {SENSORS}")
+        hold = c.keys(("movements", m, "hold_deg"), JOINTS)
+        rom = c.get(("device", "rom_deg"))
+        for j in hold:
+            if j == m:
+                c.fail(("movements", m, "hold_deg", j), "the moving joint cannot be held")
+            c.number(("movements", m, "hold_deg", j), *rom[j])
+        for i, e in enumerate(c.get(("movements", m, "exercises"), list)):
+            if e not in EXERCISES:
+                c.fail(("movements", m, "exercises", i), f"unknown exercise {e!r}")
+    # impedance
+    ranges = c.keys(("impedance_ranges",), ("knee_flexion", "hip_flexion"))
+    for m in ranges:
+        c.keys(("impedance_ranges", m), IMP_KEYS, IMP_KEYS)
+        for k in IMP_KEYS:
+            c.interval(("impedance_ranges", m, k), 0, 1e4)
+    rng = {m: {k: tuple(ranges[m][k]) for k in IMP_KEYS} for m in ranges}
+    levels = c.keys(("isotonic_levels",), ("knee_flexion", "hip_flexion"))
+    for m in levels:
+        c.keys(("isotonic_levels", m), LEVELS, LEVELS)
+        for lv in LEVELS:
+            _check_impedance(c, ("isotonic_levels", m, lv), m, rng.get(m))
+    teach = c.keys(("teach_impedance",), ("knee_flexion", "hip_flexion"))
+    for m in teach:
+        _check_impedance(c, ("teach_impedance", m), m, rng.get(m))
+    # exercises
+    exs = c.keys(("exercises",), EXERCISES, EXERCISES)
+    for e in exs:
+        d = c.keys(("exercises", e), ("law", "description", "pid", "impedance", "limb_gravity", "anchor_tau_s",
+                                      "assist_after_force_n", "assist_after_move_deg", "force_filter_s", "assist_speed_deg_s", "load_delay_s", "at_limit_deg",
+                                      "still_deg_s", "load_kg_max", "hold_s", "hold_gain_nm_s_rad", "push_cancel", "assist_stiffness_nm_rad",
+                                      "resist_force_n"), ("law",))
+        law = c.get(("exercises", e, "law"), str)
+        if law not in LAWS:
+            c.fail(("exercises", e, "law"), f"unknown law {law!r}; the rules may use {', '.join(LAWS)}")
+        if law == "pid_gravity" and "pid" not in d:
+            c.fail(("exercises", e), "a pid_gravity exercise needs pid gains")
+        if law == "limb_impedance":
+            for k in ("impedance", "limb_gravity", "anchor_tau_s"):
+                if k not in d:
+                    c.fail(("exercises", e, k), "missing (limb_impedance exercises need it)")
+            if d["impedance"] not in ("teach", "level"):
+                c.fail(("exercises", e, "impedance"), "must be 'teach' or 'level'")
+            c.number(("exercises", e, "limb_gravity"), 0, 1)
+            c.number(("exercises", e, "anchor_tau_s"), 1e-3, 10)
+        if "pid" in d:
+            keys = ("kp_nm_rad", "ki_nm_rad_s", "kd_nm_s_rad")
+            c.keys(("exercises", e, "pid"), keys, keys)
+            for k in keys:
+                c.number(("exercises", e, "pid", k), 0, 1e6)
+        for k, lo, hi in (("assist_after_force_n", 0, 1000), ("assist_after_move_deg", 0, 90), ("force_filter_s", 0, 1), ("assist_speed_deg_s", 0.1, 360),
+                          ("load_delay_s", 0, 60), ("at_limit_deg", 0, 30), ("still_deg_s", 0, 100),
+                          ("load_kg_max", 0, 100), ("hold_s", 0.1, 600), ("hold_gain_nm_s_rad", 0, 1e5), ("push_cancel", 0, 1),
+                          ("assist_stiffness_nm_rad", 0, 1e5), ("resist_force_n", 0, 1000)):
+            if k in d:
+                c.number(("exercises", e, k), lo, hi)
+    for e, needs in (("active_assistive", ("pid", "assist_after_force_n", "assist_after_move_deg", "assist_speed_deg_s")),
+                     ("isometric", ("load_delay_s", "at_limit_deg", "still_deg_s", "load_kg_max", "hold_s")),
+                     ("isokinetic", ("hold_gain_nm_s_rad", "push_cancel")), ("reactive", ("assist_stiffness_nm_rad",
+                                                                            "resist_force_n", "pid"))):
+        for k in needs:
+            if k not in exs[e]:
+                c.fail(("exercises", e, k), f"missing ({e} needs it)")
+    for sec, keys in (("hold", ("stiffness_nm_rad", "damping_nm_s_rad", "inertia_kg_m2")),
+                      ("rom_wall", ("stiffness_nm_rad", "damping_nm_s_rad")),
+                      ("robototherapy", ("teaching_weight_band_kg", "force_limit_margin",
+                                         "replay_start_tolerance_deg"))):
+        c.keys((sec,), keys, keys)
+        for k in keys:
+            c.number((sec, k), 0, 1e6)
+    c.number(("hold", "inertia_kg_m2"), positive=True)
+    c.number(("robototherapy", "force_limit_margin"), 1.0, 10.0)
+    # defaults
+    c.keys(("defaults",), ("speed_deg_s", "repetitions", "rom_deg"), ("speed_deg_s", "repetitions", "rom_deg"))
+    rom = c.get(("device", "rom_deg"))
+    for m in moves:
+        c.number(("defaults", "speed_deg_s", m), 0.1, 360)
+        a, b = (c.number(("defaults", "rom_deg", m, i), *rom[m]) for i in (0, 1))
+        if a == b:
+            c.fail(("defaults", "rom_deg", m), "the ROM's two angles must differ")
+    c.number(("defaults", "repetitions"), 1, 1000)
+    # safety
+    c.keys(("safety",), ("limits", "events", "stop_ramp_s"), ("limits", "events", "stop_ramp_s"))
+    c.number(("safety", "stop_ramp_s"), 0.0, 5.0)
+    for m in moves:
+        keys = ("force_n", "speed_deg_s", "rom_margin_deg")
+        c.keys(("safety", "limits", m), keys, keys)
+        c.number(("safety", "limits", m, "force_n"), positive=True, hi=2000)
+        c.number(("safety", "limits", m, "speed_deg_s"), positive=True, hi=360)
+        c.number(("safety", "limits", m, "rom_margin_deg"), 0, 45)
+    c.keys(("safety", "events"), STOP_EVENTS, STOP_EVENTS)
+    for ev in STOP_EVENTS:
+        v = c.get(("safety", "events", ev), int)
+        if v not in (0, 1, 2):
+            c.fail(("safety", "events", ev), f"stop category must be 0, 1 or 2, got {v}")
+    # the exercises every movement and tone name must have rules
+    for m in moves:
+        for e in c.get(("movements", m, "exercises"), list):
+            if e == "isotonic" and m not in levels:
+                c.fail(("movements", m, "exercises"), f"isotonic on {m} needs isotonic_levels.{m}")
+            if exs[e]["law"] == "limb_impedance" and m not in teach:
+                c.fail(("movements", m, "exercises"), f"{e} on {m} needs teach_impedance.{m}")
+
+
+# --------------------------------------------------------------------------- the rule book
+@dataclass(frozen=True)
+class JointImpedance:
+    """Joint-space impedance (SI) of one joint."""
+
+    mass: float        # [kg m^2]
+    damping: float     # [N m s/rad]
+    stiffness: float   # [N m/rad]
+
+
+def paper_to_si(md_kg: float, kd_n_per_deg: float, dd_n_s_per_deg: float, radius_m: float) -> JointImpedance:
+    """The paper's impedance at the sensor radius -> joint SI (module docstring)."""
+    r2 = radius_m * radius_m
+    return JointImpedance(md_kg * r2, dd_n_s_per_deg * r2 / DEG, kd_n_per_deg * r2 / DEG)
+
+
+@dataclass
+class RuleBook:
+    """Validated rules (the YAML's data) with the look-ups the HMI needs."""
+
+    data: dict
+    source: str
+
+    @property
+    def version(self) -> int:
+        return int(self.data["version"])
+
+    def exercises_for_tone(self, tone: int) -> list[str]:
+        return list(self.data["muscle_tone"][int(tone)]["exercises"])
+
+    def movement(self, name: str) -> dict:
+        if name not in self.data["movements"]:
+            raise ValueError(f"unknown movement {name!r}; movements: {', '.join(self.data['movements'])}")
+        return self.data["movements"][name]
+
+    def exercise(self, name: str) -> dict:
+        if name not in self.data["exercises"]:
+            raise ValueError(f"unknown exercise {name!r}; exercises: {', '.join(EXERCISES)}")
+        return self.data["exercises"][name]
+
+    def device_rom_rad(self, joint: str) -> tuple[float, float]:
+        lo, hi = self.data["device"]["rom_deg"][joint]
+        return lo * DEG, hi * DEG
+
+    def actuator_torque_nm(self, joint: str) -> float:
+        a = self.data["device"]["actuators"][joint]
+        return a["stall_torque_nm"] * a["gear_ratio"]
+
+    def actuator_speed_rad_s(self, joint: str) -> float:
+        a = self.data["device"]["actuators"][joint]
+        return a["motor_rpm"] * 6.0 / a["gear_ratio"] * DEG
+
+    def refusal(self, tone: int, exercise: str, movement: str) -> str | None:
+        """Why this exercise may not be done (None: it may)."""
+        if exercise not in EXERCISES:
+            return f"unknown exercise {exercise!r}; exercises: {', '.join(EXERCISES)}"
+        if movement not in self.data["movements"]:
+            return f"unknown movement {movement!r}; movements: {', '.join(self.data['movements'])}"
+        if not 0 <= int(tone) <= 5:
+            return f"muscle tone {tone} is not a score 0..5 (Table 1)"
+        allowed = self.exercises_for_tone(tone)
+        if exercise not in allowed:
+            desc = self.data["muscle_tone"][int(tone)]["description"]
+            return (f"muscle tone {tone} ({desc}) allows {', '.join(allowed)}, not {exercise} "
+                    "(akdogan2011 Table 1)")
+        can = self.movement(movement)["exercises"]
+        if exercise not in can:
+            return (f"the device does not do {exercise} on {movement}: it does {', '.join(can)} there "
+                    "(akdogan2011: isometric for the knee only, hip abduction passive only)")
+        return None
+
+    def impedance_si(self, movement: str, source: str, level: str | None, radii: dict[str, float]) \
+            -> dict[str, JointImpedance]:
+        """Joint impedances of a movement: `source` 'teach' or 'level'. Knee:
+        one axis on knee_flexion (radius: the calf sensor's). Hip: z on hip_flexion
+        (radius: the thigh sensor's), x on knee_flexion (the calf sensor's)."""
+        if source == "level":
+            if level not in LEVELS:
+                raise ValueError(f"unknown resistance level {level!r}; levels: {', '.join(LEVELS)}")
+            if movement not in self.data["isotonic_levels"]:
+                raise ValueError(f"no isotonic levels for {movement}")
+            table = self.data["isotonic_levels"][movement][level]
+        else:
+            table = self.data["teach_impedance"][movement]
+        if movement == "hip_flexion":
+            return {"hip_flexion": paper_to_si(**table["z"], radius_m=radii["hip_flexion"]),
+                    "knee_flexion": paper_to_si(**table["x"], radius_m=radii["knee_flexion"])}
+        return {movement: paper_to_si(**table, radius_m=radii[movement])}
+
+    def safety_limits(self, movement: str) -> dict:
+        return dict(self.data["safety"]["limits"][movement])
+
+    def stop_category(self, event: str) -> int:
+        return int(self.data["safety"]["events"][event])
+
+
+def load_rules(path: str | os.PathLike | None = None, text: str | None = None) -> RuleBook:
+    """Load and validate a rule file (default: the shipped akdogan2011 rules)."""
+    if text is None:
+        p = Path(path) if path is not None else default_rules_path()
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise RuleError(str(p), None, "", f"cannot read the rule file: {exc.strerror}") from exc
+        source = str(p)
+    else:
+        source = str(path or "<text>")
+    data, lines = _compose(text, source)
+    validate(data, lines, source)
+    return RuleBook(data, source)
+
+
+def default_rules_path() -> Path:
+    """rules/akdogan2011.yaml from the package share, else the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        p = Path(get_package_share_directory("rehab_hmi")) / "rules" / "akdogan2011.yaml"
+        if p.is_file():
+            return p
+    except Exception:  # noqa: BLE001 - not installed: the source tree
+        pass
+    return Path(__file__).resolve().parents[2] / "rules" / "akdogan2011.yaml"
+
+
+class RuleStore:
+    """The rules in use; a reload that fails keeps the last valid rules."""
+
+    def __init__(self, rules: RuleBook) -> None:
+        self.rules = rules
+        self.last_error: str | None = None
+
+    def reload(self, path: str | os.PathLike) -> str | None:
+        """Load `path`; on failure keep the current rules and return the reason."""
+        try:
+            self.rules = load_rules(path)
+            self.last_error = None
+        except RuleError as exc:
+            self.last_error = str(exc)
+        return self.last_error

@@ -1,0 +1,437 @@
+"""hmi: the therapist's rule engine (akdogan2011 section 3.2, "Human-Machine
+Interface"): from the patient profile and the chosen exercise it decides and
+publishes the controller mode (/rehab/mode: law, gains, impedance) and the
+exercise plan (/rehab/plan: ROM, speed, repetitions, load), watches the
+session (joint states, the thigh and calf force sensors, the plant's safety)
+through the safety supervisor, changes the mode when the rules say so, and
+publishes the reference the exercise needs (/rehab/reference: the passive
+path, or the impedance's equilibrium that follows the limb).
+
+The rule engine, the exercise state machine and the supervisor are plain
+classes (rehab_hmi.core.rules, exercise_plan, exercise_session,
+supervisor); this node only moves messages. Lockstep: on the state (and both
+wrenches) of step k it publishes the reference of step k+1 (the first state
+also gets its own); a new mode takes effect at the controller when it
+arrives.
+
+Services: /rehab/hmi/start_exercise (rehab_msgs/StartExercise), and
+/rehab/hmi/emergency_stop, /rehab/hmi/reset (rehab_msgs/StopReset): only the
+therapist's side (requester 'therapist...', 'cli...', 'hmi...') may reset.
+The force sensors are tared (/rehab/tare) before a session starts.
+A `rules_file` set at run time that fails validation is refused with the
+line and the reason, and the node keeps its last valid rules.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from rehab_control import ros_interface as ri
+from rehab_control.core.robot_model import RobotModel
+from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, ModeSpec, Refusal, plan_exercise
+from rehab_hmi.core.exercise_session import ExerciseSession
+from rehab_hmi.core.profile import ProfileError, make_profile
+from rehab_hmi.core.rules import EXERCISES, JOINTS, RuleStore, load_rules
+from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
+from rehab_msgs.srv import StartExercise, StopReset
+
+P = ri.Param
+PARAMETERS: list[ri.Param] = [
+    P("rules_file", "", "rule file (YAML); empty = the shipped rules/akdogan2011.yaml"),
+    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
+    P("patient_id", "patient", "pseudonymous patient id"),
+    P("mass_kg", 80.0, "patient weight [kg] (the device takes up to 100 kg)", 1.0, 500.0),
+    P("height_m", 1.8, "patient height [m]", 0.1, 3.0),
+    P("age_years", 30.0, "patient age [years]", 0.0, 200.0),
+    P("thigh_length_m", 0.0, "thigh length [m]; 0 = Winter's table", 0.0, 2.0),
+    P("calf_length_m", 0.0, "calf length to the sensor [m]; 0 = Winter's table", 0.0, 2.0),
+    P("side", "right", "leg", choices=("left", "right")),
+    P("muscle_tone", 0, "muscle tone score 0..5 (akdogan2011 Table 1)", 0, 10),
+    P("exercise", "", "exercise to start at once; empty = wait for /rehab/hmi/start_exercise",
+      choices=("",) + EXERCISES),
+    P("movement", "knee_flexion", "knee_flexion, hip_flexion or hip_abduction"),
+    P("level", "", "isotonic resistance level: low, medium, high, very_high"),
+    P("rom_deg", [0.0], "therapist's ROM [start, end] in degrees; [0] = the rules' default"),
+    P("speed_deg_s", 0.0, "speed [deg/s]; 0 = the rules' default", 0.0, 1000.0),
+    P("repetitions", 0, "repetitions; 0 = the rules' default", 0, 1000),
+    P("load_kg", 0.0, "isometric load [kg]", 0.0, 1000.0),
+    P("duration_s", 0.0, "teach/active: how long the session watches [s]; 0 = by repetitions", 0.0, 1e5),
+    P("teaching_file", "", "replay/reactive: the stored teaching (JSON: t, q_deg, f_n, max_force_n)"),
+    P("results_file", "", "write the session's results (JSON) here when it finishes"),
+    P("tare", True, "tare the force sensors (/rehab/tare) before the session"),
+    P("wait_subscribers", 2, "hold the first reference until /rehab/reference has this many matched subscribers",
+      0, 100),
+]
+START_SERVICE = "/rehab/hmi/start_exercise"
+HMI_ESTOP_SERVICE = "/rehab/hmi/emergency_stop"
+HMI_RESET_SERVICE = "/rehab/hmi/reset"
+SENSORS = ("thigh", "calf")
+
+
+class HmiNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("hmi", **kwargs)
+        self.diag = ri.Diagnostics(self, hardware_id="rehab_hmi")
+        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(ri.parameter_guard(PARAMETERS, self.on_parameters))
+        self.rate_hz = float(self.p["rate_hz"])
+        self.dt = ri.period_ns(self.rate_hz) * 1e-9
+        self.store = RuleStore(load_rules(self.p["rules_file"] or None))
+        self.model: RobotModel | None = None
+        self.spec: ExerciseSpec | None = None
+        self.session: ExerciseSession | None = None
+        self.refused: str | None = None
+        self.states: dict[int, JointState] = {}
+        self.wrenches: dict[str, dict[int, np.ndarray]] = {s: {} for s in SENSORS}
+        self.last_step = -1
+        self.tared = not self.p["tare"]
+        self.done = False
+        self.results_written = False
+        self.gate_open = self.p["wait_subscribers"] == 0
+
+        self.pub_mode = self.create_publisher(ControlMode, ri.MODE, ri.LATCHED_QOS)
+        self.pub_plan = self.create_publisher(ExercisePlan, ri.PLAN, ri.LATCHED_QOS)
+        self.pub_ref = self.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
+        self.pub_safety = self.create_publisher(SafetyStatus, ri.SAFETY, ri.SAFETY_QOS)
+        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
+        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        for s in SENSORS:
+            self.create_subscription(WrenchStamped, ri.WRENCH_PREFIX + s, lambda m, s=s: self.on_wrench(s, m),
+                                     ri.LOOP_QOS)
+        self.create_subscription(SafetyStatus, ri.SAFETY, self.on_safety, ri.SAFETY_QOS)
+        self.create_service(StartExercise, START_SERVICE, self.on_start_service)
+        self.create_service(StopReset, HMI_ESTOP_SERVICE, self.on_estop_service)
+        self.create_service(StopReset, HMI_RESET_SERVICE, self.on_reset_service)
+        self.tare_client = self.create_client(Trigger, ri.TARE_SERVICE)
+        self.estop_client = self.create_client(StopReset, ri.ESTOP_SERVICE)
+        self.plant_fault: str | None = None
+        self.create_timer(0.01, self.supervise, clock=ri.WALL_CLOCK)
+        self.tare_pending = False
+
+    # ------------------------------------------------------------ configuration
+    def on_parameters(self, changes: dict) -> str | None:
+        if "rules_file" in changes:
+            reason = self.store.reload(changes["rules_file"] or str(load_rules().source))
+            if reason:
+                self.diag.report(ri.WARN, "rejected rules", f"{reason}; keeping the last valid rules")
+                return reason
+        self.p.update(changes)
+        return None
+
+    def profile(self):
+        p = self.p
+        return make_profile(mass_kg=p["mass_kg"], height_m=p["height_m"], age_years=p["age_years"],
+                            muscle_tone=p["muscle_tone"], side=p["side"], thigh_length_m=p["thigh_length_m"] or None,
+                            calf_length_m=p["calf_length_m"] or None, patient_id=p["patient_id"],
+                            max_mass_kg=self.store.rules.data["device"]["max_patient_mass_kg"])
+
+    def request_from_params(self) -> ExerciseRequest:
+        p = self.p
+        rom = tuple(p["rom_deg"]) if list(p["rom_deg"]) not in ([0.0], [], [0]) else ()
+        return ExerciseRequest(p["exercise"], p["movement"], p["level"], rom, float(p["speed_deg_s"]),
+                               int(p["repetitions"]), float(p["load_kg"]), float(p["duration_s"]))
+
+    def on_description(self, msg: String) -> None:
+        try:
+            model = RobotModel.from_urdf_string(msg.data)
+        except Exception as exc:  # noqa: BLE001
+            self.diag.report(ri.ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
+            return
+        if list(model.joint_names) != list(JOINTS):
+            self.diag.report(ri.ERROR, "rejected robot_description",
+                             f"the HMI drives Physiotherobot ({', '.join(JOINTS)}), not {model.joint_names}")
+            return
+        self.model = model
+        if self.p["exercise"] and self.spec is None and self.refused is None:
+            self.prepare(self.request_from_params())
+
+    def prepare(self, req: ExerciseRequest, from_service: bool = False) -> str | None:
+        """Plan the exercise (rules, patient, device) or refuse it with the reason. A refusal of the
+        start-up exercise ends the node (nothing runs); one asked for by the service is only answered."""
+        try:
+            prof = self.profile()
+            spec = plan_exercise(self.store.rules, prof, req)
+            teaching, taught_max = None, None
+            if req.exercise in ("replay", "reactive"):
+                if not self.p["teaching_file"]:
+                    raise Refusal(f"{req.exercise} needs a stored teaching (teaching_file)")
+                teaching = json.loads(Path(self.p["teaching_file"]).read_text())
+                taught_max = teaching.get("max_force_n")
+            session = ExerciseSession(spec, self.model, self.dt, teaching, taught_max)
+        except (Refusal, ProfileError, ValueError, OSError) as exc:
+            if from_service:
+                self.diag.report(ri.WARN, "exercise refused", str(exc))
+            else:
+                self.refuse(str(exc))
+            return str(exc)
+        self.spec, self.session = spec, session
+        session.supervisor.tared = self.tared
+        self.publish_plan(spec)
+        self.get_logger().info(f"exercise {req.exercise} on {req.movement} accepted for {prof.patient_id}")
+        self.request_tare()
+        return None
+
+    def refuse(self, reason: str) -> None:
+        self.refused = reason
+        self.session = None
+        self.diag.report(ri.ERROR, "exercise refused", reason)
+        self.publish_safety(SafetyStatus.STATE_STOPPED, f"exercise refused: {reason}", 0, latched=True)
+        self.write_results({"outcome": "refused", "reason": reason})
+        self.done = True
+
+    def request_tare(self) -> None:
+        if self.tared or self.tare_pending:
+            return
+        if not self.tare_client.service_is_ready():
+            return  # supervise() retries
+        self.tare_pending = True
+        fut = self.tare_client.call_async(Trigger.Request())
+        fut.add_done_callback(self.on_tared)
+
+    def on_tared(self, fut) -> None:
+        self.tare_pending = False
+        res = fut.result()
+        if res is not None and res.success:
+            self.tared = True
+            if self.session is not None:
+                self.session.supervisor.tared = True
+            self.get_logger().info(f"force sensors tared: {res.message}")
+            self.try_step()
+        else:
+            self.diag.report(ri.ERROR, "tare failed", res.message if res else "no answer")
+
+    def supervise(self) -> None:
+        if self.session is not None and not self.tared:
+            self.request_tare()
+        if not self.gate_open and self.pub_ref.get_subscription_count() >= self.p["wait_subscribers"]:
+            self.gate_open = True
+            self.try_step()
+
+    # ------------------------------------------------------------ inputs
+    def on_state(self, msg: JointState) -> None:
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        self.states[k] = msg
+        self.try_step()
+
+    def on_wrench(self, sensor: str, msg: WrenchStamped) -> None:
+        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        f = msg.wrench.force
+        self.wrenches[sensor][k] = np.array([f.x, f.y, f.z])
+        self.try_step()
+
+    def on_safety(self, msg: SafetyStatus) -> None:
+        if msg.source == self.get_name():
+            return
+        if msg.state in (SafetyStatus.STATE_SAFE_HOLD, SafetyStatus.STATE_ESTOP):
+            self.plant_fault = f"{msg.source} {msg.state_name}: {msg.reason}"
+
+    def try_step(self) -> None:
+        if self.session is None or not self.tared or not self.gate_open or self.model is None:
+            return
+        for k in sorted(self.states):
+            if k <= self.last_step:
+                del self.states[k]
+                continue
+            if any(k not in self.wrenches[s] for s in SENSORS):
+                return
+            self.process(k, self.states.pop(k), {s: self.wrenches[s].pop(k) for s in SENSORS})
+            for s in SENSORS:
+                for old in [x for x in self.wrenches[s] if x <= k]:
+                    del self.wrenches[s][old]
+
+    def process(self, k: int, js: JointState, forces: dict[str, np.ndarray]) -> None:
+        index = {n: i for i, n in enumerate(js.name)}
+        try:
+            q = np.array([js.position[index[n]] for n in JOINTS])
+            v = np.array([js.velocity[index[n]] for n in JOINTS])
+        except (KeyError, IndexError):
+            self.diag.report(ri.WARN, "rejected joint state", f"joint state lacks {JOINTS}")
+            return
+        t = k * self.dt
+        if self.last_step < 0:
+            try:
+                out = self.session.start(t, q)
+            except ValueError as exc:
+                self.refuse(str(exc))
+                return
+            self.publish_mode(out.mode)
+            self.publish_reference(k, out.reference)
+        fault, self.plant_fault = self.plant_fault, None
+        if self.session.phase == "stopped":
+            fault = None
+        out = self.session.step(t, q, v, forces, fault)
+        self.last_step = k
+        for e in out.events:
+            self.get_logger().info(e)
+        if out.mode is not None:
+            self.publish_mode(out.mode)
+        if out.estop:
+            self.call_estop(out.estop)
+        if self.session.supervisor.stop is not None:
+            st = self.session.supervisor.stop
+            self.publish_safety(SafetyStatus.STATE_STOPPED, f"{st.event}: {st.reason}", st.category, latched=True,
+                                step=k, once=True)
+        self.publish_reference(k + 1, out.reference)
+        if out.finished and not self.results_written:
+            self.finish(k)
+
+    def finish(self, k: int) -> None:
+        s = self.session
+        res = s.results()
+        res.update(outcome=s.outcome, reason=s.reason, stops=[x.as_dict() for x in s.supervisor.history],
+                   events=s.events, exercise=self.spec.exercise, movement=self.spec.movement,
+                   parameters=self.spec.parameters())
+        if self.spec.exercise == "teach":
+            res["teaching"] = s.teaching_record()
+        self.write_results(res)
+        if s.outcome == "completed":
+            self.publish_safety(SafetyStatus.STATE_FINISHED, "exercise completed", 0, latched=False, step=k)
+        self.done = True
+
+    def write_results(self, res: dict) -> None:
+        self.results_written = True
+        if self.p["results_file"]:
+            Path(self.p["results_file"]).write_text(json.dumps(res, default=float))
+
+    # ------------------------------------------------------------ services
+    def on_start_service(self, request: StartExercise.Request, response: StartExercise.Response):
+        if self.session is not None and not self.session.finished:
+            response.accepted, response.reason = False, "an exercise is running"
+            return response
+        if self.model is None:
+            response.accepted, response.reason = False, "no robot description yet"
+            return response
+        pr = request.patient
+        self.p.update(patient_id=pr.patient_id or self.p["patient_id"], mass_kg=pr.mass_kg or self.p["mass_kg"],
+                      height_m=pr.height_m or self.p["height_m"], age_years=pr.age_years or self.p["age_years"],
+                      thigh_length_m=pr.thigh_length_m, calf_length_m=pr.calf_length_m,
+                      side=pr.side or self.p["side"], muscle_tone=int(pr.muscle_tone))
+        req = ExerciseRequest(request.exercise, self.p["movement"], request.level, tuple(request.rom_deg),
+                              request.speed_deg_s, int(request.repetitions), request.load_kg)
+        self.refused, self.spec, self.session, self.last_step = None, None, None, -1
+        self.done = self.results_written = False
+        reason = self.prepare(req, from_service=True)
+        response.accepted, response.reason = reason is None, reason or "accepted"
+        return response
+
+    def on_estop_service(self, request: StopReset.Request, response: StopReset.Response):
+        t = max(self.last_step, 0) * self.dt
+        if self.session is not None:
+            out = self.session.emergency_stop(t, request.requester, request.reason)
+            if out.estop:
+                self.call_estop(out.estop)
+        else:
+            self.call_estop(f"{request.requester}: {request.reason}")
+        response.success, response.message = True, "emergency stop: brakes on, torque off (category 0), latched"
+        return response
+
+    def on_reset_service(self, request: StopReset.Request, response: StopReset.Response):
+        if self.session is None:
+            response.success, response.message = False, "no session"
+            return response
+        ok, msg = self.session.supervisor.reset(request.requester)
+        response.success, response.message = ok, msg
+        if ok:
+            self.publish_safety(SafetyStatus.STATE_OK, msg, 0, latched=False)
+        else:
+            self.diag.report(ri.WARN, "reset refused", msg)
+        return response
+
+    def call_estop(self, reason: str) -> None:
+        self.diag.report(ri.ERROR, "emergency stop", reason)
+        if self.estop_client.service_is_ready():
+            self.estop_client.call_async(StopReset.Request(requester="hmi", reason=reason))
+
+    # ------------------------------------------------------------ outputs
+    def publish_mode(self, mode: ModeSpec | None) -> None:
+        if mode is None:
+            return
+        m = ControlMode()
+        m.header.stamp = ri.ns_to_stamp(max(self.last_step, 0) * ri.period_ns(self.rate_hz))
+        m.exercise = mode.exercise
+        m.law = mode.law
+        m.joint_names = list(JOINTS)
+        m.kp, m.ki, m.kd = ([float(x) for x in v] for v in (mode.kp, mode.ki, mode.kd))
+        m.impedance_mass = [float(x) for x in mode.impedance_mass]
+        m.impedance_damping = [float(x) for x in mode.impedance_damping]
+        m.impedance_stiffness = [float(x) for x in mode.impedance_stiffness]
+        m.wrench_topic = ri.WRENCH_PREFIX + self.spec.sensor
+        m.interaction = ControlMode.INTERACTION_NONE
+        m.parameter_names = list(mode.params)
+        m.parameter_values = [float(v) for v in mode.params.values()]
+        self.pub_mode.publish(m)
+        self.get_logger().info(f"mode: {mode.exercise}/{mode.phase}: {mode.law}")
+
+    def publish_plan(self, spec: ExerciseSpec) -> None:
+        msg = ExercisePlan()
+        msg.plan_id = f"{spec.profile.patient_id}:{spec.exercise}:{spec.movement}"
+        msg.exercise = spec.exercise
+        msg.method = "lspb"
+        msg.joint_names = list(JOINTS)
+        pose = spec.start_pose()
+        pts = [spec.rom[0]] + [spec.rom[1], spec.rom[0]] * spec.repetitions
+        for a in pts:
+            q = list(pose)
+            q[spec.j] = a
+            msg.waypoints.append(JointTrajectoryPoint(positions=[float(x) for x in q]))
+        msg.speed = float(spec.speed)
+        msg.repetitions = int(spec.repetitions)
+        lo, hi = sorted(spec.rom)
+        msg.rom_min = [float(pose[i]) if i != spec.j else lo for i in range(len(JOINTS))]
+        msg.rom_max = [float(pose[i]) if i != spec.j else hi for i in range(len(JOINTS))]
+        msg.load_kg = float(spec.load_kg)
+        extra = {"load_force_n": spec.load_force_n, "load_torque_nm": spec.load_torque_nm,
+                 "force_limit_n": spec.force_limit_n, "speed_limit_rad_s": spec.speed_limit,
+                 "rules_version": float(self.store.rules.version)}
+        msg.parameter_names = list(extra)
+        msg.parameter_values = [float(v) for v in extra.values()]
+        self.pub_plan.publish(msg)
+
+    def publish_reference(self, k: int, ref) -> None:
+        m = Reference()
+        m.header.stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        m.step = k
+        m.name = list(JOINTS)
+        m.position = [float(x) for x in ref[0]]
+        m.velocity = [float(x) for x in ref[1]]
+        m.acceleration = [float(x) for x in ref[2]]
+        m.method = Reference.METHOD_LSPB if self.session and self.session.mode and \
+            self.session.mode.law == "pid_gravity" else Reference.METHOD_HOLD
+        m.plan_id = f"{self.spec.exercise}:{self.session.phase}" if self.spec else ""
+        m.repetition = int(self.session.reps) if self.session else 0
+        self.pub_ref.publish(m)
+
+    def publish_safety(self, state: int, reason: str, category: int, latched: bool, step: int = 0,
+                       once: bool = False) -> None:
+        key = (state, reason)
+        if once and getattr(self, "_last_safety", None) == key:
+            return
+        self._last_safety = key
+        m = SafetyStatus()
+        m.header.stamp = ri.ns_to_stamp(step * ri.period_ns(self.rate_hz))
+        m.source = self.get_name()
+        m.state = state
+        m.state_name = {0: "OK", 1: "SAFE_HOLD", 2: "ESTOP", 3: "STOPPED", 4: "FINISHED"}[state]
+        m.stop_category = int(category)
+        m.reason = reason
+        m.latched = latched
+        m.step = int(step)
+        self.pub_safety.publish(m)
+
+
+def main(args: list[str] | None = None) -> int:
+    # A refused exercise ends the node (and so the node set: nothing is run).
+    return ri.run_node(HmiNode, args, done=lambda n: n.refused is not None, linger_s=0.5)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
