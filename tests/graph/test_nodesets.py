@@ -185,24 +185,26 @@ def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):
     assert meta["message_count"] == summary.statistics.message_count
 
 
-@pytest.mark.parametrize("law", ["computed_torque_rbf"])
-def test_inprocess_run_agrees_with_the_graph(tmp_path, law):
+@pytest.mark.parametrize("nodeset, overrides", [
+    ("zhang2011", ["law=computed_torque_rbf", "plant.seed=11"]),
+    ("pehlivan2013", ["plant.payload_kg=2.0"]),
+])
+def test_inprocess_run_agrees_with_the_graph(tmp_path, nodeset, overrides):
     """The same node set run through the graph (recorded) and in-process
     gives the same states, references and torques to 1e-9."""
     from rehab_hmi.bag_reader import load_session
     from rehab_hmi.inprocess import run_inprocess
 
-    overrides = [f"law={law}", "plant.seed=11"]
-    res = run_nodeset(load_nodeset("zhang2011"), duration_s=DURATION, bag=tmp_path / "g", overrides=list(overrides),
+    res = run_nodeset(load_nodeset(nodeset), duration_s=DURATION, bag=tmp_path / "g", overrides=list(overrides),
                       log=lambda m: None, domain_id=_domain(90), wall_timeout_s=120)
     assert res.ok, res.problems
     s = load_session(tmp_path / "g")
-    run = run_inprocess(load_nodeset("zhang2011"), DURATION, overrides)
+    run = run_inprocess(load_nodeset(nodeset), DURATION, overrides)
     assert s.q.shape == run.q.shape
     assert np.max(np.abs(s.q - run.q)) <= 1e-9
     qd = s.qd[np.isin(s.ref_ns, s.state_ns)]
     tau = s.tau[np.isin(s.cmd_ns, s.state_ns)]
     assert np.max(np.abs(qd - run.qd)) <= 1e-9
     assert np.max(np.abs(tau - run.tau)) <= 1e-9
-    # and the run is not trivially still: the leg moved along the circle
+    # and the run is not trivially still: the limb moved along its reference
     assert np.ptp(run.q[:, 0]) > 0.05

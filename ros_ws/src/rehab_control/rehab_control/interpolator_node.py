@@ -40,7 +40,12 @@ from rehab_msgs.msg import ExercisePlan, PstilState, Reference
 
 P = ri.Param
 PARAMETERS: list[ri.Param] = [
-    P("source", "circle", "reference source: circle (zhang2011) or plan (via points)", choices=("circle", "plan")),
+    P("source", "circle", "reference source: circle (zhang2011), plan (via points) or sine (pehlivan2013)",
+      choices=("circle", "plan", "sine")),
+    P("sine_amplitude_rad", 0.3, "sine source: amplitude [rad] (pehlivan2013: 0.3)", 0.0, 10.0),
+    P("sine_frequency_hz", 0.95, "sine source: frequency [Hz] (pehlivan2013: 0.95)", 1e-3, 100.0),
+    P("sine_offset_rad", 0.0, "sine source: centre [rad]", -10.0, 10.0),
+    P("sine_joint", 0, "sine source: index of the joint that moves", 0, 100),
     P("rate_hz", 1000.0, "plant rate [Hz]", 10.0, 10000.0),
     P("circle_center_x", 0.63, "foot circle centre, horizontal [m] (zhang2011: 0.63)", -5.0, 5.0),
     P("circle_center_y", 0.0, "foot circle centre, vertical [m] (zhang2011: 0; the paper misprints 0.63)",

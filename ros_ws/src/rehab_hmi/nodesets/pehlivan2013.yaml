@@ -52,7 +52,7 @@ nodes:
       sine_frequency_hz: 0.95
       end_frame: hand_load
       max_velocity: [1.9373]   # pehlivan2013 Fig. 3: ~111 deg/s ceiling (eq. 11)
-      wait_subscribers: 3      # controller, plant, recorder
+      wait_subscribers: 2      # controller, recorder (the plant reads the reference only for a patient model)
   recorder:
     package: rehab_hmi
     executable: recorder

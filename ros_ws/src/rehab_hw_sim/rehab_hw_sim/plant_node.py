@@ -79,6 +79,9 @@ PARAMETERS: list[ri.Param] = [
       "contact (any robot: what the patient's torque adds, plus the resting limb's weight)",
       choices=("pedal", "contact")),
     P("contact_mass_kg", 0.0, "contact sensor: mass of the limb resting on the support [kg]", 0.0, 200.0),
+    P("payload_frame", "", "frame of a payload the published URDF (the controller's model) does not have; "
+      "empty = none"),
+    P("payload_kg", 0.0, "payload mass at payload_frame [kg] (pehlivan2013: the relaxed hand, 1 kg)", 0.0, 100.0),
     P("disturbances", "", "patient disturbance episodes 'kind start_s duration_s size_nm; ...', kind twitch, "
       "tremor or push (against the motion); empty = none (pan2013)"),
     P("disturbance_scale", 1.0, "multiplies every episode's size (a session's small vs large)", 0.0, 100.0),

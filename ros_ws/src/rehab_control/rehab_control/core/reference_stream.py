@@ -19,6 +19,7 @@ import numpy as np
 
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.sine_trajectory import JointSine
 
 
 @dataclass
@@ -61,6 +62,21 @@ class CircleStream:
         return ReferenceSample(k, q, qd, qdd, METHOD_ANALYTIC, clamped)
 
 
+@dataclass
+class SineStream:
+    """A sinusoid on one joint (pehlivan2013's wrist flexion/extension)."""
+
+    sine: JointSine
+    guard: ReferenceGuard
+    dt: float
+    plan_id: str = "sine"
+
+    def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> ReferenceSample:
+        q, qd, qdd = self.sine.sample(k * self.dt)
+        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
+        return ReferenceSample(k, q, qd, qdd, METHOD_ANALYTIC, clamped)
+
+
 def make_guard(model, max_velocity, limit_margin_rad: float, dt: float) -> ReferenceGuard:
     """Joint limits (less a margin) and the per-period step ceiling from
     `max_velocity` ([0] = the URDF's velocity limits)."""
@@ -73,6 +89,16 @@ def build_stream(model, p: dict, dt: float) -> ReferenceStream:
     """The interpolator's stream from its parameters (raises ValueError)."""
     if p["source"] == "plan":
         return build_plan_source(model, p, dt)
+    if p["source"] == "sine":
+        sine = JointSine(n_joints=model.nq, joint=int(p.get("sine_joint", 0)),
+                         amplitude_rad=float(p["sine_amplitude_rad"]), frequency_hz=float(p["sine_frequency_hz"]),
+                         offset_rad=float(p.get("sine_offset_rad", 0.0)))
+        guard = make_guard(model, p["max_velocity"], p["limit_margin_rad"], dt)
+        for t in np.linspace(0.0, 1.0 / sine.frequency_hz, 64):  # a plan outside the range is refused
+            reason = guard.check_positions(sine.sample(float(t))[0])
+            if reason:
+                raise ValueError(f"the sine leaves the joint range: {reason}")
+        return SineStream(sine, guard, dt)
     if p["source"] != "circle":
         raise ValueError(f"unknown reference source '{p['source']}'")
     lengths = model.link_lengths(p["end_frame"])

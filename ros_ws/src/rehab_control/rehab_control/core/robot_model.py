@@ -148,7 +148,8 @@ class RobotModel:
     def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Frame Jacobian (6, nq), rows [linear; angular], in LOCAL_WORLD_ALIGNED."""
         fid = self.frame_id(frame)
-        return pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA).copy()
+        jac = pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA)
+        return np.array(jac, dtype=float).reshape(6, self.nq)  # (6,) for a 1-joint robot otherwise
 
     def frame_jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
         """Acceleration drift J̇(q, v) v (6,), [linear; angular], LOCAL_WORLD_ALIGNED.

@@ -12,6 +12,7 @@ NODE_MODULES = {
     "interpolator": "rehab_control.interpolator_node",
     "recorder": "rehab_hmi.recorder_node",
     "player": "rehab_hmi.player_node",
+    "pstil_evaluator": "rehab_control.pstil_evaluator_node",
     "hmi": "rehab_hmi.hmi_node",
 }
 

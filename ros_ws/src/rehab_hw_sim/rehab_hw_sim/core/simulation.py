@@ -55,6 +55,8 @@ class PlantConfig:
     hold_kd: float = 100.0
     force_sensor: str = "pedal"      # pedal (zhang2011 eq. 6) | contact (any frame, e.g. pan2013's handle)
     contact_mass_kg: float = 0.0     # contact sensor: mass of the limb resting on the support
+    payload_frame: str = ""          # a point mass the controller's model does not know (pehlivan2013's
+    payload_kg: float = 0.0          #   relaxed hand, 1 kg at the handle)
     disturbances: str = ""           # "kind start_s duration_s size_nm; ..." (core/disturbance.py)
     disturbance_scale: float = 1.0
     disturbance_joint: int = 0
@@ -80,6 +82,7 @@ class PlantConfig:
             velocity_limits=_vec(p["velocity_limits"], n, "velocity_limits"),
             watchdog_s=p["watchdog_s"], hold_kp=p["hold_kp"], hold_kd=p["hold_kd"],
             force_sensor=p.get("force_sensor", "pedal"), contact_mass_kg=p.get("contact_mass_kg", 0.0),
+            payload_frame=p.get("payload_frame", ""), payload_kg=p.get("payload_kg", 0.0),
             disturbances=p.get("disturbances", ""), disturbance_scale=p.get("disturbance_scale", 1.0),
             disturbance_joint=int(p.get("disturbance_joint", 0)),
             disturbance_jitter=p.get("disturbance_jitter", 0.2), twitch_pulse_s=p.get("twitch_pulse_s", 0.05),
@@ -91,9 +94,10 @@ class PlantConfig:
 
 
 def _vec(values, n: int, name: str) -> tuple[float, ...]:
-    """A per-joint parameter: [] or [0] (for n > 1) means "use the default"."""
+    """A per-joint parameter: [] or [0] means "use the default" (a zero limit
+    is never meant; a zero start position is the default anyway)."""
     vals = [float(v) for v in values]
-    if not vals or (len(vals) == 1 and vals[0] == 0.0 and n != 1):
+    if not vals or (len(vals) == 1 and vals[0] == 0.0):
         return ()
     if len(vals) != n:
         raise ValueError(f"parameter {name} needs {n} values, got {len(vals)}")
@@ -122,7 +126,9 @@ class PlantSimulation:
         if c.dt <= 0:
             raise ValueError("dt must be positive")
         n = self.model.nq
-        self.plant = RealPlant(self.model, c.mass_scale, c.coriolis_scale, c.gravity_scale, c.viscous_friction)
+        dynamics = self.model.with_payload(c.payload_frame, c.payload_kg) if c.payload_frame and c.payload_kg \
+            else self.model
+        self.plant = RealPlant(dynamics, c.mass_scale, c.coriolis_scale, c.gravity_scale, c.viscous_friction)
         self.patient = VoluntaryTorqueModel(self.model, c.patient_share)
         self.encoder = Encoder(c.encoder_resolution_rad)
         if c.force_sensor not in ("pedal", "contact"):
