@@ -1,4 +1,5 @@
-"""rehab bench: benchmarks that print figures (--loop: the graph's loop; --analysis: bag analysis)."""
+"""rehab bench: benchmarks that print figures (--loop: the graph's loop; --laws: control laws;
+--analysis: bag analysis)."""
 from __future__ import annotations
 
 import argparse
@@ -6,10 +7,14 @@ import sys
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if not (args.loop or args.analysis):
-        print("rehab bench: choose a benchmark (--loop, --analysis)", file=sys.stderr)
+    if not (args.loop or args.analysis or args.laws):
+        print("rehab bench: choose a benchmark (--loop, --laws, --analysis)", file=sys.stderr)
         return 2
     ok = True
+    if args.laws:
+        from rehab_hmi.bench.laws import run_laws_bench
+
+        run_laws_bench(steps=args.steps, json_out=args.json)
     if args.loop:
         from rehab_hmi.bench.loop import run_loop_bench
 
@@ -29,7 +34,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     s = sub.add_parser("bench", help="benchmarks that print figures")
     s.add_argument("--loop", action="store_true", help="transport round trip and lockstep steps per second")
-    s.add_argument("--steps", type=int, default=3000, help="round trips for the transport figure")
+    s.add_argument("--laws", action="store_true", help="compute time per control step of every law, in-process")
+    s.add_argument("--steps", type=int, default=3000, help="round trips (--loop) or control steps (--laws)")
     s.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the lockstep run")
     s.add_argument("--analysis", action="store_true",
                    help="bag analysis throughput vs rosbags' raw read rate, and its memory, on synthetic bags")
