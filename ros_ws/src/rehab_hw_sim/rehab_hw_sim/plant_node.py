@@ -67,7 +67,7 @@ PARAMETERS: list[ri.Param] = [
     P("hold_kd", 100.0, "safe-hold damping [N m s/rad]", 0.0, 1e4),
     P("lockstep_timeout_s", 0.5, "lockstep: wall time to wait for a command before stepping with the hold torque",
       0.001, 60.0),
-    P("wait_subscribers", 1, "lockstep: start stepping once /joint_states has this many matched subscribers",
+    P("wait_subscribers", 1, "start stepping (both modes) once /joint_states has this many matched subscribers",
       0, 100),
     P("start_timeout_s", 30.0, "lockstep: start anyway (with an ERROR) after this long waiting for the graph; "
       "also how long step 0 waits for its command", 0.001, 600.0),
@@ -279,20 +279,7 @@ class PlantNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            # Matched endpoints, not just discovered ones: step 0 must not be lost.
-            ready = (self.pub_state.get_subscription_count() >= self.p["wait_subscribers"]
-                     and self.sub_cmd.get_publisher_count() >= 1
-                     and (not self.need_reference or self.sub_ref.get_publisher_count() >= 1))
-            if ready and self.ready_since is None:
-                self.ready_since = now
-            if ready and now - self.ready_since >= self.p["start_grace_s"]:
-                self.start()
-            elif self.p["start_timeout_s"] > 0 and now - self.wait_since > self.p["start_timeout_s"]:
-                self.diag.report(ri.ERROR, "start timeout",
-                                 f"graph not ready after {self.p['start_timeout_s']} s "
-                                 f"({self.pub_state.get_subscription_count()} state subscribers, "
-                                 f"{self.sub_cmd.get_publisher_count()} command publishers); starting anyway")
-                self.start()
+            self.wait_for_graph(now)
             return
         # The first step may wait as long as the graph needs to settle (the
         # controller holds its first command until all its readers matched).
@@ -307,6 +294,24 @@ class PlantNode(Node):
             if not self.command_resolved:
                 self.command, self.command_resolved = None, True
             self.advance(force=True)
+
+    def wait_for_graph(self, now: float) -> None:
+        """Start once the graph is there (both modes): matched endpoints, not
+        just discovered ones, so step 0 is not lost and a realtime session
+        does not trip the watchdog before the controller is up."""
+        ready = (self.pub_state.get_subscription_count() >= self.p["wait_subscribers"]
+                 and self.sub_cmd.get_publisher_count() >= 1
+                 and (not self.need_reference or self.sub_ref.get_publisher_count() >= 1))
+        if ready and self.ready_since is None:
+            self.ready_since = now
+        if ready and now - self.ready_since >= self.p["start_grace_s"]:
+            self.start()
+        elif self.p["start_timeout_s"] > 0 and now - self.wait_since > self.p["start_timeout_s"]:
+            self.diag.report(ri.ERROR, "start timeout",
+                             f"graph not ready after {self.p['start_timeout_s']} s "
+                             f"({self.pub_state.get_subscription_count()} state subscribers, "
+                             f"{self.sub_cmd.get_publisher_count()} command publishers); starting anyway")
+            self.start()
 
     def start(self) -> None:
         self.started = True
@@ -350,10 +355,10 @@ class PlantNode(Node):
         if self.finished:
             return
         if not self.started:
-            self.started = True
-            self.wall_start = time.monotonic()
-            self.publish_episodes()
-            self.publish_measurement()
+            self.wait_for_graph(time.monotonic())
+            if self.started:
+                # the first period starts now: the watchdog counts from here
+                self.sim.safety.last_valid_t = self.sim.t
             return
         cmd, fresh = self.command, self.command is not None
         if cmd is None:
