@@ -262,3 +262,23 @@ class GraphClient:
     def describe_parameters(self, node: str, names: list[str]) -> list[ParameterDescriptor]:
         res = self._call(node, DescribeParameters, "describe_parameters", DescribeParameters.Request(names=names))
         return list(res.descriptors)
+
+
+def run_action(command: str, actions: dict, args, graph: "GraphClient | None" = None,
+               interrupted_code: int = 130) -> int:
+    """Run ``actions[args.action](args, graph)`` for `rehab topic|param`:
+    on ``graph`` if one is open, else on a GraphClient made for the call; an
+    IntrospectionError becomes a one-line message and exit code 2."""
+    import sys
+
+    try:
+        action = actions[args.action]
+        if graph is not None:
+            return action(args, graph)
+        with GraphClient(discovery_s=args.discovery) as g:
+            return action(args, g)
+    except IntrospectionError as exc:
+        print(f"rehab {command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return interrupted_code

@@ -79,18 +79,9 @@ def cmd_describe(args: argparse.Namespace, g) -> int:
 
 def cmd_param(args: argparse.Namespace, graph=None) -> int:
     """Run the action; ``graph`` is an open GraphClient to reuse (else one is made for the call)."""
-    from rehab_hmi.introspection import GraphClient, IntrospectionError
+    from rehab_hmi.introspection import run_action
 
-    try:
-        action = {"list": cmd_list, "get": cmd_get, "set": cmd_set, "describe": cmd_describe}[args.action]
-        if graph is not None:
-            return action(args, graph)
-        with GraphClient(discovery_s=args.discovery) as g:
-            return action(args, g)
-    except IntrospectionError as exc:
-        return _err(str(exc))
-    except KeyboardInterrupt:
-        return 130
+    return run_action("param", {"list": cmd_list, "get": cmd_get, "set": cmd_set, "describe": cmd_describe}, args, graph, interrupted_code=130)
 
 
 def register(sub) -> None:

@@ -111,18 +111,9 @@ def cmd_hz(args: argparse.Namespace, g) -> int:
 
 def cmd_topic(args: argparse.Namespace, graph=None) -> int:
     """Run the action; ``graph`` is an open GraphClient to reuse (else one is made for the call)."""
-    from rehab_hmi.introspection import GraphClient, IntrospectionError
+    from rehab_hmi.introspection import run_action
 
-    try:
-        action = {"list": cmd_list, "info": cmd_info, "echo": cmd_echo, "hz": cmd_hz}[args.action]
-        if graph is not None:
-            return action(args, graph)
-        with GraphClient(discovery_s=args.discovery) as g:
-            return action(args, g)
-    except IntrospectionError as exc:
-        return _err(str(exc))
-    except KeyboardInterrupt:
-        return 0
+    return run_action("topic", {"list": cmd_list, "info": cmd_info, "echo": cmd_echo, "hz": cmd_hz}, args, graph, interrupted_code=0)
 
 
 def register(sub) -> None:
