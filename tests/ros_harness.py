@@ -8,6 +8,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -57,3 +59,24 @@ def params(**kw):
     from rclpy.parameter import Parameter
 
     return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_context():
+    """rclpy's default context for the directory's tests (shared when another
+    directory's fixture started it already)."""
+    import rclpy
+
+    started = not rclpy.ok()
+    if started:
+        rclpy.init()
+    yield
+    if started:
+        rclpy.try_shutdown()
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    yield h
+    h.close()

@@ -2,25 +2,11 @@
 from __future__ import annotations
 
 import pytest
-import rclpy
-from hmi_helpers import RULES, Harness
+from hmi_helpers import RULES
 
 
-@pytest.fixture(scope="session", autouse=True)
-def ros_context():
-    started = not rclpy.ok()
-    if started:
-        rclpy.init()
-    yield
-    if started:
-        rclpy.try_shutdown()
-
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    yield h
-    h.close()
+# the launch-free harness's fixtures (ros_context, harness) live in tests/ros_harness.py
+from ros_harness import harness, ros_context  # noqa: E402,F401
 
 
 @pytest.fixture(scope="session")

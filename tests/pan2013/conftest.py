@@ -4,24 +4,8 @@ executor with helper nodes, driven by publishing, spun until the expected
 message arrives or a timeout passes)."""
 from __future__ import annotations
 
-import pytest
-import rclpy
-
-from pan2013_helpers import Harness
 
 
-@pytest.fixture(scope="session", autouse=True)
-def ros_context():
-    owner = not rclpy.ok()
-    if owner:
-        rclpy.init()
-    yield
-    if owner:
-        rclpy.try_shutdown()
 
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    yield h
-    h.close()
+# the launch-free harness's fixtures (ros_context, harness) live in tests/ros_harness.py
+from ros_harness import harness, ros_context  # noqa: E402,F401
