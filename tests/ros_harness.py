@@ -5,8 +5,8 @@ publishing, spun until the expected message arrives or a timeout passes.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 

@@ -12,10 +12,10 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from rehab_hmi.analysis import AnalysisError, analyze_bag, format_summary
-from rehab_hmi.bag_reader import load_session
-from rehab_hmi.core.bag_writer import SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
-from rehab_hmi.core.typestore import msgdef_for, rehab_msg_dir, rehab_typestore
+from rehab_analysis.bag_analysis import AnalysisError, analyze_bag, format_summary
+from rehab_bag.reader import load_session
+from rehab_bag.typestore import msgdef_for, rehab_msg_dir, rehab_typestore
+from rehab_bag.writer import SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
 
 TS = rehab_typestore()
 N = 1000  # samples at 1 kHz
@@ -169,8 +169,8 @@ def test_type_hashes_match_rosidl() -> None:
     """Our parsed definitions hash like rosidl's generated type descriptions."""
     share = Path(rehab_msg_dir())
     jsons = sorted(share.glob("*.json"))
-    if not jsons:
-        pytest.skip("rehab_msgs type descriptions (.json) not installed")
+    # rosidl installs one type description per message: they must be there
+    assert len(jsons) == len(list(share.glob("*.msg"))), f"type descriptions missing in {share}"
     for path in jsons:
         desc = json.loads(path.read_text())
         want = desc["type_hashes"][0]
@@ -458,7 +458,7 @@ def test_bag_without_reference(tmp_path: Path) -> None:
 
 def test_session_types_take_the_column_path() -> None:
     """The vectorised decoding applies to the session's message types."""
-    from rehab_hmi.bag_reader import _make_layout
+    from rehab_bag.reader import _make_layout
 
     for msgtype, msg in (
         ("sensor_msgs/msg/JointState", _state(7)),

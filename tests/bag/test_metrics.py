@@ -1,4 +1,4 @@
-"""Known-answer tests of the pan2013 / zhang2011 indices (rehab_hmi.core.metrics)."""
+"""Known-answer tests of the pan2013 / zhang2011 indices (rehab_analysis.metrics)."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from rehab_hmi.core import metrics
+from rehab_analysis import metrics
 
 E = np.array([[0.1, -0.2], [-0.3, 0.1], [0.2, 0.0]])
 T3 = np.array([0.0, 1.0, 2.0])

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rehab_contracts.zhang2011_model import forward_kinematics
 from rehab_control.core.circle_trajectory import FootCircle
-from rehab_control.core.zhang2011_model import forward_kinematics
 
 TIMES = np.linspace(0.0, 8.0, 97)
 
@@ -37,7 +37,7 @@ def test_period_is_four_seconds() -> None:
     c = FootCircle()
     assert c.period_s == 4.0
     for t in (0.0, 0.37, 1.9, 3.3):
-        for a, b in zip(c.sample(t), c.sample(t + 4.0)):
+        for a, b in zip(c.sample(t), c.sample(t + 4.0), strict=False):
             np.testing.assert_allclose(a, b, atol=1e-12)
     q0, _, _ = c.sample(0.0)
     q2, _, _ = c.sample(2.0)

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rehab_control.core.robot_model import RobotModel
-from rehab_control.core.zhang2011_model import (
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.zhang2011_model import (
     LegParams,
     coriolis_matrix_v0,
     gravity_g0,

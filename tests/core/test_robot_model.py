@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rehab_control.core.robot_model import RobotModel
-from rehab_control.core.zhang2011_model import (
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.zhang2011_model import (
     LegParams,
     coriolis_matrix_v0,
     forward_kinematics,
@@ -31,7 +31,7 @@ def _samples(n: int = 200, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]
     rng = np.random.default_rng(seed)
     q = rng.uniform([-1.571, -2.618], [1.571, 0.0], size=(n, 2))
     v = rng.uniform(-3.0, 3.0, size=(n, 2))
-    return list(zip(q, v))
+    return list(zip(q, v, strict=False))
 
 
 def test_metadata(model: RobotModel) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf, segments
 
 URDF = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "rehab_hw_sim" / "urdf"

@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.zhang2011_model import LegParams, static_pedal_force
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
-from rehab_control.core.zhang2011_model import LegParams, static_pedal_force
 from rehab_hw_sim.core.patient import VoluntaryTorqueModel
 from rehab_hw_sim.core.sensors import Encoder, PedalForceSensor
 

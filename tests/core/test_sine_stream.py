@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.reference_stream import build_stream
-from rehab_control.core.robot_model import RobotModel
 from rehab_control.core.sine_trajectory import JointSine
 
 WRIST = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "rehab_hw_sim" / "urdf" / "pehlivan2013_wrist.urdf"

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from rehab_hmi.analysis import analyze_bag
-from rehab_hmi.core.typestore import rehab_typestore
-from rehab_hmi.nodeset import NodeSetError, list_nodesets, load_nodeset
-from rehab_hmi.runner import run_nodeset
+from rehab_analysis.bag_analysis import analyze_bag
+from rehab_bag.typestore import rehab_typestore
+from rehab_tools.nodeset import NodeSetError, list_nodesets, load_nodeset
+from rehab_tools.runner import run_nodeset
 
 ROOT = Path(__file__).resolve().parents[2]
 DURATION = 1.0
@@ -52,6 +52,7 @@ def test_default_nodeset_is_listed():
 def test_session_runs_clean_and_records_every_step(two_runs):
     res = two_runs[0]
     assert res.ok, res.problems
+    assert res.nodes, "the runner started no node"
     assert all(n.returncode == 0 for n in res.nodes), [(n.name, n.returncode) for n in res.nodes]
     summary = analyze_bag(res.bag, after_s=0.5)
     steps = int(DURATION * 1000) + 1
@@ -90,7 +91,7 @@ def test_unknown_override_is_refused_before_anything_starts():
 
 def _rehab(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(50)))
-    return subprocess.run([sys.executable, "-m", "rehab_hmi.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "rehab_tools.cli", *args], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT)
 
 
@@ -105,6 +106,7 @@ def test_cli_up_json_and_analyze(tmp_path):
     assert a.returncode == 0, a.stderr
     result = json.loads(a.stdout)  # nothing but one JSON object on stdout
     keys = {"mae_rad", "sae_rad", "rms_rad", "mae_after_rad", "mat_nm", "mart_nm_s", "mart_0p1s_nm_s"}
+    assert result["joints"] == ["hip_flexion", "knee_flexion"]
     for j in result["joints"]:
         assert keys <= set(result["per_joint"][j])
     assert {"duration_s", "samples", "joints"} <= set(result)
@@ -138,6 +140,7 @@ def test_reference_and_state_align_on_the_circle(two_runs):
         conns = [c for c in r.connections if c.topic == "/rehab/reference"]
         refs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conns)]
     circle = FootCircle()
+    assert len(refs) > 1000
     for msg in refs[::97]:
         q, _, _ = circle.sample(msg.step * 1e-3)
         assert np.allclose(msg.position, q, atol=1e-12)
@@ -161,9 +164,9 @@ def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):
     import yaml
     from mcap.reader import make_reader
 
-    from rehab_hmi.nodeset import NodeSpec
+    from rehab_tools.nodeset import NodeSpec
 
-    exe = NodeSpec("recorder", "rehab_hmi", "recorder").executable_path()
+    exe = NodeSpec("recorder", "rehab_bag", "recorder").executable_path()
     bag = tmp_path / "term"
     env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(70)))
     p = subprocess.Popen([str(exe), "--ros-args", "-p", f"bag_path:={bag}"], env=env,
@@ -192,8 +195,8 @@ def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):
 def test_inprocess_run_agrees_with_the_graph(tmp_path, nodeset, overrides):
     """The same node set run through the graph (recorded) and in-process
     gives the same states, references and torques to 1e-9."""
-    from rehab_hmi.bag_reader import load_session
-    from rehab_hmi.inprocess import run_inprocess
+    from rehab_bag.reader import load_session
+    from rehab_tools.inprocess import run_inprocess
 
     res = run_nodeset(load_nodeset(nodeset), duration_s=DURATION, bag=tmp_path / "g", overrides=list(overrides),
                       log=lambda m: None, domain_id=_domain(90), wall_timeout_s=120)

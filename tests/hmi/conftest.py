@@ -4,7 +4,6 @@ from __future__ import annotations
 import pytest
 from hmi_helpers import RULES
 
-
 # the launch-free harness's fixtures (ros_context, harness) live in tests/ros_harness.py
 from ros_harness import harness, ros_context  # noqa: E402,F401
 

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[2]
 RULES = ROOT / "ros_ws" / "src" / "rehab_hmi" / "rules" / "akdogan2011.yaml"
 
 
 from ros_harness import Harness, params  # noqa: E402,F401 - re-exported for this directory's tests
-
 
 
 def subject(tone: int, pid: str = "S2", mass: float = 80.0):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from rehab_hmi.cli import main
 from rehab_hmi.core.database import Database
+from rehab_tools.cli import main
 
 
 @pytest.fixture

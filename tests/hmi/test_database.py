@@ -12,11 +12,10 @@ import sys
 import time
 
 import pytest
+from hmi_helpers import ROOT, subject
 
 from rehab_hmi.core.database import MIGRATIONS, SCHEMA_VERSION, Database, default_db_path
 from rehab_hmi.core.profile import ProfileError, make_profile
-
-from hmi_helpers import ROOT, subject
 
 
 @pytest.mark.parametrize("kw,match", [
@@ -136,7 +135,7 @@ while True:
 
 def test_a_writer_killed_mid_write_loses_nothing_committed(tmp_path):
     path = tmp_path / "kill.db"
-    paths = [str(ROOT / "ros_ws" / "src" / p) for p in ("rehab_hmi", "rehab_control", "rehab_hw_sim")]
+    paths = [str(ROOT / "ros_ws" / "src" / p) for p in ("rehab_contracts", "rehab_control", "rehab_hw_sim", "rehab_hmi", "rehab_bag", "rehab_analysis", "rehab_tools")]
     proc = subprocess.Popen([sys.executable, "-c", WRITER.format(paths=paths), str(path)], stdout=subprocess.PIPE,
                             text=True)
     committed = []

@@ -6,13 +6,25 @@ from __future__ import annotations
 
 import math
 
-from hmi_helpers import params
 from geometry_msgs.msg import WrenchStamped
+from hmi_helpers import params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.stamps import ns_to_stamp
+from rehab_contracts.topics import (
+    ESTOP_SERVICE,
+    JOINT_STATES,
+    MODE,
+    PLAN,
+    REFERENCE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+    TARE_SERVICE,
+    WRENCH_PREFIX,
+)
 from rehab_hmi.core.rules import JOINTS
 from rehab_hmi.hmi_node import HMI_ESTOP_SERVICE, HMI_RESET_SERVICE, HmiNode
 from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
@@ -32,21 +44,21 @@ class Graph:
         self.node = harness.helper("fake_plant")
         self.tares = 0
         self.estops: list[str] = []
-        lat = self.node.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
+        lat = self.node.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
         lat.publish(String(data=URDF))
-        self.pub_js = self.node.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
-        self.pub_w = {s: self.node.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + s, ri.LOOP_QOS)
+        self.pub_js = self.node.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
+        self.pub_w = {s: self.node.create_publisher(WrenchStamped, WRENCH_PREFIX + s, LOOP_QOS)
                       for s in ("thigh", "calf")}
-        self.node.create_service(Trigger, ri.TARE_SERVICE, self.on_tare)
-        self.node.create_service(StopReset, ri.ESTOP_SERVICE, self.on_estop)
+        self.node.create_service(Trigger, TARE_SERVICE, self.on_tare)
+        self.node.create_service(StopReset, ESTOP_SERVICE, self.on_estop)
         self.modes: list[ControlMode] = []
         self.plans: list[ExercisePlan] = []
         self.refs: dict[int, Reference] = {}
         self.safety: list[SafetyStatus] = []
-        self.node.create_subscription(ControlMode, ri.MODE, self.modes.append, ri.LATCHED_QOS)
-        self.node.create_subscription(ExercisePlan, ri.PLAN, self.plans.append, ri.LATCHED_QOS)
-        self.node.create_subscription(Reference, ri.REFERENCE, lambda m: self.refs.__setitem__(m.step, m), ri.LOOP_QOS)
-        self.node.create_subscription(SafetyStatus, ri.SAFETY, self.safety.append, ri.SAFETY_QOS)
+        self.node.create_subscription(ControlMode, MODE, self.modes.append, LATCHED_QOS)
+        self.node.create_subscription(ExercisePlan, PLAN, self.plans.append, LATCHED_QOS)
+        self.node.create_subscription(Reference, REFERENCE, lambda m: self.refs.__setitem__(m.step, m), LOOP_QOS)
+        self.node.create_subscription(SafetyStatus, SAFETY, self.safety.append, SAFETY_QOS)
 
     def on_tare(self, req, res):
         self.tares += 1
@@ -59,7 +71,7 @@ class Graph:
         return res
 
     def send(self, k: int, q, v=(0.0, 0.0, 0.0), calf=(0.0, 0.0, 0.0), thigh=(0.0, 0.0, 0.0)) -> None:
-        stamp = ri.ns_to_stamp(k * 1_000_000)
+        stamp = ns_to_stamp(k * 1_000_000)
         js = JointState(name=list(JOINTS), position=[float(x) for x in q], velocity=[float(x) for x in v],
                         effort=[0.0] * 3)
         js.header.stamp = stamp
@@ -91,7 +103,7 @@ def test_passive_publishes_mode_plan_and_answers_each_state(harness):
     assert harness.spin_until(lambda: node.tared, 5)
     for step in range(3):
         g.send(step, q0)
-        assert harness.spin_until(lambda: step + 1 in g.refs, 5), step
+        assert harness.spin_until(lambda s=step: s + 1 in g.refs, 5), step
     assert 0 in g.refs
     mode = g.modes[-1]
     assert mode.law == "pid_gravity" and mode.exercise == "passive" and len(mode.kp) == 3
@@ -114,7 +126,7 @@ def test_isometric_switches_to_the_load_at_the_limit(harness, tmp_path):
     assert harness.spin_until(lambda: g.modes and step + 1 in g.refs, 5)
     first = g.modes[-1]
     assert first.law == "limb_impedance" and first.wrench_topic == "/rehab/wrench/calf"
-    pv = dict(zip(first.parameter_names, first.parameter_values))
+    pv = dict(zip(first.parameter_names, first.parameter_values, strict=False))
     assert pv["li_load_torque"] == 0.0 and pv["li_joint"] == 2.0 and math.isclose(pv["li_rom_max"], 57.6 * D)
     # the limb is at the limit and still: 0.1 s later (simulated) the load comes on, not before
     for step in range(1, 99):
@@ -123,7 +135,7 @@ def test_isometric_switches_to_the_load_at_the_limit(harness, tmp_path):
     for step in range(99, 130):
         g.send(step, q)
     assert harness.spin_until(lambda: len(g.modes) >= 2, 5)
-    pv = dict(zip(g.modes[-1].parameter_names, g.modes[-1].parameter_values))
+    pv = dict(zip(g.modes[-1].parameter_names, g.modes[-1].parameter_values, strict=False))
     assert math.isclose(pv["li_load_torque"], -4 * 9.81 * math.sin(57.6 * D) * 0.55, rel_tol=1e-9)
 
 

@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
+from rehab_contracts.limb_split import split_model
+from rehab_contracts.motion_profile import Path
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput
 from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw
-from rehab_control.core.limb_split import split_model
-from rehab_control.core.robot_model import RobotModel
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
-from rehab_hw_sim.core.motion_profile import Path
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
 from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
 from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
@@ -95,7 +95,8 @@ def law(**kw) -> LimbImpedanceLaw:
     return LimbImpedanceLaw(SPLIT, **{**base, **kw})
 
 
-def x_at(q, v=np.zeros(3), tau_ext=None, qd=None):
+def x_at(q, v=None, tau_ext=None, qd=None):
+    v = np.zeros(3) if v is None else v
     return LawInput(0.0, q, v, q if qd is None else qd, np.zeros(3), np.zeros(3), 1e-3, tau_ext)
 
 

@@ -7,11 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from hmi_helpers import subject
 
 from rehab_hmi.core.exercise_plan import ExerciseRequest, Refusal, plan_exercise
-from rehab_hmi.exercise_sim import simulate
-
-from hmi_helpers import subject
+from rehab_tools.exercise_sim import simulate
 
 KNEE = "knee_flexion"
 

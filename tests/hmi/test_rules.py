@@ -6,10 +6,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from hmi_helpers import RULES
 
 from rehab_hmi.core.rules import RuleError, RuleStore, load_rules, paper_to_si
-
-from hmi_helpers import RULES
 
 
 def text() -> str:

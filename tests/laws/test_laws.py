@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.core.controller_core import ControllerCore
 from rehab_control.core.laws import LAWS, LawInput
@@ -17,7 +18,6 @@ from rehab_control.core.laws.pd import PDLaw
 from rehab_control.core.laws.pid_gravity import PIDGravityLaw
 from rehab_control.core.laws.rbf_computed_torque import RBFComputedTorqueLaw, lyapunov_p
 from rehab_control.core.laws.slotine_li_rbf import SlotineLiRBFLaw
-from rehab_control.core.robot_model import RobotModel
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 
 URDF = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "rehab_hw_sim" / "urdf"
@@ -133,8 +133,8 @@ def test_slotine_li_regressor_has_the_papers_shape():
     assert y.shape == (2, 2 * 2 + 2 * 80)
     assert np.allclose(y[:, :2], np.diag([2.0, 2.0])) and np.allclose(y[:, 2:4], np.eye(2))
     assert np.allclose(y[0, 4:84], y[1, 84:]) and np.all(y[0, 84:] == 0)
-    # pehlivan2013 eq. 29 for 4 DOF and 80 RBFs is 4 x 328
-    assert 4 * 2 + 4 * 80 == 328
+    # pehlivan2013 eq. 29: θ has 2n + nN entries (4 x 328 for the RiceWrist's 4 DOF)
+    assert law.regressor_width == law.theta.size == 2 * 2 + 2 * 80
 
 
 def test_slotine_li_adaptation_drives_the_error_down_on_the_wrist():

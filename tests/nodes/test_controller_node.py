@@ -7,19 +7,30 @@ import math
 
 import numpy as np
 import pytest
-from node_harness import LEG_URDF, params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from node_harness import LEG_URDF, params
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.stamps import ns_to_stamp
+from rehab_contracts.topics import (
+    COMMAND,
+    DIAGNOSTICS,
+    INTERACTION,
+    JOINT_STATES,
+    MODE,
+    REFERENCE,
+    ROBOT_DESCRIPTION,
+    WRENCH_PREFIX,
+)
+from rehab_contracts.zhang2011_model import static_pedal_force
 from rehab_control.controller_node import ControllerNode
 from rehab_control.core.laws import ComputedTorqueLaw, LawInput, PDGravityLaw
-from rehab_control.core.robot_model import RobotModel
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque
-from rehab_control.core.zhang2011_model import static_pedal_force
 from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
 
 NAMES = ["hip_flexion", "knee_flexion"]
@@ -59,7 +70,7 @@ def expected_effort(k, law_cls=ComputedTorqueLaw, kp=16.0, kv=8.0, ref=None, for
 
 
 def stamp(k: int):
-    return ri.ns_to_stamp(k * 1_000_000)
+    return ns_to_stamp(k * 1_000_000)
 
 
 class Rig:
@@ -73,16 +84,16 @@ class Rig:
         self.commands: list[EffortCommand] = []
         self.inter: list[InteractionState] = []
         self.diags: list[DiagnosticStatus] = []
-        self.pub_urdf = n.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
-        self.pub_mode = n.create_publisher(ControlMode, ri.MODE, ri.LATCHED_QOS)
-        self.pub_state = n.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
-        self.pub_ref = n.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
-        self.pub_wrench = n.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + "pedal", ri.LOOP_QOS)
+        self.pub_urdf = n.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
+        self.pub_mode = n.create_publisher(ControlMode, MODE, LATCHED_QOS)
+        self.pub_state = n.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
+        self.pub_ref = n.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.pub_wrench = n.create_publisher(WrenchStamped, WRENCH_PREFIX + "pedal", LOOP_QOS)
         if command_sub:
             self.subscribe_commands()
-        n.create_subscription(InteractionState, ri.INTERACTION, self.inter.append, ri.LOOP_QOS)
-        diag_sub = n.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
-                                         ri.DIAGNOSTICS_QOS)
+        n.create_subscription(InteractionState, INTERACTION, self.inter.append, LOOP_QOS)
+        diag_sub = n.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: self.diags.extend(m.status),
+                                         DIAGNOSTICS_QOS)
         if mode is not None:
             self.pub_mode.publish(mode)
         # Instant law switches unless a test asks for the bumpless blend.
@@ -97,7 +108,7 @@ class Rig:
             assert harness.spin_until(lambda: self.node.gate_open)
 
     def subscribe_commands(self) -> None:
-        self.io.create_subscription(EffortCommand, ri.COMMAND, self.commands.append, ri.LOOP_QOS)
+        self.io.create_subscription(EffortCommand, COMMAND, self.commands.append, LOOP_QOS)
 
     def send_urdf(self) -> None:
         self.pub_urdf.publish(String(data=LEG_URDF.read_text()))

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from node_harness import LEG_URDF, params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from node_harness import LEG_URDF, params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
+from rehab_contracts.stamps import ns_to_stamp
+from rehab_contracts.topics import DIAGNOSTICS, JOINT_STATES, REFERENCE, ROBOT_DESCRIPTION
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.interpolator_node import InterpolatorNode
 from rehab_msgs.msg import Reference
@@ -26,11 +28,11 @@ class Rig:
         n = self.io = harness.helper("interpolator_probe")
         self.refs: list[Reference] = []
         self.diags: list[DiagnosticStatus] = []
-        self.pub_urdf = n.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
-        self.pub_state = n.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
-        n.create_subscription(Reference, ri.REFERENCE, self.refs.append, ri.LOOP_QOS)
-        diag_sub = n.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
-                                         ri.DIAGNOSTICS_QOS)
+        self.pub_urdf = n.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
+        self.pub_state = n.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
+        n.create_subscription(Reference, REFERENCE, self.refs.append, LOOP_QOS)
+        diag_sub = n.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: self.diags.extend(m.status),
+                                         DIAGNOSTICS_QOS)
         self.node = harness.add(InterpolatorNode(parameter_overrides=params(**overrides)))
         # wait_subscribers=1 (the default): the gate opens once this probe listens.
         assert harness.spin_until(lambda: self.pub_state.get_subscription_count() >= 1
@@ -43,7 +45,7 @@ class Rig:
 
     def state(self, k: int) -> None:
         m = JointState(name=list(NAMES), position=[0.49, -0.99], velocity=[0.0, 0.0], effort=[0.0, 0.0])
-        m.header.stamp = ri.ns_to_stamp(k * 1_000_000)
+        m.header.stamp = ns_to_stamp(k * 1_000_000)
         self.pub_state.publish(m)
 
     def wait_refs(self, n: int) -> list[Reference]:
@@ -59,7 +61,7 @@ class Rig:
 def assert_circle(ref: Reference, k: int) -> None:
     q, qd, qdd = FootCircle().sample(k * 1e-3)
     assert ref.step == k
-    assert ref.header.stamp == ri.ns_to_stamp(k * 1_000_000)
+    assert ref.header.stamp == ns_to_stamp(k * 1_000_000)
     assert list(ref.name) == NAMES
     assert ref.method == Reference.METHOD_ANALYTIC
     np.testing.assert_allclose(ref.position, q, rtol=0, atol=1e-12)

@@ -6,12 +6,22 @@ import math
 
 import numpy as np
 import pytest
-from node_harness import params
 from diagnostic_msgs.msg import DiagnosticArray
+from node_harness import params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.stamps import stamp_to_ns, step_of
+from rehab_contracts.topics import (
+    COMMAND,
+    DIAGNOSTICS,
+    ESTOP_SERVICE,
+    JOINT_STATES,
+    RESET_SERVICE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+)
 from rehab_hw_sim.plant_node import PlantNode
 from rehab_msgs.msg import EffortCommand, SafetyStatus
 from rehab_msgs.srv import StopReset
@@ -30,13 +40,13 @@ class Probe:
         self.safety: list[SafetyStatus] = []
         self.urdf: list[str] = []
         self.answer = effort  # callable(state) -> EffortCommand | None
-        self.pub = self.node.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
-        self.node.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
-        self.node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: self.diags.extend(m.status),
-                                      ri.DIAGNOSTICS_QOS)
-        self.node.create_subscription(SafetyStatus, ri.SAFETY, self.safety.append, ri.SAFETY_QOS)
-        self.node.create_subscription(String, ri.ROBOT_DESCRIPTION, lambda m: self.urdf.append(m.data),
-                                      ri.LATCHED_QOS)
+        self.pub = self.node.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
+        self.node.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: self.diags.extend(m.status),
+                                      DIAGNOSTICS_QOS)
+        self.node.create_subscription(SafetyStatus, SAFETY, self.safety.append, SAFETY_QOS)
+        self.node.create_subscription(String, ROBOT_DESCRIPTION, lambda m: self.urdf.append(m.data),
+                                      LATCHED_QOS)
 
     def on_state(self, msg: JointState) -> None:
         self.states.append(msg)
@@ -52,7 +62,7 @@ class Probe:
 def command(state: JointState, effort, names=NAMES) -> EffortCommand:
     c = EffortCommand()
     c.header.stamp = state.header.stamp
-    c.step = ri.step_of(state.header.stamp, 1000.0)
+    c.step = step_of(state.header.stamp, 1000.0)
     c.name = list(names)
     c.effort = [float(e) for e in effort]
     return c
@@ -60,7 +70,7 @@ def command(state: JointState, effort, names=NAMES) -> EffortCommand:
 
 def gravity_hold(state: JointState) -> EffortCommand:
     # Hold the leg with the real plant's gravity (0.8 G0): nominal G0 scaled.
-    from rehab_control.core.zhang2011_model import gravity_g0
+    from rehab_contracts.zhang2011_model import gravity_g0
 
     return command(state, 0.8 * gravity_g0(np.array(state.position)))
 
@@ -76,7 +86,7 @@ def test_lockstep_steps_once_per_command(harness):
     probe = Probe(harness, gravity_hold)
     make_plant(harness)
     assert harness.spin_until(lambda: len(probe.states) >= 50)
-    stamps = [ri.stamp_to_ns(s.header.stamp) for s in probe.states[:50]]
+    stamps = [stamp_to_ns(s.header.stamp) for s in probe.states[:50]]
     assert stamps == [k * 1_000_000 for k in range(50)]
     assert probe.states[0].name == NAMES
     # Held by gravity compensation of the real plant: the leg does not move.
@@ -100,7 +110,7 @@ def test_robot_description_is_latched(harness):
 ])
 def test_bad_command_is_rejected_and_plant_holds(harness, bad, expect):
     def answer(s):
-        return bad(s) if ri.step_of(s.header.stamp, 1000.0) == 5 else gravity_hold(s)
+        return bad(s) if step_of(s.header.stamp, 1000.0) == 5 else gravity_hold(s)
 
     probe = Probe(harness, answer)
     plant = make_plant(harness)
@@ -120,7 +130,7 @@ def test_bad_command_is_rejected_and_plant_holds(harness, bad, expect):
 def test_missing_commands_trip_the_watchdog_and_leg_is_held(harness):
     # Answer the first 10 steps, then go silent.
     def answer(s):
-        return gravity_hold(s) if ri.step_of(s.header.stamp, 1000.0) < 10 else None
+        return gravity_hold(s) if step_of(s.header.stamp, 1000.0) < 10 else None
 
     probe = Probe(harness, answer)
     plant = make_plant(harness, lockstep_timeout_s=0.01, watchdog_s=0.005)
@@ -137,8 +147,8 @@ def test_missing_commands_trip_the_watchdog_and_leg_is_held(harness):
 def test_emergency_stop_latches_until_reset(harness):
     probe = Probe(harness, gravity_hold)
     plant = make_plant(harness)
-    client = probe.node.create_client(StopReset, ri.ESTOP_SERVICE)
-    reset = probe.node.create_client(StopReset, ri.RESET_SERVICE)
+    client = probe.node.create_client(StopReset, ESTOP_SERVICE)
+    reset = probe.node.create_client(StopReset, RESET_SERVICE)
     assert harness.spin_until(lambda: len(probe.states) >= 10)
     fut = client.call_async(StopReset.Request(requester="test", reason="patient pressed the button"))
     assert harness.spin_until(fut.done)
@@ -177,7 +187,7 @@ def test_realtime_counts_deadline_misses_and_holds_the_last_command(harness):
     # Answer only the first 20 steps, then go silent: every later period is a
     # deadline miss with the previous command held, until the watchdog trips.
     def answer(s):
-        return gravity_hold(s) if ri.step_of(s.header.stamp, 200.0) < 20 else None
+        return gravity_hold(s) if step_of(s.header.stamp, 200.0) < 20 else None
 
     probe = Probe(harness, answer)
     plant = make_plant(harness, mode="realtime", rate_hz=200.0, watchdog_s=0.05)

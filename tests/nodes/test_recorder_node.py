@@ -7,17 +7,20 @@ import gc
 import numpy as np
 import pytest
 import yaml
-from node_harness import LEG_URDF, params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from node_harness import LEG_URDF, params
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
-from rehab_hmi.core.typestore import rehab_typestore
-from rehab_hmi.recorder_node import RecorderNode
+from rehab_bag.recorder_node import RecorderNode
+from rehab_bag.typestore import rehab_typestore
+from rehab_contracts.messages import message_class
+from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
+from rehab_contracts.stamps import ns_to_stamp
+from rehab_contracts.topics import CLOCK, COMMAND, DIAGNOSTICS, JOINT_STATES, MODE, REFERENCE, ROBOT_DESCRIPTION
 from rehab_msgs.msg import ControlMode, EffortCommand, Reference
 
 NAMES = ["hip_flexion", "knee_flexion"]
@@ -25,24 +28,24 @@ MS = 1_000_000
 T0 = 3 * 10**9 + 1  # stamps start at 3 s (+1 ns: the nanoseconds must survive)
 # topic -> (type, number of messages, stamp of message i [ns])
 SESSION = {
-    ri.JOINT_STATES: ("sensor_msgs/msg/JointState", 30, lambda i: T0 + i * MS),
-    ri.COMMAND: ("rehab_msgs/msg/EffortCommand", 20, lambda i: T0 + i * MS),
-    ri.REFERENCE: ("rehab_msgs/msg/Reference", 25, lambda i: T0 + (i + 1) * MS),
-    ri.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", 4, lambda i: T0 + 7 * i * MS + 300_000),
+    JOINT_STATES: ("sensor_msgs/msg/JointState", 30, lambda i: T0 + i * MS),
+    COMMAND: ("rehab_msgs/msg/EffortCommand", 20, lambda i: T0 + i * MS),
+    REFERENCE: ("rehab_msgs/msg/Reference", 25, lambda i: T0 + (i + 1) * MS),
+    DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", 4, lambda i: T0 + 7 * i * MS + 300_000),
 }
-QOS = {ri.JOINT_STATES: ri.LOOP_QOS, ri.COMMAND: ri.LOOP_QOS, ri.REFERENCE: ri.LOOP_QOS,
-       ri.DIAGNOSTICS: ri.DIAGNOSTICS_QOS}
+QOS = {JOINT_STATES: LOOP_QOS, COMMAND: LOOP_QOS, REFERENCE: LOOP_QOS,
+       DIAGNOSTICS: DIAGNOSTICS_QOS}
 
 
 def make(topic: str, i: int):
     ns = SESSION[topic][2](i)
-    if topic == ri.JOINT_STATES:
+    if topic == JOINT_STATES:
         m = JointState(name=NAMES, position=[0.5 + i / 1024, -1.0 + i / 2048], velocity=[i / 8, -i / 16],
                        effort=[float(i), -float(i)])
         m.header.frame_id = "base_link"
-    elif topic == ri.COMMAND:
+    elif topic == COMMAND:
         m = EffortCommand(step=i, name=NAMES, effort=[10.0 + i, -5.0 - i / 4], law="computed_torque")
-    elif topic == ri.REFERENCE:
+    elif topic == REFERENCE:
         m = Reference(step=i + 1, name=NAMES[::-1], position=[-1.0 + i / 64, 0.5], velocity=[0.25, i / 32],
                       acceleration=[0.0, -1.0], method=Reference.METHOD_ANALYTIC, plan_id="zhang2011_circle",
                       repetition=i // 10)
@@ -50,7 +53,7 @@ def make(topic: str, i: int):
         m = DiagnosticArray(status=[DiagnosticStatus(
             level=DiagnosticStatus.WARN, name=f"controller: rejected reference {i}", message="holding",
             hardware_id="rehab_control", values=[KeyValue(key="count", value=str(i + 1))])])
-    m.header.stamp = ri.ns_to_stamp(ns)
+    m.header.stamp = ns_to_stamp(ns)
     return m
 
 
@@ -59,14 +62,14 @@ def check_payload(topic: str, i: int, got) -> None:
     sent = make(topic, i)
     assert got.header.stamp.sec == sent.header.stamp.sec
     assert got.header.stamp.nanosec == sent.header.stamp.nanosec
-    if topic == ri.JOINT_STATES:
+    if topic == JOINT_STATES:
         assert list(got.name) == NAMES and got.header.frame_id == "base_link"
         for f in ("position", "velocity", "effort"):
             np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(sent, f)))
-    elif topic == ri.COMMAND:
+    elif topic == COMMAND:
         assert got.step == i and list(got.name) == NAMES and got.law == "computed_torque"
         np.testing.assert_array_equal(np.asarray(got.effort), np.asarray(sent.effort))
-    elif topic == ri.REFERENCE:
+    elif topic == REFERENCE:
         assert got.step == i + 1 and list(got.name) == NAMES[::-1]
         assert got.method == Reference.METHOD_ANALYTIC and got.plan_id == "zhang2011_circle"
         assert got.repetition == i // 10
@@ -86,9 +89,9 @@ class Session:
         self.harness = harness
         self.bag = tmp_path / "session"
         n = harness.helper("session_probe")
-        self.pubs = {t: n.create_publisher(ri.message_class(SESSION[t][0]), t, QOS[t]) for t in topics}
-        self.pubs[ri.ROBOT_DESCRIPTION] = n.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
-        self.pubs[ri.MODE] = n.create_publisher(ControlMode, ri.MODE, ri.LATCHED_QOS)
+        self.pubs = {t: n.create_publisher(message_class(SESSION[t][0]), t, QOS[t]) for t in topics}
+        self.pubs[ROBOT_DESCRIPTION] = n.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
+        self.pubs[MODE] = n.create_publisher(ControlMode, MODE, LATCHED_QOS)
         self.node = harness.add(RecorderNode(parameter_overrides=params(bag_path=str(self.bag), **overrides)))
         assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in self.pubs.values()))
 
@@ -130,7 +133,7 @@ def test_metadata_counts_match_the_file(recorded):
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     # Every session topic is in the bag; the ones nobody published are empty.
     assert {t: c for t, c in counts.items() if c} == EXPECTED
-    assert counts[ri.ROBOT_DESCRIPTION] == 0 and counts[ri.CLOCK] == 0
+    assert counts[ROBOT_DESCRIPTION] == 0 and counts[CLOCK] == 0
     assert meta["message_count"] == sum(EXPECTED.values())
     assert meta["starting_time"]["nanoseconds_since_epoch"] == T0
     assert meta["duration"]["nanoseconds"] == 29 * MS
@@ -174,21 +177,21 @@ def test_bag_reads_back_with_the_mcap_reader(recorded):
 
 
 def test_unstamped_messages_get_the_latest_stamp(harness, tmp_path):
-    s = Session(harness, tmp_path, topics=(ri.JOINT_STATES,))
-    s.pubs[ri.JOINT_STATES].publish(make(ri.JOINT_STATES, 7))
+    s = Session(harness, tmp_path, topics=(JOINT_STATES,))
+    s.pubs[JOINT_STATES].publish(make(JOINT_STATES, 7))
     s.wait_received(1)
     urdf = LEG_URDF.read_text()
-    s.pubs[ri.ROBOT_DESCRIPTION].publish(String(data=urdf))  # std_msgs/String: no header at all
-    s.pubs[ri.MODE].publish(ControlMode(law="pd_gravity"))   # a header left at zero
+    s.pubs[ROBOT_DESCRIPTION].publish(String(data=urdf))  # std_msgs/String: no header at all
+    s.pubs[MODE].publish(ControlMode(law="pd_gravity"))   # a header left at zero
     s.wait_received(3)
     s.node.close()
     with AnyReader([s.bag], default_typestore=rehab_typestore()) as reader:
         got = {c.topic: (log, reader.deserialize(raw, c.msgtype)) for c, log, raw in reader.messages()}
-    latest = SESSION[ri.JOINT_STATES][2](7)
-    assert got[ri.ROBOT_DESCRIPTION][0] == latest
-    assert got[ri.ROBOT_DESCRIPTION][1].data == urdf
-    assert got[ri.MODE][0] == latest
-    assert got[ri.MODE][1].law == "pd_gravity"
+    latest = SESSION[JOINT_STATES][2](7)
+    assert got[ROBOT_DESCRIPTION][0] == latest
+    assert got[ROBOT_DESCRIPTION][1].data == urdf
+    assert got[MODE][0] == latest
+    assert got[MODE][1].law == "pd_gravity"
 
 
 def test_existing_bag_path_is_refused(harness, tmp_path):

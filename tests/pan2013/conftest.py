@@ -4,8 +4,5 @@ executor with helper nodes, driven by publishing, spun until the expected
 message arrives or a timeout passes)."""
 from __future__ import annotations
 
-
-
-
 # the launch-free harness's fixtures (ros_context, harness) live in tests/ros_harness.py
 from ros_harness import harness, ros_context  # noqa: E402,F401

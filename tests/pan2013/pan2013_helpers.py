@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[2]
 ARM_URDF = ROOT / "ros_ws" / "src" / "rehab_hw_sim" / "urdf" / "pan2013_wam_j3.urdf"
 

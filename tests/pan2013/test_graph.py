@@ -10,10 +10,10 @@ import sys
 import numpy as np
 import pytest
 
-from rehab_hmi.inprocess import run_inprocess
-from rehab_hmi.nodeset import load_nodeset
-from rehab_hmi.runner import run_nodeset
-from rehab_hmi.segment_analysis import analyze_segments, session_arrays
+from rehab_analysis.segment_report import analyze_segments, session_arrays
+from rehab_tools.inprocess import run_inprocess
+from rehab_tools.nodeset import load_nodeset
+from rehab_tools.runner import run_nodeset
 
 DURATION = 1.5
 OVERRIDES = ["interpolator.method=dynamic", "plant.disturbances=twitch 0.3 0.6 4.0; tremor 0.9 0.4 2.0",
@@ -49,15 +49,15 @@ def test_segments_of_the_recorded_bag(graph_bag):
     # twitch 0.3 + 0.6 s and tremor 0.9 + 0.4 s, each with 0.2 s of tail: [0.3, 1.5) = 1200 samples of 1501
     assert r["disturbed"]["samples"] == 1200 and r["undisturbed"]["samples"] == 301
     assert r["disturbed"]["mae_rad"][0] > r["undisturbed"]["mae_rad"][0]
-    out = subprocess.run([sys.executable, "-m", "rehab_hmi.cli", "segments", str(graph_bag), "--tail", "0.2"],
+    out = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "segments", str(graph_bag), "--tail", "0.2"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "disturbed" in out.stdout and "twitch" in out.stdout
 
 
 def test_repro_lists_pan2013_and_checks_overrides():
-    out = subprocess.run([sys.executable, "-m", "rehab_hmi.cli", "repro", "--help"], capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "repro", "--help"], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0 and "pan2013" in out.stdout
-    bad = subprocess.run([sys.executable, "-m", "rehab_hmi.cli", "repro", "pan2013", "--set", "bogus=1",
+    bad = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "repro", "pan2013", "--set", "bogus=1",
                           "--no-graph"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "bogus" in bad.stderr

@@ -22,7 +22,7 @@ def jumps(traj, knots, h=1e-9):
     """|f(t+h) - f(t-h)| of position, velocity, acceleration at each knot."""
     lo = traj.evaluate(np.asarray(knots) - h)
     hi = traj.evaluate(np.asarray(knots) + h)
-    return [np.max(np.abs(b - a)) for a, b in zip(lo, hi)]
+    return [np.max(np.abs(b - a)) for a, b in zip(lo, hi, strict=False)]
 
 
 def test_lspb_two_points_is_spongs():

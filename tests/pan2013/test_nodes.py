@@ -14,8 +14,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from rehab_control import ros_interface as ri
-from rehab_control.core.interpolation.plan import METHOD_CODES, make_plan
+from rehab_contracts.codes import METHOD_CODES
+from rehab_contracts.diagnostics import OK, WARN
+from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
+from rehab_contracts.stamps import ns_to_stamp, step_of
+from rehab_contracts.topics import COMMAND, DIAGNOSTICS, JOINT_STATES, PSTIL, REFERENCE, ROBOT_DESCRIPTION
+from rehab_contracts.topics import PLAN as PLAN_TOPIC
+from rehab_control.core.interpolation.plan import make_plan
 from rehab_control.core.interpolation.plan_stream import PlanSettings, PlanStream
 from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
 from rehab_control.core.reference_guard import ReferenceGuard
@@ -37,15 +42,15 @@ class Rig:
         self.refs: list[Reference] = []
         self.pstil: list[PstilState] = []
         self.diags = []
-        self.pub_urdf = n.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
-        self.pub_state = n.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
-        self.pub_ref = n.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
-        self.pub_pstil = n.create_publisher(PstilState, ri.PSTIL, ri.LOOP_QOS)
-        self.pub_plan = n.create_publisher(ExercisePlan, ri.PLAN, ri.LATCHED_QOS)
-        n.create_subscription(Reference, ri.REFERENCE, self.refs.append, ri.LOOP_QOS)
-        n.create_subscription(PstilState, ri.PSTIL, self.pstil.append, ri.LOOP_QOS)
-        self.diag_sub = n.create_subscription(DiagnosticArray, ri.DIAGNOSTICS,
-                                              lambda m: self.diags.extend(m.status), ri.DIAGNOSTICS_QOS)
+        self.pub_urdf = n.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
+        self.pub_state = n.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
+        self.pub_ref = n.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.pub_pstil = n.create_publisher(PstilState, PSTIL, LOOP_QOS)
+        self.pub_plan = n.create_publisher(ExercisePlan, PLAN_TOPIC, LATCHED_QOS)
+        n.create_subscription(Reference, REFERENCE, self.refs.append, LOOP_QOS)
+        n.create_subscription(PstilState, PSTIL, self.pstil.append, LOOP_QOS)
+        self.diag_sub = n.create_subscription(DiagnosticArray, DIAGNOSTICS,
+                                              lambda m: self.diags.extend(m.status), DIAGNOSTICS_QOS)
         self.node = None
 
     def interpolator(self, **overrides):
@@ -58,7 +63,7 @@ class Rig:
 
     def state(self, k: int, q: float = -0.45, v: float = 0.0) -> None:
         m = JointState(name=list(J), position=[q], velocity=[v], effort=[0.0])
-        m.header.stamp = ri.ns_to_stamp(k * 1_000_000)
+        m.header.stamp = ns_to_stamp(k * 1_000_000)
         self.pub_state.publish(m)
 
     def wait_refs(self, n: int, timeout: float = 5.0) -> list[Reference]:
@@ -92,7 +97,7 @@ def test_interpolator_streams_the_parameter_plan(harness):
 
 def plan_msg(positions, times, method="linear", plan_id="p2"):
     m = ExercisePlan(plan_id=plan_id, method=method, joint_names=list(J), repetitions=1)
-    for q, t in zip(positions, times):
+    for q, t in zip(positions, times, strict=False):
         m.waypoints.append(JointTrajectoryPoint(positions=[q], time_from_start=Duration(
             sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))))
     return m
@@ -113,7 +118,7 @@ def test_bad_plans_are_rejected_and_the_last_safe_plan_goes_on(harness, position
     rig.pub_plan.publish(plan_msg(positions, times))
     assert harness.spin_until(lambda: rig.diag("rejected plan"), timeout=5.0)
     d = rig.diag("rejected plan")[0]
-    assert reason in d.message and d.level == ri.WARN
+    assert reason in d.message and d.level == WARN
     for k in range(1, 20):
         rig.state(k)
     rig.wait_refs(21)
@@ -139,7 +144,7 @@ def test_a_good_plan_replaces_the_current_one(harness):
 
 def pstil(k: int, level: int) -> PstilState:
     m = PstilState(step=k, name=list(J), rho=[0.5], rho_max=0.5, level=level)
-    m.header.stamp = ri.ns_to_stamp(k * 1_000_000)
+    m.header.stamp = ns_to_stamp(k * 1_000_000)
     return m
 
 
@@ -185,13 +190,13 @@ def test_evaluator_publishes_the_pstil_of_the_next_step(harness):
     for k in range(15):
         q, v = float(rng.normal(0, 0.002)), float(rng.normal(0, 0.03))
         ref = Reference(step=k, name=list(J), position=[0.0], velocity=[0.0], acceleration=[0.0])
-        ref.header.stamp = ri.ns_to_stamp(k * 1_000_000)
+        ref.header.stamp = ns_to_stamp(k * 1_000_000)
         rig.pub_ref.publish(ref)
         rig.state(k, q, v)
         expected.append(core.update(k, np.array([q]), np.array([v])))
     assert harness.spin_until(lambda: len(rig.pstil) >= 15)
     assert [m.step for m in rig.pstil] == list(range(1, 16))
-    for m, e in zip(rig.pstil, expected):
+    for m, e in zip(rig.pstil, expected, strict=False):
         assert m.rho[0] == e.rho[0] and m.chi_p[0] == e.chi_p[0] and m.level == e.level
     assert rig.pstil[-1].rho_max > rig.pstil[0].rho_max
 
@@ -213,15 +218,15 @@ def test_plant_publishes_its_disturbance_episodes(harness):
 
     probe = harness.helper("plant_probe")
     diags, states = [], []
-    pub = probe.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
+    pub = probe.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
 
     def answer(s: JointState):
         states.append(s)
-        pub.publish(EffortCommand(header=s.header, step=ri.step_of(s.header.stamp, 1000.0), name=list(J),
+        pub.publish(EffortCommand(header=s.header, step=step_of(s.header.stamp, 1000.0), name=list(J),
                                   effort=[0.0]))
 
-    probe.create_subscription(JointState, ri.JOINT_STATES, answer, ri.LOOP_QOS)
-    probe.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, lambda m: diags.extend(m.status), ri.DIAGNOSTICS_QOS)
+    probe.create_subscription(JointState, JOINT_STATES, answer, LOOP_QOS)
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: diags.extend(m.status), DIAGNOSTICS_QOS)
     harness.add(PlantNode(parameter_overrides=params(
         robot=str(ARM_URDF), initial_positions=[-0.45], effort_limits=[50.0], velocity_limits=[3.0],
         patient_share=0.0, pedal_frame="handle", force_sensor="contact", wrench_sensor="handle",
@@ -230,7 +235,7 @@ def test_plant_publishes_its_disturbance_episodes(harness):
     assert harness.spin_until(lambda: len([d for d in diags if d.name == "plant: disturbance episodes"]) >= 2)
     d = [d for d in diags if d.name == "plant: disturbance episodes"][-1]
     values = {kv.key: kv.value for kv in d.values}
-    assert d.level == ri.OK
+    assert d.level == OK
     assert values["episodes"] == "2" and values["episode0.kind"] == "twitch" and values["episode1.kind"] == "push"
     assert float(values["episode0.size_nm"]) == pytest.approx(5.0) and values["scale"] == "2.5"
     assert float(values["episode1.start_s"]) == pytest.approx(0.02)

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 from pan2013_helpers import ARM_URDF
 
-from rehab_control.core.interpolation.plan import METHOD_CODES, METHOD_HOLD, PlanError, make_plan
+from rehab_contracts.codes import METHOD_CODES, Method
+from rehab_contracts.robot_model import RobotModel
+from rehab_control.core.interpolation.plan import PlanError, make_plan
 from rehab_control.core.interpolation.plan_stream import PlanSettings, PlanSource, PlanStream
 from rehab_control.core.reference_guard import ReferenceGuard
 from rehab_control.core.reference_stream import build_stream
-from rehab_control.core.robot_model import RobotModel
 
 J = ["wam_j3"]
 DT = 0.001
@@ -83,14 +84,14 @@ def test_a_spline_that_overshoots_the_limits_is_rejected():
 def test_stream_holds_before_and_after_and_follows_the_method():
     s = PlanStream(plan("linear"), guard(1000.0), DT, start_step=100)   # no step ceiling: sample anywhere
     before = s.sample(50)
-    assert before.method == METHOD_HOLD and before.q[0] == -0.45 and before.qd[0] == 0.0
+    assert before.method == Method.HOLD and before.q[0] == -0.45 and before.qd[0] == 0.0
     mid = s.sample(100 + 1000)
     assert mid.method == METHOD_CODES["linear"] and mid.q[0] == pytest.approx(0.0, abs=1e-12)
     assert mid.qd[0] == pytest.approx(0.45)
     end = s.sample(100 + 4000)
     assert end.q[0] == pytest.approx(-0.45)
     after = s.sample(100 + 4001)
-    assert after.method == METHOD_HOLD and after.q[0] == pytest.approx(-0.45) and after.qd[0] == 0.0
+    assert after.method == Method.HOLD and after.q[0] == pytest.approx(-0.45) and after.qd[0] == 0.0
 
 
 def test_pulse_linear_stream_uses_the_actual_position():
@@ -117,7 +118,7 @@ def test_repetition_counter():
 def test_plan_source_holds_until_a_plan_and_keeps_the_last_safe_one():
     src = PlanSource(guard(), DT, PlanSettings())
     r = src.sample(0, q_actual=np.array([0.1]))
-    assert r.method == METHOD_HOLD and r.q[0] == pytest.approx(0.1)
+    assert r.method == Method.HOLD and r.q[0] == pytest.approx(0.1)
     src.set_plan(plan("lspb", positions=[[0.1], [0.4], [0.1]]), 1)
     with pytest.raises(PlanError):
         src.set_plan(plan("lspb", positions=[[0.1], [9.0], [0.1]]), 2)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pan2013_helpers import ARM_URDF
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core import pan2013_arm
 from rehab_hw_sim.core.disturbance import DisturbanceEpisode, DisturbanceModel, parse_episodes
 from rehab_hw_sim.core.sensors import ContactForceSensor

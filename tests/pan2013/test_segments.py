@@ -1,12 +1,12 @@
-"""Per-segment indices (rehab_hmi.core.segments) on hand-built arrays, and the
+"""Per-segment indices (rehab_analysis.segments) on hand-built arrays, and the
 reproduction's aggregation and claim logic (ties within the seeds' spread)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rehab_hmi.core import segments as sg
-from rehab_hmi.repro import pan2013 as study
+from rehab_analysis import segments as sg
+from rehab_tools.repro import pan2013 as study
 
 T = np.arange(0, 2001) * 1e-3
 EPISODES = [{"kind": "twitch", "start_s": 0.5, "duration_s": 0.2}, {"kind": "push", "start_s": 1.5, "duration_s": 0.1}]

@@ -7,8 +7,9 @@ import types
 import numpy as np
 import pytest
 
+from rehab_contracts.codes import METHOD_CODES
 from rehab_control.core.interpolation.dynamic_switcher import BumplessOffset, LevelClassifier, MethodSwitcher
-from rehab_control.core.interpolation.plan import METHOD_CODES, make_plan
+from rehab_control.core.interpolation.plan import make_plan
 from rehab_control.core.interpolation.plan_stream import PlanSettings, PlanStream
 from rehab_control.core.reference_guard import ReferenceGuard
 
@@ -40,7 +41,7 @@ def test_switcher_rises_at_once_and_falls_after_the_dwell():
     s = MethodSwitcher(dwell_s=0.5)
     t = np.arange(0, 2.0, DT)
     levels = np.where((t >= 0.2) & (t < 0.25), 2, np.where((t >= 0.25) & (t < 0.3), 1, 0))
-    methods = [s.update(tk, lv) for tk, lv in zip(t, levels)]
+    methods = [s.update(tk, lv) for tk, lv in zip(t, levels, strict=False)]
     first_pl = methods.index("pulse_linear")
     assert t[first_pl] == pytest.approx(0.2)                  # no delay on the way up
     last_pl = len(methods) - 1 - methods[::-1].index("pulse_linear")
@@ -48,7 +49,7 @@ def test_switcher_rises_at_once_and_falls_after_the_dwell():
     assert t[last_pl] == pytest.approx(0.249 + 0.5 - DT)
     assert methods[last_pl + 1] == "linear"                   # then the small level seen within the dwell
     assert methods[-1] == "lspb"
-    changes = sum(1 for a, b in zip(methods, methods[1:]) if a != b)
+    changes = sum(1 for a, b in zip(methods, methods[1:], strict=False) if a != b)
     assert changes == 3
 
 

@@ -24,7 +24,6 @@ SAMPLE = ROOT / "bags" / "sample"
 from ros_harness import Harness, params  # noqa: E402,F401 - re-exported for this directory's tests
 
 
-
 # ---------------------------------------------------------------------------
 # multi-process tests
 # ---------------------------------------------------------------------------
@@ -65,15 +64,15 @@ def domain(offset: int) -> int:
 def env_for(domain_id: int) -> dict[str, str]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    src = [str(ROOT / "ros_ws" / "src" / p) for p in ("rehab_control", "rehab_hw_sim", "rehab_hmi")]
+    src = [str(ROOT / "ros_ws" / "src" / p) for p in ("rehab_contracts", "rehab_control", "rehab_hw_sim", "rehab_hmi", "rehab_bag", "rehab_analysis", "rehab_tools")]
     env["PYTHONPATH"] = os.pathsep.join(src + [env.get("PYTHONPATH", "")])
     return env
 
 
 def executable(name: str) -> Path:
-    from rehab_hmi.nodeset import NodeSpec
+    from rehab_tools.nodeset import NodeSpec
 
-    return NodeSpec(name, "rehab_hmi", name).executable_path()
+    return NodeSpec(name, "rehab_bag", name).executable_path()
 
 
 def stop(proc: subprocess.Popen, timeout: float = 20.0) -> None:
@@ -88,7 +87,7 @@ def stop(proc: subprocess.Popen, timeout: float = 20.0) -> None:
 
 
 def rehab(*args: str, env: dict[str, str], timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "rehab_hmi.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "rehab_tools.cli", *args], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT)
 
 
@@ -116,7 +115,7 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
     away from the stamps (as ``ros2 bag record`` logs receive times); ``topics`` keeps only those."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from rehab_hmi.core.typestore import rehab_typestore
+    from rehab_bag.typestore import rehab_typestore
 
     ts = rehab_typestore()
     T = ts.types

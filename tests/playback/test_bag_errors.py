@@ -7,10 +7,11 @@ import os
 import shutil
 
 import pytest
-from .helpers import env_for, executable, rehab, write_known_session
 
-from rehab_hmi import cli
-from rehab_hmi.core.bag_writer import SessionBagWriter
+from rehab_bag.writer import SessionBagWriter
+from rehab_tools import cli
+
+from .helpers import env_for, executable, rehab, write_known_session
 
 COMMANDS = (["analyze"], ["report", "--out", "{tmp}/report"], ["compare"], ["play"])
 

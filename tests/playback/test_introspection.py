@@ -11,10 +11,11 @@ import json
 import subprocess
 
 import pytest
-from .helpers import domain, env_for, executable, rehab, stop
 
-from rehab_hmi import cli
-from rehab_hmi.core.rates import RateMeter
+from rehab_tools import cli
+from rehab_tools.rates import RateMeter
+
+from .helpers import domain, env_for, executable, rehab, stop
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def live(sample):
 def graph(live):
     import os
 
-    from rehab_hmi.introspection import GraphClient
+    from rehab_tools.introspection import GraphClient
 
     saved = os.environ.get("ROS_DOMAIN_ID")
     os.environ["ROS_DOMAIN_ID"] = live["ROS_DOMAIN_ID"]

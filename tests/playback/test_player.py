@@ -4,17 +4,19 @@ the bag, pause and rate at run time; and the rclpy-free playback core."""
 from __future__ import annotations
 
 import pytest
-from .helpers import params
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
-from rehab_hmi.bag_reader import BagStream
-from rehab_hmi.core.playback import PlaybackError, Schedule, adapted_qos, select_topics
-from rehab_hmi.player_node import PlayerNode
+from rehab_bag.playback import PlaybackError, Schedule, adapted_qos, select_topics
+from rehab_bag.player_node import PlayerNode
+from rehab_bag.reader import BagStream
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.topics import CLOCK, JOINT_STATES, ROBOT_DESCRIPTION, SAFETY
+
+from .helpers import params
 
 
 def stamp_ns(msg) -> int:
@@ -26,9 +28,9 @@ def test_recorded_qos_and_late_joiner(harness, sample):
 
     h = harness.helper("qos_probe")
     got: list[JointState] = []
-    h.create_subscription(JointState, ri.JOINT_STATES, got.append, ri.LOOP_QOS)
-    h.create_subscription(String, ri.ROBOT_DESCRIPTION, lambda m: None, ri.LATCHED_QOS)
-    h.create_subscription(SafetyStatus, ri.SAFETY, lambda m: None, ri.SAFETY_QOS)
+    h.create_subscription(JointState, JOINT_STATES, got.append, LOOP_QOS)
+    h.create_subscription(String, ROBOT_DESCRIPTION, lambda m: None, LATCHED_QOS)
+    h.create_subscription(SafetyStatus, SAFETY, lambda m: None, SAFETY_QOS)
     player = harness.add(PlayerNode(parameter_overrides=params(
         bag_path=str(sample), topics=["/joint_states", "/robot_description", "/rehab/safety"], duration_s=0.2,
         wait_subscribers=1)))
@@ -42,7 +44,7 @@ def test_recorded_qos_and_late_joiner(harness, sample):
     assert player.qos["/joint_states"].depth == 2000 and player.qos["/rehab/safety"].depth == 50
     assert harness.spin_until(lambda: player.finished, 20)
     # played, and the node still alive: a late transient-local subscriber gets the URDF
-    h.create_subscription(String, ri.ROBOT_DESCRIPTION, late.append, ri.LATCHED_QOS)
+    h.create_subscription(String, ROBOT_DESCRIPTION, late.append, LATCHED_QOS)
     assert harness.spin_until(lambda: late, 5)
     assert late[0].data.startswith("<?xml") or "<robot" in late[0].data
     with BagStream(sample) as bag:
@@ -63,8 +65,8 @@ def test_start_offset_hands_over_the_latched_state(harness, sample):
     h = harness.helper("start_probe")
     states: list[JointState] = []
     urdf: list[String] = []
-    h.create_subscription(JointState, ri.JOINT_STATES, states.append, ri.LOOP_QOS)
-    h.create_subscription(String, ri.ROBOT_DESCRIPTION, urdf.append, ri.LATCHED_QOS)
+    h.create_subscription(JointState, JOINT_STATES, states.append, LOOP_QOS)
+    h.create_subscription(String, ROBOT_DESCRIPTION, urdf.append, LATCHED_QOS)
     player = harness.add(PlayerNode(parameter_overrides=params(
         bag_path=str(sample), topics=["/joint_states", "/robot_description"], start_s=1.0, duration_s=0.1,
         rate=2.0, wait_subscribers=1)))
@@ -80,8 +82,8 @@ def test_start_offset_hands_over_the_latched_state(harness, sample):
 def test_clock_from_the_bag_replaces_the_recorded_clock(harness, sample):
     h = harness.helper("clock_probe")
     ticks: list[Clock] = []
-    h.create_subscription(Clock, ri.CLOCK, ticks.append, QoSProfile(depth=1000))
-    h.create_subscription(JointState, ri.JOINT_STATES, lambda m: None, ri.LOOP_QOS)
+    h.create_subscription(Clock, CLOCK, ticks.append, QoSProfile(depth=1000))
+    h.create_subscription(JointState, JOINT_STATES, lambda m: None, LOOP_QOS)
     player = harness.add(PlayerNode(parameter_overrides=params(
         bag_path=str(sample), topics=["/joint_states", "/clock"], duration_s=0.3, clock_hz=200.0,
         wait_subscribers=1)))
@@ -99,7 +101,7 @@ def test_clock_from_the_bag_replaces_the_recorded_clock(harness, sample):
 def test_pause_and_rate_at_run_time(harness, sample):
     h = harness.helper("pause_probe")
     got: list[JointState] = []
-    h.create_subscription(JointState, ri.JOINT_STATES, got.append, ri.LOOP_QOS)
+    h.create_subscription(JointState, JOINT_STATES, got.append, LOOP_QOS)
     player = harness.add(PlayerNode(parameter_overrides=params(
         bag_path=str(sample), topics=["/joint_states"], paused=True, wait_subscribers=1)))
     harness.spin_for(0.4)

@@ -9,11 +9,12 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from .helpers import ROOT, domain, env_for, executable, stop
 from rosbags.highlevel import AnyReader
 
-from rehab_hmi.core.bag_writer import has_leading_stamp, stamp_ns_from_cdr
-from rehab_hmi.core.typestore import rehab_typestore
+from rehab_bag.typestore import rehab_typestore
+from rehab_bag.writer import has_leading_stamp, stamp_ns_from_cdr
+
+from .helpers import ROOT, domain, env_for, executable, stop
 
 
 def _messages(bag) -> dict[str, list[tuple[int, bytes]]]:
@@ -31,7 +32,7 @@ def test_record_play_record_gives_the_same_messages(sample, tmp_path):
     rec = subprocess.Popen([str(executable("recorder")), "--ros-args", "-p", f"bag_path:={again}"], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        play = subprocess.run([sys.executable, "-m", "rehab_hmi.cli", "play", str(sample), "--wait-subscribers", "1"],
+        play = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "play", str(sample), "--wait-subscribers", "1"],
                               capture_output=True, text=True, timeout=90, env=env, cwd=ROOT)
         assert play.returncode == 0, play.stdout + play.stderr
     finally:
@@ -50,5 +51,5 @@ def test_record_play_record_gives_the_same_messages(sample, tmp_path):
             # The recorder logs a message at its header stamp; a stamp of 0 (plant step 0) counts as
             # none and gets the latest stamp seen, which depends on which topic arrived first: those
             # are left out of the shift.
-            shifts = {lb - la for (la, raw), (lb, _) in zip(a, b) if stamp_ns_from_cdr(raw)}
+            shifts = {lb - la for (la, raw), (lb, _) in zip(a, b, strict=False) if stamp_ns_from_cdr(raw)}
             assert len(shifts) == 1, (topic, sorted(shifts)[:5])  # one constant per topic

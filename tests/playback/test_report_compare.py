@@ -8,10 +8,10 @@ import io
 import json
 import re
 
-from .helpers import write_known_session
+from rehab_analysis.report import PLOTS, write_report
+from rehab_tools import cli
 
-from rehab_hmi import cli
-from rehab_hmi.report import PLOTS, write_report
+from .helpers import write_known_session
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -23,7 +23,7 @@ def test_report_of_the_sample_has_every_plot_inline(sample, tmp_path, capfd):
     page = (out / "report.html").read_text()
     images = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", page)
     assert len(images) == len(PLOTS) == 6
-    for name, data in zip(PLOTS, images):
+    for name, data in zip(PLOTS, images, strict=False):
         png = (out / f"{name}.png").read_bytes()
         assert png.startswith(PNG) and base64.b64decode(data) == png, name
         assert f"{name}.png" in printed

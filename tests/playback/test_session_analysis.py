@@ -8,10 +8,11 @@ import math
 
 import numpy as np
 import pytest
-from .helpers import N, QD, write_known_session
 
-from rehab_hmi import cli
-from rehab_hmi.analysis import AnalysisError, analyze_bag, load_and_analyze, run_analysis
+from rehab_analysis.bag_analysis import AnalysisError, analyze_bag, load_and_analyze, run_analysis
+from rehab_tools import cli
+
+from .helpers import QD, N, write_known_session
 
 AFTER = 1.5
 
@@ -192,7 +193,7 @@ def _close(a, b) -> bool:
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
     if isinstance(a, list):
-        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(_close(x, y) for x, y in zip(a, b, strict=False))
     if isinstance(a, float) and isinstance(b, float):
         return a == pytest.approx(b, rel=1e-9, abs=1e-12)
     return a == b or (isinstance(a, float) and np.isnan(a) and np.isnan(b))
@@ -200,8 +201,8 @@ def _close(a, b) -> bool:
 
 def test_a_reference_off_the_state_stamps(tmp_path):
     """Strict (rehab up): an error. rehab analyze: the states analysed, the reason listed."""
-    from rehab_hmi.core.bag_writer import SessionBagWriter
-    from rehab_hmi.core.typestore import rehab_typestore
+    from rehab_bag.typestore import rehab_typestore
+    from rehab_bag.writer import SessionBagWriter
 
     T = rehab_typestore().types
     bag = tmp_path / "off_stamps"

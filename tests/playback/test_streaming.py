@@ -1,19 +1,19 @@
-"""The streaming accumulators equal the batch indices of rehab_hmi.core.metrics
+"""The streaming accumulators equal the batch indices of rehab_analysis.metrics
 in any chunking; bounded thinning; step functions; the synthetic bench bag."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rehab_hmi.core import metrics
-from rehab_hmi.core.step_function import StepFunction
-from rehab_hmi.core.streaming import Decimator, RateMax, RunningStats, WindowRateMax
+from rehab_analysis import metrics
+from rehab_analysis.step_function import StepFunction
+from rehab_analysis.streaming import Decimator, RateMax, RunningStats, WindowRateMax
 
 
 def _chunks(n: int, rng) -> list[slice]:
     cuts = np.sort(rng.choice(np.arange(1, n), size=rng.integers(1, 40), replace=False))
     edges = [0, *cuts.tolist(), n]
-    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=False)]
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -67,9 +67,9 @@ def test_step_function():
 def test_synthetic_bench_bag_decodes_like_rosbags(tmp_path):
     from rosbags.highlevel import AnyReader
 
-    from rehab_hmi.analysis import analyze_bag
-    from rehab_hmi.bench.synthetic import write_synthetic_session
-    from rehab_hmi.core.typestore import rehab_typestore
+    from rehab_analysis.bag_analysis import analyze_bag
+    from rehab_bag.typestore import rehab_typestore
+    from rehab_tools.bench.synthetic import write_synthetic_session
 
     bag = tmp_path / "syn"
     counts = write_synthetic_session(bag, 2.0)

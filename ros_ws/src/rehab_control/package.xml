@@ -7,6 +7,7 @@
   <maintainer email="rehab-stack@example.org">rehab stack maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rehab_contracts</exec_depend>
   <exec_depend>rehab_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -3,26 +3,19 @@
 <package format="3">
   <name>rehab_hmi</name>
   <version>0.1.0</version>
-  <description>Therapist-facing layer of the rehabilitation robot stack: session recorder, node-set runner, bag analysis and the rehab CLI.</description>
+  <description>The therapist's HMI of the rehabilitation robot stack (akdogan2011): rule engine, exercise plans and engine, safety supervisor, patient profiles and database, and the hmi node.</description>
   <maintainer email="rehab-stack@example.org">rehab stack maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rehab_contracts</exec_depend>
   <exec_depend>rehab_msgs</exec_depend>
-  <exec_depend>rehab_control</exec_depend>
-  <exec_depend>rehab_hw_sim</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
-  <exec_depend>trajectory_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>rosbags</exec_depend>
-  <exec_depend>mcap</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>

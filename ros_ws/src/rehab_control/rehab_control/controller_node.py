@@ -7,27 +7,31 @@ plain class in ``core/laws``; this node only moves messages.
 """
 from __future__ import annotations
 
-
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
+from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.params import Param, declare_parameters, parameter_guard
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.stamps import stamp_to_ns, step_of
+from rehab_contracts.topics import COMMAND, INTERACTION, JOINT_STATES, MODE, REFERENCE, ROBOT_DESCRIPTION, WRENCH_PREFIX
 from rehab_control.core.controller_core import ControllerCore
 from rehab_control.core.laws import LAWS
 from rehab_control.core.laws.parameters import LAW_PARAMETERS
-from rehab_control.core.robot_model import RobotModel
 from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
 
-P = ri.Param
-NODE_PARAMETERS: list[ri.Param] = [
+P = Param
+NODE_PARAMETERS: list[Param] = [
     P("law", "computed_torque", "control law", choices=tuple(sorted(LAWS))),
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("compensate_voluntary", True,
       "estimate the patient's voluntary torque from the force sensor and supply only the rest (zhang2011 eqs. 6-7)"),
-    P("wrench_topic", ri.WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and impedance laws; "
+    P("wrench_topic", WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and impedance laws; "
       "empty = none"),
     P("sensor_frame", "foot", "URDF frame of that force sensor"),
     P("thigh_mass_kg", 15.2, "m_t of zhang2011 eq. 6 (not given: m1)", 0.0, 200.0),
@@ -36,17 +40,17 @@ NODE_PARAMETERS: list[ri.Param] = [
       "(plant, recorder): no command of a session is lost", 0, 100),
 ]
 # Every law's parameters (core/laws/parameters.py), declared on the node too.
-LAW_NODE_PARAMETERS: list[ri.Param] = [P(p.name, p.default, p.description, p.min, p.max) for p in LAW_PARAMETERS]
-PARAMETERS: list[ri.Param] = NODE_PARAMETERS + LAW_NODE_PARAMETERS
+LAW_NODE_PARAMETERS: list[Param] = [P(p.name, p.default, p.description, p.min, p.max) for p in LAW_PARAMETERS]
+PARAMETERS: list[Param] = NODE_PARAMETERS + LAW_NODE_PARAMETERS
 LAW_KEYS = {p.name for p in LAW_PARAMETERS}
 
 
 class ControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("controller", **kwargs)
-        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
-        self.p = ri.declare_parameters(self, PARAMETERS)
-        self.add_on_set_parameters_callback(ri.parameter_guard(PARAMETERS, self.on_parameters))
+        self.diag = Diagnostics(self, hardware_id="rehab_control")
+        self.p = declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(parameter_guard(PARAMETERS, self.on_parameters))
         self.rate_hz = float(self.p["rate_hz"])
         self.model: RobotModel | None = None
         self.core: ControllerCore | None = None
@@ -62,18 +66,18 @@ class ControllerNode(Node):
 
         self.msg_cmd = EffortCommand()
         self.msg_inter = InteractionState()
-        self.pub_cmd = self.create_publisher(EffortCommand, ri.COMMAND, ri.LOOP_QOS)
-        self.pub_inter = self.create_publisher(InteractionState, ri.INTERACTION, ri.LOOP_QOS)
-        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
-        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
-        self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
-        self.create_subscription(ControlMode, ri.MODE, self.on_mode, ri.LATCHED_QOS)
+        self.pub_cmd = self.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
+        self.pub_inter = self.create_publisher(InteractionState, INTERACTION, LOOP_QOS)
+        self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.create_subscription(Reference, REFERENCE, self.on_reference, LOOP_QOS)
+        self.create_subscription(ControlMode, MODE, self.on_mode, LATCHED_QOS)
         self.wrench_sub = None
         if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
         if self.p["wrench_topic"]:
             self.wrench_sub = self.create_subscription(
-                WrenchStamped, self.p["wrench_topic"], self.on_wrench, ri.LOOP_QOS)
+                WrenchStamped, self.p["wrench_topic"], self.on_wrench, LOOP_QOS)
 
     @property
     def law(self):
@@ -85,12 +89,12 @@ class ControllerNode(Node):
         try:
             model = RobotModel.from_urdf_string(msg.data)
         except Exception as exc:  # noqa: BLE001 - any parser error is a rejected input
-            self.diag.report(ri.ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
+            self.diag.report(ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
             return
         try:
             core = self.make_core(model, self.p)
         except ValueError as exc:
-            self.diag.report(ri.ERROR, "bad gains", str(exc))
+            self.diag.report(ERROR, "bad gains", str(exc))
             return
         self.model, self.core = model, core
         self.names = list(model.joint_names)
@@ -107,7 +111,7 @@ class ControllerNode(Node):
             names, (pos, vel), stamp = self.states[k]
             reason = self.check_joint_vectors(names, [pos, vel], "joint state")
             if reason:
-                self.diag.report(ri.WARN, "rejected joint state", reason, stamp=stamp)
+                self.diag.report(WARN, "rejected joint state", reason, stamp=stamp)
                 del self.states[k]
         for k in sorted(self.states):
             self.try_compute(k)
@@ -134,7 +138,7 @@ class ControllerNode(Node):
         """A mode message switches the law and re-tunes it; a bad one is
         rejected with a diagnostic and the previous law kept."""
         if msg.law and msg.law not in LAWS:
-            self.diag.report(ri.WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {sorted(LAWS)}")
+            self.diag.report(WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {sorted(LAWS)}")
             return
         if self.core is None:
             self.pending_mode = msg  # latched: it is not sent again, apply it once the model is there
@@ -148,31 +152,31 @@ class ControllerNode(Node):
             if not values:
                 continue
             if len(values) not in (1, n) or not all(np.isfinite(values)) or any(v < 0 for v in values):
-                self.diag.report(ri.WARN, "rejected mode",
+                self.diag.report(WARN, "rejected mode",
                                  f"{field_name} {values}: needs 1 or {n} finite non-negative values; law kept")
                 return
             changes[key] = values
-        for name, value in zip(msg.parameter_names, msg.parameter_values):
+        for name, value in zip(msg.parameter_names, msg.parameter_values, strict=False):
             if name not in LAW_KEYS:
-                self.diag.report(ri.WARN, "rejected mode", f"unknown law parameter '{name}'; law kept")
+                self.diag.report(WARN, "rejected mode", f"unknown law parameter '{name}'; law kept")
                 return
             changes[name] = [float(value)] if isinstance(self.p[name], list) else float(value)
         name = msg.law or self.core.law_name
         try:
             self.core.select(name, changes)
         except ValueError as exc:
-            self.diag.report(ri.WARN, "rejected mode", f"{exc}; law kept")
+            self.diag.report(WARN, "rejected mode", f"{exc}; law kept")
             return
         self.p.update(law=name, **changes)
         self.get_logger().info(f"mode: exercise '{msg.exercise}', law {name}, {changes}")
 
     # ------------------------------------------------------------ inputs
     def on_state(self, msg: JointState) -> None:
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         if self.model is not None:
             reason = self.check_joint_vectors(msg.name, [msg.position, msg.velocity], "joint state")
             if reason:
-                self.diag.report(ri.WARN, "rejected joint state", reason, stamp=msg.header.stamp)
+                self.diag.report(WARN, "rejected joint state", reason, stamp=msg.header.stamp)
                 return
         self.states[k] = (msg.name, (list(msg.position), list(msg.velocity)), msg.header.stamp)
         self.try_compute(k)
@@ -188,7 +192,7 @@ class ControllerNode(Node):
     def parse_reference(self, msg: Reference):
         reason = self.check_joint_vectors(msg.name, [msg.position, msg.velocity, msg.acceleration], "reference")
         if reason:
-            self.diag.report(ri.WARN, "rejected reference",
+            self.diag.report(WARN, "rejected reference",
                              reason + "; holding the last valid reference position", stamp=msg.header.stamp)
             if self.last_ref is None:
                 return None
@@ -202,11 +206,11 @@ class ControllerNode(Node):
         return self.last_ref
 
     def on_wrench(self, msg: WrenchStamped) -> None:
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         f = msg.wrench.force
         force = np.array([f.x, f.y, f.z])
         if not np.all(np.isfinite(force)):
-            self.diag.report(ri.WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
+            self.diag.report(WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
                              stamp=msg.header.stamp)
             force = None
         self.wrenches[k] = force
@@ -220,7 +224,7 @@ class ControllerNode(Node):
         if unknown:
             return f"{what} names unknown joint(s) {unknown}"
         for v in vectors:
-            reason = ri.check_vector(v, n, what)
+            reason = check_vector(v, n, what)
             if reason:
                 return reason
         return None
@@ -257,11 +261,11 @@ class ControllerNode(Node):
         q[order], v[order] = pos, vel
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
-        out = self.core.step(ri.stamp_to_ns(stamp) * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2],
+        out = self.core.step(stamp_to_ns(stamp) * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2],
                              force)
         robot = out.tau
         if not np.all(np.isfinite(robot)):
-            self.diag.report(ri.ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
+            self.diag.report(ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=stamp)
             return
         cmd = self.msg_cmd  # reused: building a message costs more than the law
@@ -287,7 +291,7 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ri.run_node(ControllerNode, args)
+    return run_node(ControllerNode, args)
 
 if __name__ == "__main__":
     raise SystemExit(main())

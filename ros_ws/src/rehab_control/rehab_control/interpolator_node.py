@@ -32,14 +32,19 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.params import Param, declare_parameters
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
+from rehab_contracts.topics import JOINT_STATES, PLAN, PSTIL, REFERENCE, ROBOT_DESCRIPTION
 from rehab_control.core.interpolation.plan import METHODS, PlanError, make_plan
 from rehab_control.core.reference_stream import ReferenceStream, build_stream
-from rehab_control.core.robot_model import RobotModel
 from rehab_msgs.msg import ExercisePlan, PstilState, Reference
 
-P = ri.Param
-PARAMETERS: list[ri.Param] = [
+P = Param
+PARAMETERS: list[Param] = [
     P("source", "circle", "reference source: circle (zhang2011), plan (via points) or sine (pehlivan2013)",
       choices=("circle", "plan", "sine")),
     P("sine_amplitude_rad", 0.3, "sine source: amplitude [rad] (pehlivan2013: 0.3)", 0.0, 10.0),
@@ -89,12 +94,12 @@ PARAMETERS: list[ri.Param] = [
 class InterpolatorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("interpolator", **kwargs)
-        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
-        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.diag = Diagnostics(self, hardware_id="rehab_control")
+        self.p = declare_parameters(self, PARAMETERS)
         if len(self.p["dynamic_methods"]) != 3:
             raise ValueError("parameter dynamic_methods needs three methods (no, small, large disturbance)")
         self.rate_hz = float(self.p["rate_hz"])
-        self.dt = ri.period_ns(self.rate_hz) * 1e-9
+        self.dt = period_ns(self.rate_hz) * 1e-9
         self.model: RobotModel | None = None
         self.stream: ReferenceStream | None = None
         self.pending: list[JointState] = []
@@ -104,14 +109,14 @@ class InterpolatorNode(Node):
         self.pending_plan: ExercisePlan | None = None
         self.published_up_to = -1
         self.gate_open = self.p["wait_subscribers"] == 0
-        self.pub = self.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
-        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
-        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
-        self.create_subscription(ExercisePlan, ri.PLAN, self.on_plan, ri.LATCHED_QOS)
-        self.create_subscription(PstilState, ri.PSTIL, self.on_pstil, ri.LOOP_QOS)
-        self.create_timer(0.05, self.check_pstil_timeout, clock=ri.WALL_CLOCK)
+        self.pub = self.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.create_subscription(ExercisePlan, PLAN, self.on_plan, LATCHED_QOS)
+        self.create_subscription(PstilState, PSTIL, self.on_pstil, LOOP_QOS)
+        self.create_timer(0.05, self.check_pstil_timeout, clock=WALL_CLOCK)
         if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
 
     def check_gate(self) -> None:
         if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
@@ -131,7 +136,7 @@ class InterpolatorNode(Node):
             model = RobotModel.from_urdf_string(msg.data)
             stream = build_stream(model, self.p, self.dt)
         except Exception as exc:  # noqa: BLE001 - a bad description is rejected, not fatal
-            self.diag.report(ri.ERROR, "rejected configuration", str(exc))
+            self.diag.report(ERROR, "rejected configuration", str(exc))
             return
         self.model, self.stream = model, stream
         if self.pending_plan is not None:
@@ -146,7 +151,7 @@ class InterpolatorNode(Node):
             return
         what = msg.plan_id or "(no id)"
         if not hasattr(self.stream, "set_plan"):
-            self.diag.report(ri.WARN, "rejected plan", f"plan {what}: this interpolator's source is "
+            self.diag.report(WARN, "rejected plan", f"plan {what}: this interpolator's source is "
                              f"'{self.p['source']}', not 'plan'")
             return
         try:
@@ -163,12 +168,12 @@ class InterpolatorNode(Node):
                 blend_time_s=float(msg.blend_time), repetitions=int(msg.repetitions), plan_id=msg.plan_id,
                 rom_min=list(msg.rom_min), rom_max=list(msg.rom_max),
                 start_position=None if last is None else last.copy())
-            start = max(self.published_up_to + 1, ri.step_of(msg.header.stamp, self.rate_hz))
+            start = max(self.published_up_to + 1, step_of(msg.header.stamp, self.rate_hz))
             self.stream.set_plan(plan, start)
         except (PlanError, ValueError) as exc:
-            self.diag.report(ri.WARN, "rejected plan", f"plan {what}: {exc}; the last safe plan goes on")
+            self.diag.report(WARN, "rejected plan", f"plan {what}: {exc}; the last safe plan goes on")
             return
-        self.diag.report(ri.OK, "plan", f"plan {what}: {plan.method}, {len(plan.times)} via points, "
+        self.diag.report(OK, "plan", f"plan {what}: {plan.method}, {len(plan.times)} via points, "
                          f"{plan.duration_s:g} s from step {start}", log=True)
 
     # ------------------------------------------------------------------ PSTIL
@@ -187,8 +192,8 @@ class InterpolatorNode(Node):
             return
         waiting, self.waiting = self.waiting, []
         js = waiting[0][0]
-        k = ri.step_of(js.header.stamp, self.rate_hz)
-        self.diag.report(ri.WARN, "late PSTIL", f"no PSTIL for step {k} within {self.p['pstil_timeout_s']} s: "
+        k = step_of(js.header.stamp, self.rate_hz)
+        self.diag.report(WARN, "late PSTIL", f"no PSTIL for step {k} within {self.p['pstil_timeout_s']} s: "
                          "keeping the last disturbance level", stamp=js.header.stamp)
         self.pstil[k] = None
         for js, _ in waiting:
@@ -199,7 +204,7 @@ class InterpolatorNode(Node):
         if self.model is None or not self.gate_open:
             self.pending = [msg]  # only the newest state matters; memory stays bounded
             return
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         pstil = None
         if getattr(self.stream, "needs_pstil", False) and k >= 1 and self.published_up_to >= 0:
             if self.waiting or k not in self.pstil:
@@ -220,13 +225,13 @@ class InterpolatorNode(Node):
         try:
             r = self.stream.sample(k, q_actual, pstil)
         except ValueError as exc:
-            self.diag.report(ri.ERROR, "reference", f"cannot sample the reference of step {k}: {exc}")
+            self.diag.report(ERROR, "reference", f"cannot sample the reference of step {k}: {exc}")
             return
-        stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        stamp = ns_to_stamp(k * period_ns(self.rate_hz))
         if r.clamped:
             n = self.stream.guard.clamps
             if n == 1 or n % 1000 == 0:
-                self.diag.report(ri.WARN, "reference clamped",
+                self.diag.report(WARN, "reference clamped",
                                  f"reference for step {k} clamped to the joint limits / max step ({n} so far)",
                                  stamp=stamp, values={"clamps": n}, log=n == 1)
         msg = Reference()
@@ -244,7 +249,7 @@ class InterpolatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ri.run_node(InterpolatorNode, args)
+    return run_node(InterpolatorNode, args)
 
 if __name__ == "__main__":
     raise SystemExit(main())

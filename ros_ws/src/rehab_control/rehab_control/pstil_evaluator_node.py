@@ -16,12 +16,17 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from rehab_control import ros_interface as ri
+from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
+from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.params import Param, declare_parameters
+from rehab_contracts.qos import LOOP_DEPTH, LOOP_QOS
+from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
+from rehab_contracts.topics import JOINT_STATES, PSTIL, REFERENCE
 from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
 from rehab_msgs.msg import PstilState, Reference
 
-P = ri.Param
-PARAMETERS: list[ri.Param] = [
+P = Param
+PARAMETERS: list[Param] = [
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("window", 10, "samples of the sliding features (pan2013 eq. 1: n = 10)", 2, 10000),
     P("k_p", 0.3, "eq. 2 ratio k_p of the error range in chi_p (not given by pan2013; our choice)", 0.0, 1e6),
@@ -48,8 +53,8 @@ PARAMETERS: list[ri.Param] = [
 class PstilEvaluatorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("pstil_evaluator", **kwargs)
-        self.diag = ri.Diagnostics(self, hardware_id="rehab_control")
-        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.diag = Diagnostics(self, hardware_id="rehab_control")
+        self.p = declare_parameters(self, PARAMETERS)
         self.settings = PstilSettings.from_params(self.p)
         PstilEvaluator(1, self.settings)  # raises ValueError for inconsistent settings: refuse to start
         self.rate_hz = float(self.p["rate_hz"])
@@ -60,11 +65,11 @@ class PstilEvaluatorNode(Node):
         self.next_step: int | None = None
         self.held: list[PstilState] = []
         self.gate_open = self.p["wait_subscribers"] == 0
-        self.pub = self.create_publisher(PstilState, ri.PSTIL, ri.LOOP_QOS)
-        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
-        self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+        self.pub = self.create_publisher(PstilState, PSTIL, LOOP_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.create_subscription(Reference, REFERENCE, self.on_reference, LOOP_QOS)
         if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=ri.WALL_CLOCK)
+            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
 
     def check_gate(self) -> None:
         if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
@@ -78,14 +83,14 @@ class PstilEvaluatorNode(Node):
         names = list(msg.name)
         if self.names is None:
             if len(set(names)) != len(names) or not names:
-                self.diag.report(ri.WARN, "rejected joint state", f"bad joint names {names}", stamp=msg.header.stamp)
+                self.diag.report(WARN, "rejected joint state", f"bad joint names {names}", stamp=msg.header.stamp)
                 return
             self.names = names
             self.evaluator = PstilEvaluator(len(names), self.settings)
         vec = self.vectors(names, [msg.position, msg.velocity], "joint state", msg.header.stamp)
         if vec is None:
             return
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         self.states[k] = (vec[0], vec[1])
         self.try_evaluate()
 
@@ -101,14 +106,14 @@ class PstilEvaluatorNode(Node):
 
     def vectors(self, names: list[str], values, what: str, stamp) -> list[np.ndarray] | None:
         if sorted(names) != sorted(self.names) or len(names) != len(self.names):
-            self.diag.report(ri.WARN, f"rejected {what}", f"joints {names} do not match {self.names}", stamp=stamp)
+            self.diag.report(WARN, f"rejected {what}", f"joints {names} do not match {self.names}", stamp=stamp)
             return None
         order = [self.names.index(n) for n in names]
         out = []
         for v in values:
-            reason = ri.check_vector(v, len(self.names), what)
+            reason = check_vector(v, len(self.names), what)
             if reason:
-                self.diag.report(ri.WARN, f"rejected {what}", reason, stamp=stamp)
+                self.diag.report(WARN, f"rejected {what}", reason, stamp=stamp)
                 return None
             a = np.empty(len(self.names))
             a[order] = v
@@ -144,7 +149,7 @@ class PstilEvaluatorNode(Node):
 
     def publish(self, s) -> None:
         m = PstilState()
-        m.header.stamp = ri.ns_to_stamp(s.step * ri.period_ns(self.rate_hz))
+        m.header.stamp = ns_to_stamp(s.step * period_ns(self.rate_hz))
         m.step = s.step
         m.name = self.names
         m.position_feature = s.position_feature.tolist()
@@ -159,11 +164,11 @@ class PstilEvaluatorNode(Node):
             self.pub.publish(m)
         else:
             self.held.append(m)
-            del self.held[:-ri.LOOP_DEPTH]  # bounded while nobody listens
+            del self.held[:-LOOP_DEPTH]  # bounded while nobody listens
 
 
 def main(args: list[str] | None = None) -> int:
-    return ri.run_node(PstilEvaluatorNode, args)
+    return run_node(PstilEvaluatorNode, args)
 
 
 if __name__ == "__main__":

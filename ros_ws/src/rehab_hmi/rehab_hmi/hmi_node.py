@@ -34,8 +34,23 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-from rehab_control import ros_interface as ri
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
+from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.params import Param, declare_parameters, parameter_guard
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
+from rehab_contracts.topics import (
+    ESTOP_SERVICE,
+    JOINT_STATES,
+    MODE,
+    PLAN,
+    REFERENCE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+    TARE_SERVICE,
+    WRENCH_PREFIX,
+)
 from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, ModeSpec, Refusal, plan_exercise
 from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import ProfileError, make_profile
@@ -43,8 +58,8 @@ from rehab_hmi.core.rules import EXERCISES, JOINTS, RuleStore, load_rules
 from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
-P = ri.Param
-PARAMETERS: list[ri.Param] = [
+P = Param
+PARAMETERS: list[Param] = [
     P("rules_file", "", "rule file (YAML); empty = the shipped rules/akdogan2011.yaml"),
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("patient_id", "patient", "pseudonymous patient id"),
@@ -79,11 +94,11 @@ SENSORS = ("thigh", "calf")
 class HmiNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("hmi", **kwargs)
-        self.diag = ri.Diagnostics(self, hardware_id="rehab_hmi")
-        self.p = ri.declare_parameters(self, PARAMETERS)
-        self.add_on_set_parameters_callback(ri.parameter_guard(PARAMETERS, self.on_parameters))
+        self.diag = Diagnostics(self, hardware_id="rehab_hmi")
+        self.p = declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(parameter_guard(PARAMETERS, self.on_parameters))
         self.rate_hz = float(self.p["rate_hz"])
-        self.dt = ri.period_ns(self.rate_hz) * 1e-9
+        self.dt = period_ns(self.rate_hz) * 1e-9
         self.store = RuleStore(load_rules(self.p["rules_file"] or None))
         self.model: RobotModel | None = None
         self.spec: ExerciseSpec | None = None
@@ -97,23 +112,23 @@ class HmiNode(Node):
         self.results_written = False
         self.gate_open = self.p["wait_subscribers"] == 0
 
-        self.pub_mode = self.create_publisher(ControlMode, ri.MODE, ri.LATCHED_QOS)
-        self.pub_plan = self.create_publisher(ExercisePlan, ri.PLAN, ri.LATCHED_QOS)
-        self.pub_ref = self.create_publisher(Reference, ri.REFERENCE, ri.LOOP_QOS)
-        self.pub_safety = self.create_publisher(SafetyStatus, ri.SAFETY, ri.SAFETY_QOS)
-        self.create_subscription(String, ri.ROBOT_DESCRIPTION, self.on_description, ri.LATCHED_QOS)
-        self.create_subscription(JointState, ri.JOINT_STATES, self.on_state, ri.LOOP_QOS)
+        self.pub_mode = self.create_publisher(ControlMode, MODE, LATCHED_QOS)
+        self.pub_plan = self.create_publisher(ExercisePlan, PLAN, LATCHED_QOS)
+        self.pub_ref = self.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.pub_safety = self.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
+        self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
         for s in SENSORS:
-            self.create_subscription(WrenchStamped, ri.WRENCH_PREFIX + s, lambda m, s=s: self.on_wrench(s, m),
-                                     ri.LOOP_QOS)
-        self.create_subscription(SafetyStatus, ri.SAFETY, self.on_safety, ri.SAFETY_QOS)
+            self.create_subscription(WrenchStamped, WRENCH_PREFIX + s, lambda m, s=s: self.on_wrench(s, m),
+                                     LOOP_QOS)
+        self.create_subscription(SafetyStatus, SAFETY, self.on_safety, SAFETY_QOS)
         self.create_service(StartExercise, START_SERVICE, self.on_start_service)
         self.create_service(StopReset, HMI_ESTOP_SERVICE, self.on_estop_service)
         self.create_service(StopReset, HMI_RESET_SERVICE, self.on_reset_service)
-        self.tare_client = self.create_client(Trigger, ri.TARE_SERVICE)
-        self.estop_client = self.create_client(StopReset, ri.ESTOP_SERVICE)
+        self.tare_client = self.create_client(Trigger, TARE_SERVICE)
+        self.estop_client = self.create_client(StopReset, ESTOP_SERVICE)
         self.plant_fault: str | None = None
-        self.create_timer(0.01, self.supervise, clock=ri.WALL_CLOCK)
+        self.create_timer(0.01, self.supervise, clock=WALL_CLOCK)
         self.tare_pending = False
 
     # ------------------------------------------------------------ configuration
@@ -121,7 +136,7 @@ class HmiNode(Node):
         if "rules_file" in changes:
             reason = self.store.reload(changes["rules_file"] or str(load_rules().source))
             if reason:
-                self.diag.report(ri.WARN, "rejected rules", f"{reason}; keeping the last valid rules")
+                self.diag.report(WARN, "rejected rules", f"{reason}; keeping the last valid rules")
                 return reason
         self.p.update(changes)
         return None
@@ -143,10 +158,10 @@ class HmiNode(Node):
         try:
             model = RobotModel.from_urdf_string(msg.data)
         except Exception as exc:  # noqa: BLE001
-            self.diag.report(ri.ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
+            self.diag.report(ERROR, "rejected robot_description", f"cannot load the URDF: {exc}")
             return
         if list(model.joint_names) != list(JOINTS):
-            self.diag.report(ri.ERROR, "rejected robot_description",
+            self.diag.report(ERROR, "rejected robot_description",
                              f"the HMI drives Physiotherobot ({', '.join(JOINTS)}), not {model.joint_names}")
             return
         self.model = model
@@ -168,7 +183,7 @@ class HmiNode(Node):
             session = ExerciseSession(spec, self.model, self.dt, teaching, taught_max)
         except (Refusal, ProfileError, ValueError, OSError) as exc:
             if from_service:
-                self.diag.report(ri.WARN, "exercise refused", str(exc))
+                self.diag.report(WARN, "exercise refused", str(exc))
             else:
                 self.refuse(str(exc))
             return str(exc)
@@ -182,7 +197,7 @@ class HmiNode(Node):
     def refuse(self, reason: str) -> None:
         self.refused = reason
         self.session = None
-        self.diag.report(ri.ERROR, "exercise refused", reason)
+        self.diag.report(ERROR, "exercise refused", reason)
         self.publish_safety(SafetyStatus.STATE_STOPPED, f"exercise refused: {reason}", 0, latched=True)
         self.write_results({"outcome": "refused", "reason": reason})
         self.done = True
@@ -206,7 +221,7 @@ class HmiNode(Node):
             self.get_logger().info(f"force sensors tared: {res.message}")
             self.try_step()
         else:
-            self.diag.report(ri.ERROR, "tare failed", res.message if res else "no answer")
+            self.diag.report(ERROR, "tare failed", res.message if res else "no answer")
 
     def supervise(self) -> None:
         if self.session is not None and not self.tared:
@@ -217,12 +232,12 @@ class HmiNode(Node):
 
     # ------------------------------------------------------------ inputs
     def on_state(self, msg: JointState) -> None:
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         self.states[k] = msg
         self.try_step()
 
     def on_wrench(self, sensor: str, msg: WrenchStamped) -> None:
-        k = ri.step_of(msg.header.stamp, self.rate_hz)
+        k = step_of(msg.header.stamp, self.rate_hz)
         f = msg.wrench.force
         self.wrenches[sensor][k] = np.array([f.x, f.y, f.z])
         self.try_step()
@@ -253,7 +268,7 @@ class HmiNode(Node):
             q = np.array([js.position[index[n]] for n in JOINTS])
             v = np.array([js.velocity[index[n]] for n in JOINTS])
         except (KeyError, IndexError):
-            self.diag.report(ri.WARN, "rejected joint state", f"joint state lacks {JOINTS}")
+            self.diag.report(WARN, "rejected joint state", f"joint state lacks {JOINTS}")
             return
         t = k * self.dt
         if self.last_step < 0:
@@ -342,11 +357,11 @@ class HmiNode(Node):
         if ok:
             self.publish_safety(SafetyStatus.STATE_OK, msg, 0, latched=False)
         else:
-            self.diag.report(ri.WARN, "reset refused", msg)
+            self.diag.report(WARN, "reset refused", msg)
         return response
 
     def call_estop(self, reason: str) -> None:
-        self.diag.report(ri.ERROR, "emergency stop", reason)
+        self.diag.report(ERROR, "emergency stop", reason)
         if self.estop_client.service_is_ready():
             self.estop_client.call_async(StopReset.Request(requester="hmi", reason=reason))
 
@@ -355,7 +370,7 @@ class HmiNode(Node):
         if mode is None:
             return
         m = ControlMode()
-        m.header.stamp = ri.ns_to_stamp(max(self.last_step, 0) * ri.period_ns(self.rate_hz))
+        m.header.stamp = ns_to_stamp(max(self.last_step, 0) * period_ns(self.rate_hz))
         m.exercise = mode.exercise
         m.law = mode.law
         m.joint_names = list(JOINTS)
@@ -363,7 +378,7 @@ class HmiNode(Node):
         m.impedance_mass = [float(x) for x in mode.impedance_mass]
         m.impedance_damping = [float(x) for x in mode.impedance_damping]
         m.impedance_stiffness = [float(x) for x in mode.impedance_stiffness]
-        m.wrench_topic = ri.WRENCH_PREFIX + self.spec.sensor
+        m.wrench_topic = WRENCH_PREFIX + self.spec.sensor
         m.interaction = ControlMode.INTERACTION_NONE
         m.parameter_names = list(mode.params)
         m.parameter_values = [float(v) for v in mode.params.values()]
@@ -397,7 +412,7 @@ class HmiNode(Node):
 
     def publish_reference(self, k: int, ref) -> None:
         m = Reference()
-        m.header.stamp = ri.ns_to_stamp(k * ri.period_ns(self.rate_hz))
+        m.header.stamp = ns_to_stamp(k * period_ns(self.rate_hz))
         m.step = k
         m.name = list(JOINTS)
         m.position = [float(x) for x in ref[0]]
@@ -416,7 +431,7 @@ class HmiNode(Node):
             return
         self._last_safety = key
         m = SafetyStatus()
-        m.header.stamp = ri.ns_to_stamp(step * ri.period_ns(self.rate_hz))
+        m.header.stamp = ns_to_stamp(step * period_ns(self.rate_hz))
         m.source = self.get_name()
         m.state = state
         m.state_name = {0: "OK", 1: "SAFE_HOLD", 2: "ESTOP", 3: "STOPPED", 4: "FINISHED"}[state]
@@ -429,7 +444,7 @@ class HmiNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     # A refused exercise ends the node (and so the node set: nothing is run).
-    return ri.run_node(HmiNode, args, done=lambda n: n.refused is not None, linger_s=0.5)
+    return run_node(HmiNode, args, done=lambda n: n.refused is not None, linger_s=0.5)
 
 
 if __name__ == "__main__":

@@ -29,16 +29,33 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from rehab_control import ros_interface as ri
-from rehab_control.core.robot_model import RobotModel
-from rehab_hw_sim.core.safety_layer import SafetyState
+from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.params import Param, declare_parameters
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.stamps import ns_to_stamp, period_ns
+from rehab_contracts.topics import (
+    CLOCK,
+    COMMAND,
+    ESTOP_SERVICE,
+    JOINT_STATES,
+    PATIENT_EFFORT,
+    REFERENCE,
+    RESET_SERVICE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+    TARE_SERVICE,
+    WRENCH_PREFIX,
+)
 from rehab_hw_sim.core.robots import resolve_robot_urdf
+from rehab_hw_sim.core.safety_layer import SafetyState
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import StopReset
 
-P = ri.Param
-PARAMETERS: list[ri.Param] = [
+P = Param
+PARAMETERS: list[Param] = [
     P("robot", "zhang2011_leg", "built-in robot name (urdf/<robot>.urdf of rehab_hw_sim) or a URDF file path"),
     P("mode", "lockstep", "lockstep: step when the command arrives; realtime: step on the wall clock",
       choices=("lockstep", "realtime")),
@@ -101,15 +118,15 @@ PARAMETERS: list[ri.Param] = [
 class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("plant", **kwargs)
-        self.diag = ri.Diagnostics(self, hardware_id="rehab_hw_sim")
-        self.p = ri.declare_parameters(self, PARAMETERS)
+        self.diag = Diagnostics(self, hardware_id="rehab_hw_sim")
+        self.p = declare_parameters(self, PARAMETERS)
         p = self.p
         urdf_path = resolve_robot_urdf(p["robot"])
         self.urdf = urdf_path.read_text()
         self.model = RobotModel.from_urdf_string(self.urdf)
         n = self.model.nq
         self.rate_hz = float(p["rate_hz"])
-        self.period_ns = ri.period_ns(self.rate_hz)
+        self.period_ns = period_ns(self.rate_hz)
         cfg = PlantConfig.from_params(p, n, self.period_ns * 1e-9)
         self.sim = PlantSimulation(self.model, cfg)
         self.limb = None
@@ -124,17 +141,17 @@ class PlantNode(Node):
         self.need_reference = p["patient_share"] > 0
 
         # Outputs
-        self.pub_state = self.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
-        self.pub_clock = self.create_publisher(Clock, ri.CLOCK, ri.LOOP_QOS)
-        self.pub_patient = self.create_publisher(JointState, ri.PATIENT_EFFORT, ri.LOOP_QOS)
+        self.pub_state = self.create_publisher(JointState, JOINT_STATES, LOOP_QOS)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, LOOP_QOS)
+        self.pub_patient = self.create_publisher(JointState, PATIENT_EFFORT, LOOP_QOS)
         self.pub_wrench = (
-            self.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + p["wrench_sensor"], ri.LOOP_QOS)
+            self.create_publisher(WrenchStamped, WRENCH_PREFIX + p["wrench_sensor"], LOOP_QOS)
             if p["pedal_frame"] else None
         )
-        self.pub_limb = ({name: self.create_publisher(WrenchStamped, ri.WRENCH_PREFIX + name, ri.LOOP_QOS)
+        self.pub_limb = ({name: self.create_publisher(WrenchStamped, WRENCH_PREFIX + name, LOOP_QOS)
                           for name in ("thigh", "calf")} if self.limb is not None else {})
-        self.pub_safety = self.create_publisher(SafetyStatus, ri.SAFETY, ri.SAFETY_QOS)
-        self.pub_description = self.create_publisher(String, ri.ROBOT_DESCRIPTION, ri.LATCHED_QOS)
+        self.pub_safety = self.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
+        self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
         self.pub_description.publish(String(data=self.urdf))
         self.msg_state = JointState(name=self.names)
         self.msg_patient = JointState(name=self.names)
@@ -142,15 +159,15 @@ class PlantNode(Node):
         self.msg_wrench.header.frame_id = p["pedal_frame"]
 
         # Inputs
-        self.sub_cmd = self.create_subscription(EffortCommand, ri.COMMAND, self.on_command, ri.LOOP_QOS)
+        self.sub_cmd = self.create_subscription(EffortCommand, COMMAND, self.on_command, LOOP_QOS)
         # The reference is read only when the patient model follows it: one
         # reader less on the loop's busiest topic otherwise (every delivery
         # costs CPU on the loop, DESIGN.md).
-        self.sub_ref = (self.create_subscription(Reference, ri.REFERENCE, self.on_reference, ri.LOOP_QOS)
+        self.sub_ref = (self.create_subscription(Reference, REFERENCE, self.on_reference, LOOP_QOS)
                         if self.need_reference else None)
-        self.create_service(StopReset, ri.ESTOP_SERVICE, self.on_estop)
-        self.create_service(StopReset, ri.RESET_SERVICE, self.on_reset)
-        self.create_service(Trigger, ri.TARE_SERVICE, self.on_tare)
+        self.create_service(StopReset, ESTOP_SERVICE, self.on_estop)
+        self.create_service(StopReset, RESET_SERVICE, self.on_reset)
+        self.create_service(Trigger, TARE_SERVICE, self.on_tare)
 
         # Step bookkeeping
         self.command: np.ndarray | None = None      # valid command for the current step
@@ -167,15 +184,15 @@ class PlantNode(Node):
         self.wall_start = 0.0
 
         if self.lockstep:
-            self.create_timer(0.005, self.lockstep_supervise, clock=ri.WALL_CLOCK)
+            self.create_timer(0.005, self.lockstep_supervise, clock=WALL_CLOCK)
         else:
-            self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=ri.WALL_CLOCK)
+            self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=WALL_CLOCK)
         self.get_logger().info(
             f"plant '{p['robot']}' ({n} joints: {', '.join(self.names)}), {p['mode']} at {self.rate_hz:g} Hz")
 
     # ------------------------------------------------------------------ time
     def stamp(self, step: int | None = None):
-        return ri.ns_to_stamp((self.sim.step_index if step is None else step) * self.period_ns)
+        return ns_to_stamp((self.sim.step_index if step is None else step) * self.period_ns)
 
     # ------------------------------------------------------------------ inputs
     def on_command(self, msg: EffortCommand) -> None:
@@ -195,7 +212,7 @@ class PlantNode(Node):
                 self.try_advance()
             return
         tau = np.empty(len(self.names))
-        for nm, e in zip(msg.name, msg.effort):
+        for nm, e in zip(msg.name, msg.effort, strict=False):
             tau[self.name_index[nm]] = e
         if self.lockstep:
             self.command, self.command_resolved = tau, True
@@ -212,7 +229,7 @@ class PlantNode(Node):
             return f"command names unknown joint(s) {unknown}; joints are {self.names}"
         if len(set(msg.name)) != n:
             return f"command names a joint twice: {list(msg.name)}"
-        bad = [nm for nm, e in zip(msg.name, msg.effort) if not math.isfinite(e)]
+        bad = [nm for nm, e in zip(msg.name, msg.effort, strict=False) if not math.isfinite(e)]
         if bad:
             return f"command has non-finite effort for {bad}"
         return None
@@ -220,18 +237,18 @@ class PlantNode(Node):
     def reject(self, reason: str, count: bool = True) -> None:
         if count:
             self.counters["rejected_commands"] += 1
-        self.diag.report(ri.WARN, "rejected command", reason, stamp=self.stamp())
+        self.diag.report(WARN, "rejected command", reason, stamp=self.stamp())
 
     def on_reference(self, msg: Reference) -> None:
         n = len(self.names)
         if not (len(msg.name) == len(msg.position) == len(msg.velocity) == len(msg.acceleration) == n) or \
                 any(nm not in self.name_index for nm in msg.name):
-            self.diag.report(ri.WARN, "rejected reference", "reference does not match the robot's joints",
+            self.diag.report(WARN, "rejected reference", "reference does not match the robot's joints",
                              stamp=self.stamp())
             return
         vals = np.array([msg.position, msg.velocity, msg.acceleration], dtype=float)
         if not np.all(np.isfinite(vals)):
-            self.diag.report(ri.WARN, "rejected reference", "reference has non-finite values", stamp=self.stamp())
+            self.diag.report(WARN, "rejected reference", "reference has non-finite values", stamp=self.stamp())
             return
         order = [self.name_index[nm] for nm in msg.name]
         ref = np.empty((3, n))
@@ -246,14 +263,14 @@ class PlantNode(Node):
     def on_estop(self, request: StopReset.Request, response: StopReset.Response):
         reason = f"requested by {request.requester or 'unknown'}: {request.reason or 'no reason given'}"
         self.sim.safety.emergency_stop(self.sim.t, reason)
-        self.diag.report(ri.ERROR, "emergency stop", reason, stamp=self.stamp())
+        self.diag.report(ERROR, "emergency stop", reason, stamp=self.stamp())
         self.publish_safety(force=True)
         response.success, response.message = True, "emergency stop engaged (brakes on, torque off, latched)"
         return response
 
     def on_reset(self, request: StopReset.Request, response: StopReset.Response):
         cleared = self.sim.safety.reset(self.sim.t)
-        self.diag.report(ri.OK, "reset", f"{cleared} cleared by {request.requester or 'unknown'}",
+        self.diag.report(OK, "reset", f"{cleared} cleared by {request.requester or 'unknown'}",
                          stamp=self.stamp())
         self.publish_safety(force=True)
         response.success, response.message = True, f"cleared {cleared}"
@@ -287,7 +304,7 @@ class PlantNode(Node):
         if now - self.wait_since > limit:
             missing = "command" if not self.command_resolved else "reference"
             self.counters["lockstep_timeouts"] += 1
-            self.diag.report(ri.WARN, "lockstep timeout",
+            self.diag.report(WARN, "lockstep timeout",
                              f"no {missing} for step {self.sim.step_index} within "
                              f"{limit} s: stepping with the hold torque",
                              stamp=self.stamp())
@@ -307,7 +324,7 @@ class PlantNode(Node):
         if ready and now - self.ready_since >= self.p["start_grace_s"]:
             self.start()
         elif self.p["start_timeout_s"] > 0 and now - self.wait_since > self.p["start_timeout_s"]:
-            self.diag.report(ri.ERROR, "start timeout",
+            self.diag.report(ERROR, "start timeout",
                              f"graph not ready after {self.p['start_timeout_s']} s "
                              f"({self.pub_state.get_subscription_count()} state subscribers, "
                              f"{self.sub_cmd.get_publisher_count()} command publishers); starting anyway")
@@ -330,7 +347,7 @@ class PlantNode(Node):
             for key, v in ep.items():
                 values[f"episode{i}.{key}"] = v
         kinds = ", ".join(f"{e['kind']} {e['start_s']:g}+{e['duration_s']:g} s" for e in d.describe())
-        self.diag.report(ri.OK, "disturbance episodes", f"{len(d.episodes)} episode(s): {kinds}",
+        self.diag.report(OK, "disturbance episodes", f"{len(d.episodes)} episode(s): {kinds}",
                          stamp=self.stamp(), values=values, log=False)
 
     def try_advance(self) -> None:
@@ -388,7 +405,7 @@ class PlantNode(Node):
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
         self.publish_safety(force=True, finished=True)
-        self.diag.report(ri.OK, "finished", f"{self.sim.step_index} steps in {wall:.3f} s wall", stamp=self.stamp(),
+        self.diag.report(OK, "finished", f"{self.sim.step_index} steps in {wall:.3f} s wall", stamp=self.stamp(),
                          values={"steps": self.sim.step_index, "sim_s": f"{self.sim.t:.6f}", "wall_s": f"{wall:.6f}",
                                  "real_time_factor": f"{rtf:.4f}", **self.counters}, log=False)
         self.get_logger().info(
@@ -434,7 +451,7 @@ class PlantNode(Node):
         if not force and key == self.last_safety and not s.saturated_joints:
             return
         if key != self.last_safety and s.state != SafetyState.OK:
-            self.diag.report(ri.ERROR, "safety", f"{s.state.name}: {s.reason}", stamp=self.stamp())
+            self.diag.report(ERROR, "safety", f"{s.state.name}: {s.reason}", stamp=self.stamp())
         self.last_safety = key
         msg = SafetyStatus()
         msg.header.stamp = self.stamp()
@@ -454,7 +471,7 @@ class PlantNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return ri.run_node(PlantNode, args, done=lambda n: n.finished and n.p["exit_when_finished"], linger_s=0.5)
+    return run_node(PlantNode, args, done=lambda n: n.finished and n.p["exit_when_finished"], linger_s=0.5)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rehab_control.core.zhang2011_model import (
+from rehab_contracts.zhang2011_model import (
     inverse_kinematics,
     planar_jacobian,
     planar_jacobian_dot_times_qdot,

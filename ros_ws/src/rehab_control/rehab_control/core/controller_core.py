@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws import LAWS, LawInput
 from rehab_control.core.laws.parameters import DEFAULTS
-from rehab_control.core.robot_model import RobotModel
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
 
 

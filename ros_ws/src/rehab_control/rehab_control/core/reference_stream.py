@@ -17,6 +17,7 @@ from typing import Protocol
 
 import numpy as np
 
+from rehab_contracts.codes import Method
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.core.reference_guard import ReferenceGuard
 from rehab_control.core.sine_trajectory import JointSine
@@ -42,7 +43,6 @@ class ReferenceStream(Protocol):
         step k-1 (the dynamic strategy uses it; see plan_stream)."""
 
 
-METHOD_ANALYTIC = 5
 
 
 @dataclass
@@ -59,7 +59,7 @@ class CircleStream:
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> ReferenceSample:
         q, qd, qdd = self.circle.sample(k * self.dt)
         q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
-        return ReferenceSample(k, q, qd, qdd, METHOD_ANALYTIC, clamped)
+        return ReferenceSample(k, q, qd, qdd, Method.ANALYTIC, clamped)
 
 
 @dataclass
@@ -74,7 +74,7 @@ class SineStream:
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> ReferenceSample:
         q, qd, qdd = self.sine.sample(k * self.dt)
         q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
-        return ReferenceSample(k, q, qd, qdd, METHOD_ANALYTIC, clamped)
+        return ReferenceSample(k, q, qd, qdd, Method.ANALYTIC, clamped)
 
 
 def make_guard(model, max_velocity, limit_margin_rad: float, dt: float) -> ReferenceGuard:

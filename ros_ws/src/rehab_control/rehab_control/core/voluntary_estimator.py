@@ -20,8 +20,8 @@ from typing import Literal
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
-from rehab_control.core.zhang2011_model import static_pedal_force
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.zhang2011_model import static_pedal_force
 
 InteractionMode = Literal["assist", "resist"]
 

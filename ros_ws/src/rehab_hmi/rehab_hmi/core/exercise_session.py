@@ -5,7 +5,7 @@ Every step it takes the joint state and the two force sensors, checks the
 safety supervisor, advances the exercise's phase, and returns the reference
 for the next step, a new controller mode when the phase changes, and
 whether the plant must engage its emergency stop. The hmi node and the
-in-process runner (rehab_hmi.exercise_sim) call the same code.
+in-process runner (rehab_tools.exercise_sim) call the same code.
 
 Phases (entry -> exit):
 
@@ -42,12 +42,12 @@ from typing import Any
 
 import numpy as np
 
-from rehab_control.core.limb_split import split_model
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.limb_split import split_model
+from rehab_contracts.motion_profile import Path
+from rehab_contracts.robot_model import RobotModel
 from rehab_hmi.core.exercise_plan import ExerciseSpec, ModeSpec
 from rehab_hmi.core.rules import DEG, JOINTS
 from rehab_hmi.core.supervisor import Limits, Stop, Supervisor, controlled_stop_reference
-from rehab_hw_sim.core.motion_profile import Path
 
 PATH_ACCEL_DEG_S2 = 100.0      # LSPB blend acceleration of the HMI's position paths (not given: ours)
 REP_BAND_DEG = 3.0             # a repetition: within this of the far end, then of the start

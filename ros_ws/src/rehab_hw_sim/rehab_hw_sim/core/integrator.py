@@ -16,7 +16,7 @@ size, far larger than RK4's.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -21,7 +21,7 @@ from pathlib import Path as FsPath
 import numpy as np
 import yaml
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
 from rehab_hw_sim.core.therapist import TherapistConfig, TherapistHand

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from rehab_control.core.limb_split import split_model
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.limb_split import split_model
+from rehab_contracts.robot_model import RobotModel
 
 SENSOR_FRAMES = {"thigh": "thigh_sensor", "calf": "calf_sensor"}
 

@@ -13,7 +13,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 
 
 class PatientTorqueModel(ABC):

@@ -34,9 +34,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from rehab_control.core.limb_split import split_model
-from rehab_control.core.robot_model import RobotModel
-from rehab_hw_sim.core.motion_profile import Path
+from rehab_contracts.limb_split import split_model
+from rehab_contracts.motion_profile import Path
+from rehab_contracts.robot_model import RobotModel
 
 BEHAVIOURS = ("move", "push", "hold", "reach", "resist", "relaxed")
 DEG = math.pi / 180.0

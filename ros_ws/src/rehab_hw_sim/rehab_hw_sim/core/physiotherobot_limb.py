@@ -6,7 +6,7 @@ frames, limits, and the same combined masses, COMs and inertias: tested to
 round-off), but the patient's thigh and calf (Winter's table) are fixed child
 links ``thigh_limb`` and ``calf_limb`` of the robot's braces ``thigh`` and
 ``calf``. Pinocchio merges them for the dynamics; the URDF text keeps them
-apart, so that :mod:`rehab_control.core.limb_split` can build the robot-only
+apart, so that :mod:`rehab_contracts.limb_split` can build the robot-only
 model (what the controller knows of its own mechanism) and the limb-only model
 (what the force sensors carry between the limb and the braces).
 """

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 
 
 def _positive_scale(name: str, value: float) -> float:

@@ -17,19 +17,12 @@ explicit reset (the therapist's side) clears them.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from enum import IntEnum
-from typing import Callable
 
 import numpy as np
 
-
-class SafetyState(IntEnum):
-    """Mirrors rehab_msgs/SafetyStatus STATE_* constants."""
-
-    OK = 0
-    SAFE_HOLD = 1
-    ESTOP = 2
+from rehab_contracts.codes import SafetyState  # noqa: E402  (re-exported: the plant's states)
 
 
 @dataclass

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
-from rehab_control.core.zhang2011_model import static_pedal_force
+from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.zhang2011_model import static_pedal_force
 
 
 class Encoder:

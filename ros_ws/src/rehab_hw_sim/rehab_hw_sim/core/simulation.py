@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
+from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.disturbance import DisturbanceModel, parse_episodes
 from rehab_hw_sim.core.integrator import rk4_step
 from rehab_hw_sim.core.patient import VoluntaryTorqueModel

@@ -11,8 +11,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from rehab_control.core.robot_model import RobotModel
-from rehab_hw_sim.core.motion_profile import Path
+from rehab_contracts.motion_profile import Path
+from rehab_contracts.robot_model import RobotModel
 
 DEG = math.pi / 180.0
 

@@ -25,7 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-LEVEL_NONE, LEVEL_SMALL, LEVEL_LARGE = 0, 1, 2
+from rehab_contracts.codes import PstilLevel
+
+LEVEL_NONE, LEVEL_SMALL, LEVEL_LARGE = PstilLevel.NONE, PstilLevel.SMALL, PstilLevel.LARGE
 
 
 @dataclass

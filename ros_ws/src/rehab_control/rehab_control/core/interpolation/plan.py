@@ -21,18 +21,15 @@ tests call the same functions.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
-METHODS = ("lspb", "linear", "pulse_linear", "cubic", "quintic", "dynamic")
+from rehab_contracts.codes import INTERPOLATION_METHODS
 
-#: rehab_msgs/Reference METHOD_* codes (pan2013 Fig. 8: 0 LSPB, 1 linear, 2 pulse linear).
-METHOD_CODES = {"lspb": 0, "linear": 1, "pulse_linear": 2, "cubic": 3, "quintic": 4}
-METHOD_ANALYTIC = 5
-METHOD_HOLD = 6
-CODE_NAMES = {v: k for k, v in METHOD_CODES.items()} | {METHOD_ANALYTIC: "analytic", METHOD_HOLD: "hold"}
+#: what a plan may ask for: an interpolation method, or the dynamic switcher (pan2013)
+METHODS = INTERPOLATION_METHODS + ("dynamic",)
 
 
 class PlanError(ValueError):

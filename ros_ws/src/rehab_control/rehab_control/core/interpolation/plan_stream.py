@@ -16,7 +16,7 @@ the graph and the in-process runner give the same references. References 0
 and 1 (before any PSTIL) use the level-0 method.
 
 Before the plan starts and after it ends the reference holds the first/last
-via point at rest (``METHOD_HOLD``). Every sample passes the reference
+via point at rest (``Method.HOLD``). Every sample passes the reference
 guard (joint limits and maximum step per period, pehlivan2013 eq. 11).
 """
 from __future__ import annotations
@@ -25,10 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rehab_contracts.codes import METHOD_CODES, Method
 from rehab_control.core.interpolation.dynamic_switcher import BumplessOffset, MethodSwitcher
 from rehab_control.core.interpolation.linear import linear
 from rehab_control.core.interpolation.lspb import lspb
-from rehab_control.core.interpolation.plan import METHOD_CODES, METHOD_HOLD, Plan, PlanError, check_plan
+from rehab_control.core.interpolation.plan import Plan, PlanError, check_plan
 from rehab_control.core.interpolation.pulse_linear import PulseLinear
 from rehab_control.core.interpolation.splines import cubic, quintic
 from rehab_control.core.reference_guard import ReferenceGuard
@@ -149,7 +150,7 @@ class PlanStream:
             q = self.plan.positions[0] if i < 0 else self.plan.positions[-1]
             zero = np.zeros(self.plan.n)
             q, qd, qdd, clamped = self.guard.apply(q, zero, zero)
-            return ReferenceSample(k, q, qd, qdd, METHOD_HOLD, clamped, repetition=self._rep(t))
+            return ReferenceSample(k, q, qd, qdd, Method.HOLD, clamped, repetition=self._rep(t))
         if self.plan.method == "dynamic":
             if pstil is not None:
                 self.last_pstil_level = int(pstil.level)
@@ -216,4 +217,4 @@ class PlanSource:
                 self.hold_q = np.clip(np.zeros(self.n), self.guard.lower, self.guard.upper)
         zero = np.zeros(self.n)
         q, qd, qdd, clamped = self.guard.apply(self.hold_q, zero, zero)
-        return ReferenceSample(k, q, qd, qdd, METHOD_HOLD, clamped)
+        return ReferenceSample(k, q, qd, qdd, Method.HOLD, clamped)

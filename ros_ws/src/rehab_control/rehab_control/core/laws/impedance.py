@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput, gain_vector
-from rehab_control.core.robot_model import RobotModel
 
 
 class ImpedanceLaw:

@@ -52,9 +52,9 @@ import math
 
 import numpy as np
 
+from rehab_contracts.limb_split import split_model
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput, gain_vector
-from rehab_control.core.limb_split import split_model
-from rehab_control.core.robot_model import RobotModel
 
 
 class LimbImpedanceLaw:

@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput, gain_vector
-from rehab_control.core.robot_model import RobotModel
 
 
 def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
+from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput, gain_vector
-from rehab_control.core.robot_model import RobotModel
 
 
 def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
@@ -37,7 +37,7 @@ def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
     n = lower.size
     per_axis = max(1, math.ceil(count ** (1.0 / n) - 1e-9))
     axes = [np.linspace(lo, hi, per_axis) if per_axis > 1 else np.array([(lo + hi) / 2])
-            for lo, hi in zip(lower, upper)]
+            for lo, hi in zip(lower, upper, strict=False)]
     grid = np.array(list(itertools.product(*axes)), dtype=float)
     if grid.shape[0] > count:  # keep an evenly spread subset
         grid = grid[np.round(np.linspace(0, grid.shape[0] - 1, count)).astype(int)]

@@ -1,0 +1,1 @@
+"""rehab_analysis: every index of a session, computed once, from a bag or from arrays."""

@@ -1,0 +1,107 @@
+"""A recorded session's pan2013 indices per segment (``rehab segments BAG``).
+
+The streams come from :func:`rehab_bag.reader.load_session`
+(/joint_states, /rehab/reference, /rehab/command, paired on their stamps);
+the disturbance episodes from the plant's ``plant: disturbance episodes``
+status on /diagnostics (key/values ``episode<i>.kind``, ``.start_s``,
+``.duration_s``, ``.size_nm``, ...), and the PSTIL from /rehab/pstil, both
+read with rosbags' AnyReader. The indices are :mod:`rehab_analysis.segments`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rehab_analysis.segments import session_segments
+
+EPISODES_STATUS = "plant: disturbance episodes"
+PSTIL_TOPIC = "/rehab/pstil"
+
+
+def _number(v: str) -> Any:
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+    """(episodes, pstil) of a bag: the plant's last episode report, and the
+    PSTIL stream as arrays ``step``, ``rho_max``, ``level`` (empty if none)."""
+    from rosbags.highlevel import AnyReader
+
+    from rehab_bag.typestore import rehab_typestore
+
+    episodes: list[dict[str, Any]] = []
+    steps, rho, level = [], [], []
+    with AnyReader([Path(bag)], default_typestore=rehab_typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic in ("/diagnostics", PSTIL_TOPIC)]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == PSTIL_TOPIC:
+                steps.append(int(msg.step))
+                rho.append(float(msg.rho_max))
+                level.append(int(msg.level))
+                continue
+            for status in msg.status:
+                if status.name != EPISODES_STATUS:
+                    continue
+                values = {kv.key: kv.value for kv in status.values}
+                found = []
+                for i in range(int(float(values.get("episodes", 0)))):
+                    prefix = f"episode{i}."
+                    found.append({k[len(prefix):]: _number(v) for k, v in values.items() if k.startswith(prefix)})
+                episodes = found
+    order = np.argsort(steps, kind="stable")
+    pstil = {"step": np.asarray(steps, dtype=int)[order], "rho_max": np.asarray(rho)[order],
+             "level": np.asarray(level, dtype=int)[order]}
+    return episodes, pstil
+
+
+def session_arrays(bag: Path | str) -> dict[str, Any]:
+    """Per plant step (states with a reference and a command of the same stamp):
+    t [s], q, qd, e = q − qd, tau, method; plus episodes and the PSTIL."""
+    from rehab_bag.reader import load_session
+
+    s = load_session(bag)
+    _, si = np.unique(s.state_ns, return_index=True)
+    _, ri = np.unique(s.ref_ns, return_index=True)
+    _, ci = np.unique(s.cmd_ns, return_index=True)
+    common = np.intersect1d(np.intersect1d(s.state_ns[si], s.ref_ns[ri]), s.cmd_ns[ci])
+    if common.size == 0:
+        raise ValueError(f"{bag}: no step has a joint state, a reference and a command")
+    pick = lambda ns, idx: idx[np.searchsorted(ns[idx], common)]  # noqa: E731
+    si, ri, ci = pick(s.state_ns, si), pick(s.ref_ns, ri), pick(s.cmd_ns, ci)
+    episodes, pstil = read_extras(bag)
+    return {"joint_names": s.joint_names, "t": common * 1e-9, "step_ns": common, "q": s.q[si],
+            "qd": s.qd[ri], "e": s.q[si] - s.qd[ri], "tau": s.tau[ci], "method": s.method[ri].astype(int),
+            "episodes": episodes, "pstil": pstil}
+
+
+def analyze_segments(bag: Path | str, tail_s: float = 0.5) -> dict[str, Any]:
+    a = session_arrays(bag)
+    out = session_segments(a["t"], a["e"], a["tau"], a["method"], a["episodes"], tail_s)
+    out.update(bag=str(bag), joints=a["joint_names"], samples=int(a["t"].size))
+    return out
+
+
+def format_segments(r: dict[str, Any]) -> str:
+    lines = [f"{r['bag']}: {r['samples']} samples, {len(r['episodes'])} disturbance episode(s), "
+             f"tail {r['tail_s']:g} s"]
+    for ep in r["episodes"]:
+        lines.append(f"  {ep.get('kind')}: {ep.get('start_s'):g} s + {ep.get('duration_s'):g} s, "
+                     f"size {ep.get('size_nm', 0):.3g} N m")
+    head = f"{'segment':<12} {'joint':<10} {'MAE [rad]':>10} {'SAE [rad]':>10} {'MAT [Nm]':>9} " \
+           f"{'MART [Nm/s]':>12} {'MART0.1s':>9}  methods"
+    lines.append(head)
+    fmt = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
+    for seg in ("whole", "disturbed", "undisturbed"):
+        d = r[seg]
+        share = ", ".join(f"{k} {v:.0%}" for k, v in d["method_share"].items())
+        for j, name in enumerate(r["joints"]):
+            lines.append(f"{seg:<12} {name:<10} {fmt(d['mae_rad'][j], '10.5f')} {fmt(d['sae_rad'][j], '10.4f')} "
+                         f"{fmt(d['mat_nm'][j], '9.3f')} {fmt(d['mart_nm_s'][j], '12.1f')} "
+                         f"{fmt(d['mart_0p1s_nm_s'][j], '9.2f')}  {share}")
+    return "\n".join(lines)

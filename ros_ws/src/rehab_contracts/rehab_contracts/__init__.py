@@ -1,0 +1,1 @@
+"""rehab_contracts: what every package of the stack shares and nothing else."""

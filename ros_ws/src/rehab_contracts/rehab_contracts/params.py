@@ -1,0 +1,129 @@
+"""Node parameters, declared up front from one table per node."""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+    from rclpy.node import Node
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: default, meaning, and (for numbers) its range."""
+
+    name: str
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    read_only: bool = False
+    choices: tuple[str, ...] = ()
+
+    def descriptor(self) -> ParameterDescriptor:
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.choices:
+            d.additional_constraints = "one of: " + ", ".join(self.choices)
+        if self.min is not None and self.max is not None and not isinstance(self.default, list):
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(self.min), to_value=int(self.max), step=0)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [
+                    FloatingPointRange(from_value=float(self.min), to_value=float(self.max), step=0.0)
+                ]
+        return d
+
+    def check(self, value: Any) -> str | None:
+        """Reason why `value` is not acceptable, or None."""
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if self.choices and any(v not in self.choices for v in values):
+            return f"{self.name}={value!r} is not one of {list(self.choices)}"
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            if not math.isfinite(v):
+                return f"{self.name}={value!r} is not finite"
+            if self.min is not None and v < self.min:
+                return f"{self.name}={value!r} is below its minimum {self.min}"
+            if self.max is not None and v > self.max:
+                return f"{self.name}={value!r} is above its maximum {self.max}"
+        return None
+
+
+def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
+    """Declare every parameter of `params` and return their values.
+
+    Values given at start-up (``--ros-args -p`` or a params file) that are out
+    of range raise ValueError with the parameter's name: a node refuses to
+    start with an invalid configuration rather than run with a silent default.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    values: dict[str, Any] = {}
+    for p in params:
+        default = p.default
+        if isinstance(default, list) and not default:
+            # An empty list has no type for rclpy: declare its type explicitly.
+            from rclpy.exceptions import ParameterUninitializedException
+            from rclpy.parameter import Parameter
+
+            node.declare_parameter(p.name, Parameter.Type.DOUBLE_ARRAY, p.descriptor())
+            try:
+                value = node.get_parameter(p.name).value
+            except ParameterUninitializedException:  # declared by type only and not given: empty
+                value = None
+            value = [] if value is None else list(value)
+        else:
+            # Descriptor ranges are enforced by rclpy at declare time too; check
+            # ourselves first for a clearer message.
+            node.declare_parameter(p.name, default, ParameterDescriptor(
+                description=p.description, read_only=p.read_only,
+                additional_constraints=p.descriptor().additional_constraints,
+                dynamic_typing=isinstance(default, list)))
+            value = node.get_parameter(p.name).value
+            if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+                value = list(value)
+        reason = p.check(value)
+        if reason:
+            raise ValueError(f"parameter {reason}")
+        values[p.name] = value
+    return values
+
+
+def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]], str | None] | None = None):
+    """An on-set-parameters callback that rejects out-of-range values with a
+    reason (shown by ``ros2 param set``) and hands accepted ones to
+    `on_change` (which may itself return a rejection reason)."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    table = {p.name: p for p in params}
+
+    def callback(parameters) -> SetParametersResult:
+        changes: dict[str, Any] = {}
+        for prm in parameters:
+            spec = table.get(prm.name)
+            if spec is None:
+                continue
+            if spec.read_only:
+                return SetParametersResult(successful=False, reason=f"{prm.name} is read-only")
+            value = prm.value
+            if hasattr(value, "tolist"):
+                value = value.tolist()
+            reason = spec.check(value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            changes[prm.name] = value
+        if on_change is not None and changes:
+            reason = on_change(changes)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    return callback

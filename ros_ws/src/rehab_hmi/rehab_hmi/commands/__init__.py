@@ -1,4 +1,0 @@
-"""The rehab CLI's subcommands: one module each, with `register(subparsers)`.
-
-A new command is a new module here; `rehab_hmi.cli` finds it.
-"""

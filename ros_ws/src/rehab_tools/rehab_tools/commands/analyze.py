@@ -1,0 +1,53 @@
+"""rehab analyze BAG: the session analysis of a recorded bag.
+
+Any rosbag2 bag with ``/joint_states`` (MCAP or SQLite, from this stack or
+``ros2 bag record``): tracking and torque indices per joint, range of
+motion, robot vs patient torque, interaction forces, deadline misses and
+safety events, per segment; the figures the bag lacks the topics for are
+listed. Exit codes: 0 analysed, 2 not analysable (not a bag, empty,
+truncated, no /joint_states), 3 with ``--strict`` when figures are missing.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from rehab_analysis.bag_analysis import AnalysisError, analyze_bag
+    from rehab_analysis.text import format_analysis, format_missing
+
+    try:
+        result = analyze_bag(Path(args.bag), after_s=args.after, require_reference=False)
+    except AnalysisError as exc:
+        print(f"rehab analyze: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_analysis(result, segments_detail=args.segments))
+    if args.strict and result["missing"]:
+        if args.json:
+            print(format_missing(result), file=sys.stderr)
+        return 3
+    return 0
+
+
+NODE_MODULES = {
+    "plant": "rehab_hw_sim.plant_node",
+    "controller": "rehab_control.controller_node",
+    "interpolator": "rehab_control.interpolator_node",
+    "recorder": "rehab_bag.recorder_node",
+}
+
+
+def register(sub) -> None:
+    s = sub.add_parser("analyze", help="session analysis of a recorded bag (indices, ROM, torques, forces, safety)")
+    s.add_argument("bag", help="bag directory (or .mcap/.db3 file)")
+    s.add_argument("--json", action="store_true", help="one JSON object on stdout and nothing else")
+    s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
+    s.add_argument("--segments", action="store_true", help="list every segment, not only the totals per label")
+    s.add_argument("--strict", action="store_true", help="exit 3 when the bag lacks topics for some figures")
+    s.set_defaults(func=cmd_analyze)

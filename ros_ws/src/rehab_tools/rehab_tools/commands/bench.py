@@ -1,0 +1,49 @@
+"""rehab bench: benchmarks that print figures (--loop: the graph's loop; --laws: control laws;
+--analysis: bag analysis)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if not (args.loop or args.analysis or args.laws):
+        print("rehab bench: choose a benchmark (--loop, --laws, --analysis)", file=sys.stderr)
+        return 2
+    ok = True
+    if args.laws:
+        from rehab_tools.bench.laws import run_laws_bench
+
+        run_laws_bench(steps=args.steps, json_out=args.json)
+    if args.loop:
+        from rehab_tools.bench.loop import run_loop_bench
+
+        report = run_loop_bench(steps=args.steps, duration_s=args.duration, json_out=args.json)
+        ok = ok and report.get("ok", False)
+    if args.analysis:
+        from rehab_tools.bench.analysis import run_analysis_bench
+
+        if not (args.minutes > 0 and args.short_minutes > 0):
+            print("rehab bench: --minutes and --short-minutes must be positive", file=sys.stderr)
+            return 2
+        run_analysis_bench(minutes=args.minutes, short_minutes=args.short_minutes, json_out=args.json,
+                           keep=args.keep_bags, with_load_session=not args.no_load_session)
+    return 0 if ok else 1
+
+
+def register(sub) -> None:
+    s = sub.add_parser("bench", help="benchmarks that print figures")
+    s.add_argument("--loop", action="store_true", help="transport round trip and lockstep steps per second")
+    s.add_argument("--laws", action="store_true", help="compute time per control step of every law, in-process")
+    s.add_argument("--steps", type=int, default=3000, help="round trips (--loop) or control steps (--laws)")
+    s.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the lockstep run")
+    s.add_argument("--analysis", action="store_true",
+                   help="bag analysis throughput vs rosbags' raw read rate, and its memory, on synthetic bags")
+    s.add_argument("--minutes", type=float, default=10.0, help="--analysis: length of the long bag [min]")
+    s.add_argument("--short-minutes", type=float, default=2.0, help="--analysis: length of the short bag [min]")
+    s.add_argument("--keep-bags", default=None, metavar="DIR",
+                   help="--analysis: write (or reuse) the synthetic bags in DIR instead of a temporary one")
+    s.add_argument("--no-load-session", action="store_true",
+                   help="--analysis: skip the foundation's in-memory loader")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_bench)

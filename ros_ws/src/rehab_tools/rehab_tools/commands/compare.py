@@ -1,0 +1,37 @@
+"""rehab compare BAG...: one table of the indices across sessions."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from rehab_analysis.compare import compare_bags, comparison_csv, format_comparison
+
+    if args.label and len(args.label) != len(args.bags):
+        print(f"rehab compare: {len(args.label)} --label for {len(args.bags)} bags", file=sys.stderr)
+        return 2
+    cmp = compare_bags(args.bags, after_s=args.after, labels=args.label)
+    if args.json:
+        print(json.dumps({"rows": cmp.rows, "errors": cmp.errors, "after_s": cmp.after_s}))
+    elif args.csv and cmp.rows:
+        sys.stdout.write(comparison_csv(cmp))
+    elif cmp.rows:
+        print(format_comparison(cmp))
+    for err in cmp.errors.values():
+        print(f"rehab compare: not analysed: {err}", file=sys.stderr)
+    if not cmp.rows:
+        return 2
+    return 1 if cmp.errors else 0
+
+
+def register(sub) -> None:
+    s = sub.add_parser("compare", help="one table of the indices across sessions")
+    s.add_argument("bags", nargs="+", help="bag directories (or .mcap/.db3 files)")
+    s.add_argument("--label", nargs="+", default=None, help="a name per bag for the table (default: its name)")
+    s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
+    out = s.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="one JSON object with every row")
+    out.add_argument("--csv", action="store_true", help="CSV, one line per bag and joint")
+    s.set_defaults(func=cmd_compare)

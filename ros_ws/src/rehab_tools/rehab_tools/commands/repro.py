@@ -1,0 +1,22 @@
+"""rehab repro STUDY [--json] [--set NAME=VALUE ...] [--seeds N]: reproduce a paper's
+experiment (the studies of :mod:`rehab_tools.repro`) and report its claims."""
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    from rehab_tools import repro
+
+    s = sub.add_parser("repro", help="reproduce a paper's experiment and evaluate its claims "
+                       f"({', '.join(sorted(repro.STUDIES)) or 'no studies'})")
+    studies = s.add_subparsers(dest="study", required=True, metavar="STUDY")
+    for study in sorted(repro.MODULES):
+        mod = repro.MODULES[study]
+        doc = (mod.__doc__ or "").strip().splitlines()
+        p = studies.add_parser(study, help=doc[0] if doc else study, description=(mod.__doc__ or "").strip())
+        p.add_argument("--json", action="store_true", help="one JSON object on stdout (progress on stderr)")
+        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help="override a node parameter in every run (NODE.NAME=VALUE for one node); repeatable")
+        p.add_argument("--seeds", type=int, default=None, metavar="N",
+                       help="number of seeds per case (the study's default when not given)")
+        mod.add_arguments(p)
+        p.set_defaults(func=mod.run)

@@ -1,0 +1,65 @@
+"""rehab up NODESET: run a node set, record it, analyse the bag."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _root() -> Path:
+    import os
+
+    return Path(os.environ.get("REHAB_ROOT", Path.cwd()))
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from rehab_analysis.bag_analysis import AnalysisError, analyze_bag, format_summary
+    from rehab_tools.nodeset import NodeSetError, load_nodeset
+    from rehab_tools.runner import default_bag_path, run_nodeset
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr if args.json else sys.stdout, flush=True)
+
+    try:
+        ns = load_nodeset(args.nodeset)
+        bag = Path(args.bag) if args.bag else default_bag_path(_root(), ns.name)
+        result = run_nodeset(ns, duration_s=args.duration, mode=args.mode, bag=bag, overrides=args.set, log=log,
+                             wall_timeout_s=args.wall_timeout)
+    except NodeSetError as exc:
+        print(f"rehab up: {exc}", file=sys.stderr)
+        return 2
+    log(f"[rehab up] bag: {bag}  ({result.wall_s:.1f} s wall)")
+    summary = None
+    faults = 0
+    try:
+        summary = analyze_bag(bag, after_s=args.after)
+        faults = summary.get("faults", 0)
+    except AnalysisError as exc:
+        result.problems.append(f"analysis: {exc}")
+    if faults:
+        result.problems.append(f"{faults} fault(s) reported on /diagnostics (level ERROR)")
+    if args.json:
+        print(json.dumps({"bag": str(bag), "ok": result.ok, "problems": result.problems,
+                          "analysis": summary}, indent=None))
+    else:
+        if summary is not None:
+            print(format_summary(summary))
+        for p in result.problems:
+            print(f"[rehab up] problem: {p}")
+        print(f"[rehab up] {'OK' if result.ok else 'FAILED'}")
+    return 0 if result.ok else 1
+
+
+def register(sub) -> None:
+    s = sub.add_parser("up", help="run a node set, record it, analyse the bag")
+    s.add_argument("nodeset", help="node set name (rehab nodesets) or a YAML file")
+    s.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the set's)")
+    s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    s.add_argument("--bag", default=None, help="bag directory to create (default bags/<set>_<date-time>)")
+    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a node parameter (NODE.NAME=VALUE for one node); repeatable")
+    s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
+    s.add_argument("--wall-timeout", type=float, default=None, help="give up after this many wall seconds")
+    s.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    s.set_defaults(func=cmd_up)

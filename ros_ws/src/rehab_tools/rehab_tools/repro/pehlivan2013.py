@@ -1,0 +1,119 @@
+"""rehab repro pehlivan2013: Slotine-Li adaptive control vs PD on the wrist.
+
+The pehlivan2013 node set (wrist flexion/extension, 0.95 Hz, 0.3 rad, 9 s,
+1 kg relaxed-hand load) runs through the real graph in lockstep for each
+controller — adaptive, PD with the same feedback gains (Kp = K_D Λ,
+Kd = K_D), PD with three times those gains — at the nominal load and, without
+re-tuning, at 0.5 and 2 kg; every run is recorded and analysed from its bag.
+
+The paper tuned its gains so the adaptive controller stays within 0.6°; that
+is a tuning target, not a result. Ours were tuned the same way once, on the
+nominal case (the node set's defaults; README). The errors are taken after
+the first 2 s (two cycles of adaptation from zero parameters), the window
+where the paper's Fig. 4 shows the adaptive error settled; whole-run figures
+are in the JSON too. Claims (PAPERS.md): adaptive better than PD with the
+same gains; PD at 3x within a factor 1.5 of the adaptive error.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+STUDY = "pehlivan2013"
+SETTLE_S = 2.0
+LOADS_KG = (1.0, 0.5, 2.0)
+FACTOR = 1.5
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--duration", type=float, default=9.0, help="simulated seconds per run (paper: 9)")
+    parser.add_argument("--loads", type=float, nargs="+", default=list(LOADS_KG),
+                        help="hand loads [kg]; the first is the nominal (tuning) case")
+
+
+def cases(lam: float, kd: float) -> dict[str, list[str]]:
+    return {
+        "adaptive": ["law=slotine_li_rbf"],
+        "pd_same_gains": ["law=pd", f"kp=[{kd * lam}]", f"kv=[{kd}]"],
+        "pd_3x_gains": ["law=pd", f"kp=[{3 * kd * lam}]", f"kv=[{3 * kd}]"],
+    }
+
+
+def errors_deg(bag: Path) -> dict[str, float]:
+    from rehab_bag.reader import load_session
+
+    s = load_session(bag)
+    ref = {int(ns): i for i, ns in enumerate(s.ref_ns)}
+    rows = [(i, ref[int(ns)]) for i, ns in enumerate(s.state_ns) if int(ns) in ref]
+    si, ri_ = (np.array(x) for x in zip(*rows, strict=False))
+    t = s.state_t[si] - s.state_t[si][0]
+    e = np.degrees(np.abs(s.q[si, 0] - s.qd[ri_, 0]))
+    w = t >= SETTLE_S
+    return {"mae_deg": float(e[w].max()), "rms_deg": float(np.sqrt(np.mean(e[w] ** 2))),
+            "mae_whole_run_deg": float(e.max()), "samples": int(t.size)}
+
+
+def run(args) -> int:
+    from rehab_tools.inprocess import node_parameters
+    from rehab_tools.nodeset import NodeSetError, load_nodeset
+    from rehab_tools.runner import run_nodeset
+
+    base = Path.cwd() / "bags" / f"repro_pehlivan2013_{datetime.now():%Y%m%d_%H%M%S}"
+    log = (lambda m: print(m, file=sys.stderr)) if args.json else print
+    cp = node_parameters(load_nodeset("pehlivan2013"), "rehab_control", "controller")
+    lam, kd = float(cp["sl_lambda"][0]), float(cp["sl_kd"][0])
+    results: dict[str, dict[str, Any]] = {}
+    for load in args.loads:
+        key = f"{load:g}kg"
+        results[key] = {}
+        for name, overrides in cases(lam, kd).items():
+            bag = base / f"{key}_{name}"
+            try:
+                res = run_nodeset(load_nodeset("pehlivan2013"), duration_s=args.duration, bag=bag,
+                                  overrides=[*overrides, f"plant.payload_kg={load}", *args.set], log=log)
+            except NodeSetError as exc:
+                print(f"rehab repro pehlivan2013: {exc}", file=sys.stderr)
+                return 2
+            if not res.ok:
+                print(f"rehab repro pehlivan2013: run {key}/{name} failed: {'; '.join(res.problems)}",
+                      file=sys.stderr)
+                return 1
+            results[key][name] = {**errors_deg(bag), "bag": str(bag)}
+    claims: dict[str, bool] = {}
+    for key, r in results.items():
+        a, p1, p3 = r["adaptive"]["mae_deg"], r["pd_same_gains"]["mae_deg"], r["pd_3x_gains"]["mae_deg"]
+        claims[f"{key}: adaptive better than PD with the same gains"] = a < p1
+        claims[f"{key}: PD at 3x gains within {FACTOR:g}x of adaptive"] = max(a, p3) / min(a, p3) <= FACTOR
+    nominal = results[f"{args.loads[0]:g}kg"]
+    report = {"study": STUDY, "gains": {"lambda": lam, "kd": kd, "pd_kp": kd * lam, "pd_kd": kd},
+              "settle_s": SETTLE_S, "tuning_target_deg": 0.6,
+              "tuning_target_met": nominal["adaptive"]["mae_deg"] <= 0.6,
+              "adaptive": nominal["adaptive"], "pd_same_gains": nominal["pd_same_gains"],
+              "pd_3x_gains": nominal["pd_3x_gains"], "loads": results, "claims": claims}
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(format_report(report))
+    return 0
+
+
+def format_report(r: dict[str, Any]) -> str:
+    g = r["gains"]
+    lines = [f"pehlivan2013 — wrist 0.95 Hz 0.3 rad sinusoid, errors after {r['settle_s']:g} s, through the graph",
+             f"gains (tuned once on the nominal 1 kg case for 0.6 deg): Lambda {g['lambda']:g}, K_D {g['kd']:g}; "
+             f"PD same gains Kp {g['pd_kp']:g}, Kd {g['pd_kd']:g}", "",
+             f"{'load':<7} {'controller':<15} {'max |e| deg':>12} {'rms deg':>9} {'whole run max':>14}"]
+    for key, rr in r["loads"].items():
+        for name, v in rr.items():
+            lines.append(f"{key:<7} {name:<15} {v['mae_deg']:>12.3f} {v['rms_deg']:>9.3f} "
+                         f"{v['mae_whole_run_deg']:>14.3f}")
+    lines.append(f"  paper: adaptive within 0.6 deg (tuning target: "
+                 f"{'met' if r['tuning_target_met'] else 'NOT met'} here)")
+    for name, ok in r["claims"].items():
+        lines.append(f"  {'PASS' if ok else 'FAIL'}  {name}")
+    return "\n".join(lines)
