@@ -32,6 +32,37 @@ class Harness:
 
         return self.add(rclpy.create_node(name))
 
+    def claim_server(self, name: str = "claim_server"):
+        """A stand-in for the plant's /rehab/claim_command (the plant's own
+        CommandClaim), for node tests that have a commander but no plant."""
+        from rehab_contracts.topics import CLAIM_SERVICE
+        from rehab_hw_sim.core.command_claim import CommandClaim
+        from rehab_msgs.srv import ClaimCommand
+
+        node = self.helper(name)
+        node.claim = CommandClaim()
+
+        def on_claim(req, res):
+            ok, msg = (node.claim.release(req.commander) if req.release
+                       else node.claim.request(req.commander, lambda _name: True))
+            res.granted, res.claim, res.holder, res.message = ok, node.claim.claim, node.claim.holder, msg
+            return res
+
+        node.create_service(ClaimCommand, CLAIM_SERVICE, on_claim)
+        return node
+
+    def claim(self, commander: str = "probe", release: bool = False):
+        """Ask the plant's /rehab/claim_command on behalf of `commander`."""
+        from rehab_contracts.topics import CLAIM_SERVICE
+        from rehab_msgs.srv import ClaimCommand
+
+        node = self.helper(f"claimant_{len(self.nodes)}")
+        client = node.create_client(ClaimCommand, CLAIM_SERVICE)
+        assert self.spin_until(client.service_is_ready, 5.0), "no /rehab/claim_command service"
+        future = client.call_async(ClaimCommand.Request(commander=commander, release=release))
+        assert self.spin_until(future.done, 5.0), "no answer from /rehab/claim_command"
+        return future.result()
+
     def spin_until(self, predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:

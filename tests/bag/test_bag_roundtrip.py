@@ -87,7 +87,8 @@ def _reference(i: int) -> object:
 def _command(i: int) -> object:
     ns = T0_NS + i * DT_NS
     return EffortCommand(
-        header=_header(ns), step=i, name=list(NAMES), effort=TAU[i].copy(), law="pid"
+        header=_header(ns), step=i, name=list(NAMES), effort=TAU[i].copy(), law="pid",
+        commander="controller", claim=1,
     )
 
 
@@ -392,7 +393,7 @@ def test_stamp_ns_from_cdr() -> None:
         "rosgraph_msgs/msg/Clock": Clock(clock=Time(sec=sec, nanosec=nsec)),
         "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray(header=hdr, status=[]),
         "rehab_msgs/msg/EffortCommand": EffortCommand(header=hdr, step=3, name=["a"],
-                                                      effort=np.ones(1), law="x"),
+                                                      effort=np.ones(1), law="x", commander="c", claim=1),
     }
     for msgtype, msg in cases.items():
         assert has_leading_stamp(msgtype), msgtype

@@ -98,6 +98,7 @@ class Rig:
             self.pub_mode.publish(mode)
         # Instant law switches unless a test asks for the bumpless blend.
         overrides = {"switch_blend_s": 0.0, **overrides}
+        self.claims = harness.claim_server()
         self.node = harness.add(ControllerNode(parameter_overrides=params(**overrides)))
         loop_pubs = [self.pub_state, self.pub_ref] + ([self.pub_wrench] if self.node.wrench_sub else [])
         assert harness.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in loop_pubs)
@@ -105,7 +106,7 @@ class Rig:
         if urdf:
             self.send_urdf()
         if command_sub:
-            assert harness.spin_until(lambda: self.node.gate_open)
+            assert harness.spin_until(lambda: self.node.gate_open and self.node.claim)
 
     def subscribe_commands(self) -> None:
         self.io.create_subscription(EffortCommand, COMMAND, self.commands.append, LOOP_QOS)

@@ -59,8 +59,8 @@ class Probe:
         return [d.message for d in self.diags if what in d.name]
 
 
-def command(state: JointState, effort, names=NAMES) -> EffortCommand:
-    c = EffortCommand()
+def command(state: JointState, effort, names=NAMES, commander: str = "probe", claim: int = 1) -> EffortCommand:
+    c = EffortCommand(commander=commander, claim=claim)
     c.header.stamp = state.header.stamp
     c.step = step_of(state.header.stamp, 1000.0)
     c.name = list(names)
@@ -75,11 +75,14 @@ def gravity_hold(state: JointState) -> EffortCommand:
     return command(state, 0.8 * gravity_g0(np.array(state.position)))
 
 
-def make_plant(harness, **overrides) -> PlantNode:
+def make_plant(harness, claimed: bool = True, **overrides) -> PlantNode:
     base = dict(initial_positions=Q0, patient_share=0.0, pedal_noise_std_n=0.0, start_grace_s=0.05,
                 wait_subscribers=1, lockstep_timeout_s=0.2)
     base.update(overrides)
-    return harness.add(PlantNode(parameter_overrides=params(**base)))
+    plant = harness.add(PlantNode(parameter_overrides=params(**base)))
+    if claimed:
+        assert harness.claim().granted
+    return plant
 
 
 def test_lockstep_steps_once_per_command(harness):
@@ -120,7 +123,7 @@ def test_bad_command_is_rejected_and_plant_holds(harness, bad, expect):
     # It stepped on (no deadlock, no timeout) with its hold torque, and the
     # hold torque is gravity compensation of the nominal model.
     assert plant.counters["lockstep_timeouts"] == 0
-    assert plant.counters["rejected_commands"] == 1
+    assert plant.gate.rejected_total == 1
     applied = np.array(probe.states[6].effort)
     assert np.all(np.isfinite(applied))
     assert np.allclose(probe.states[19].position, Q0, atol=2e-3)

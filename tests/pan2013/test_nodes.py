@@ -223,7 +223,7 @@ def test_plant_publishes_its_disturbance_episodes(harness):
     def answer(s: JointState):
         states.append(s)
         pub.publish(EffortCommand(header=s.header, step=step_of(s.header.stamp, 1000.0), name=list(J),
-                                  effort=[0.0]))
+                                  effort=[0.0], commander="plant_probe", claim=1))
 
     probe.create_subscription(JointState, JOINT_STATES, answer, LOOP_QOS)
     probe.create_subscription(DiagnosticArray, DIAGNOSTICS, lambda m: diags.extend(m.status), DIAGNOSTICS_QOS)
@@ -232,6 +232,7 @@ def test_plant_publishes_its_disturbance_episodes(harness):
         patient_share=0.0, pedal_frame="handle", force_sensor="contact", wrench_sensor="handle",
         disturbances="twitch 0.01 0.05 2.0; push 0.02 0.02 1.0", disturbance_scale=2.5, seed=4,
         start_grace_s=0.05, wait_subscribers=1, duration_s=0.05, exit_when_finished=False)))
+    assert harness.claim("plant_probe").granted
     assert harness.spin_until(lambda: len([d for d in diags if d.name == "plant: disturbance episodes"]) >= 2)
     d = [d for d in diags if d.name == "plant: disturbance episodes"][-1]
     values = {kv.key: kv.value for kv in d.values}

@@ -162,7 +162,8 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
                 header=h, step=i, name=NAMES[::-1], position=QD[i, ::-1].copy(), velocity=np.zeros(2),
                 acceleration=np.zeros(2), method=0 if i < 1000 else 1, plan_id="known", repetition=i // 500))
             put("/rehab/command", ns, T["rehab_msgs/msg/EffortCommand"](
-                header=h, step=i, name=NAMES, effort=TAU[i].copy(), law="pd" if i < 1000 else "impedance"))
+                header=h, step=i, name=NAMES, effort=TAU[i].copy(), law="pd" if i < 1000 else "impedance",
+                    commander="controller", claim=1))
             put("/rehab/patient/effort", ns, T["sensor_msgs/msg/JointState"](
                 header=h, name=NAMES, position=z0, velocity=z0, effort=TAU_P[i].copy()))
             put("/rehab/interaction", ns, T["rehab_msgs/msg/InteractionState"](
@@ -183,6 +184,8 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
                     header=h, source="plant", state=state, state_name=["OK", "SAFE_HOLD"][state], stop_category=0,
                     reason="watchdog" if state else "", latched=bool(state), step=i,
                     deadline_misses=(i * 7) // (N - 100), lockstep_timeouts=0, rejected_commands=0,
+                    rejected_invalid=0, rejected_wrong_step=0, rejected_foreign=0, commander_faults=0,
+                    commander="controller",
                     saturations=3 if i >= 1000 else 0, saturated_joints=["hip"] if i >= 1000 else []))
         # the plant's report of its disturbance episodes (plant time: from stamp 0)
         kv = T["diagnostic_msgs/msg/KeyValue"]

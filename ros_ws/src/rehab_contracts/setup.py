@@ -16,6 +16,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "container = rehab_contracts.container:main",
         ],
     },
 )

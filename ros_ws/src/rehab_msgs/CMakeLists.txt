@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/InteractionState.msg"
   "msg/PatientProfile.msg"
   "srv/StopReset.srv"
+  "srv/ClaimCommand.srv"
   "srv/StartExercise.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs trajectory_msgs
 )

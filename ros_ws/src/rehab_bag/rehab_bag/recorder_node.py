@@ -14,7 +14,6 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from rehab_bag.writer import SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
@@ -23,6 +22,7 @@ from rehab_contracts.messages import message_class
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.topics import (
     CLOCK,
     COMMAND,
@@ -73,7 +73,7 @@ def _qos_yaml(qos: QoSProfile) -> str:
             "    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false\n")
 
 
-class RecorderNode(Node):
+class RecorderNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_bag")
@@ -144,6 +144,9 @@ class RecorderNode(Node):
         self.writer.close()
         counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()) if n)
         self.get_logger().info(f"closed {self.bag_path} ({self.received} messages; {counts})")
+
+
+NODE_CLASS = RecorderNode
 
 
 def main(args: list[str] | None = None) -> int:

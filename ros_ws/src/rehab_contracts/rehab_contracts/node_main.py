@@ -1,7 +1,19 @@
-"""The main() of every node executable, the graph's executor, the wall clock."""
+"""The main() of every node executable and of the container, the graph's
+executor, the wall clock.
+
+:func:`run_nodes` spins one or more nodes of one process until Ctrl-C,
+SIGTERM or SIGHUP, or until a node's session is done, and shuts down
+cleanly: it lingers, lets nodes drain, closes them, destroys them. With a
+:class:`~rehab_contracts.direct.DirectBus` (a container whose nodes form the
+loop) it also pumps the bus between the executor's callbacks.
+"""
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+import signal
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -11,92 +23,14 @@ from rclpy.node import Node
 # while the graph waits.
 WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
-
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, *,
-             done: Callable[[Node], bool] | None = None, linger_s: float = 0.0,
-             drain: Callable[[Node], bool] | None = None, on_exit: Callable[[Node], None] | None = None) -> int:
-    """Create the node, spin it until Ctrl-C/SIGTERM (or `done(node)`), and
-    shut down cleanly.
-
-    - `done`: the node asks to end (the plant after its duration);
-    - `linger_s`: keep spinning this long after `done` so reliable
-      subscribers take the last messages;
-    - `drain`: after a stop signal, keep spinning while it returns True (the
-      recorder empties its queues); then `on_exit` (close files).
-    A ValueError from the factory (an invalid parameter) exits with code 2
-    and a one-line message. With REHAB_PROFILE_DIR set, the spin runs under
-    cProfile and the stats go to <dir>/<node>.prof.
-
-    The executor is rclpy's EventsExecutor (REHAB_EXECUTOR=events, the
-    default): measured here it costs a third of the CPU per message of the
-    SingleThreadedExecutor (`rehab bench --loop` prints both), which is what
-    lets the lockstep graph reach real time on two cores.
-    REHAB_EXECUTOR=single selects the SingleThreadedExecutor.
-    """
-    import os
-    import signal
-    import time as _time
-
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):  # noqa: ARG001
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    node = None
-    code = 0
-    profile = None
-    try:
-        node = factory()
-        executor = make_executor()
-        executor.add_node(node)
-        if os.environ.get("REHAB_PROFILE_DIR"):
-            import cProfile
-
-            profile = cProfile.Profile()
-            profile.enable()
-        while rclpy.ok() and not stop["flag"] and not (done is not None and done(node)):
-            executor.spin_once(timeout_sec=0.1)
-        if not stop["flag"] and linger_s > 0:
-            end = _time.monotonic() + linger_s
-            while rclpy.ok() and not stop["flag"] and _time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.05)
-        if drain is not None:
-            end = _time.monotonic() + 30.0
-            while rclpy.ok() and drain(node) and _time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.05)
-    except ValueError as exc:  # invalid configuration: refuse to start
-        print(f"{getattr(node, 'get_name', lambda: 'node')() if node else 'node'}: {exc}", flush=True)
-        code = 2
-    except FileExistsError as exc:
-        print(f"{exc}", flush=True)
-        code = 2
-    finally:
-        if profile is not None and node is not None:
-            profile.disable()
-            profile.dump_stats(os.path.join(os.environ["REHAB_PROFILE_DIR"], f"{node.get_name()}.prof"))
-        if node is not None:
-            if on_exit is not None:
-                on_exit(node)
-            import resource
-
-            ru = resource.getrusage(resource.RUSAGE_SELF)
-            node.get_logger().info(f"exit: cpu user {ru.ru_utime:.2f} s, system {ru.ru_stime:.2f} s, "
-                                   f"max rss {ru.ru_maxrss / 1024:.0f} MiB")
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def make_executor(kind: str | None = None):
-    """The graph's executor: 'events' (default) or 'single' (REHAB_EXECUTOR)."""
-    import os
+    """The graph's executor: 'events' (default) or 'single' (REHAB_EXECUTOR).
 
+    rclpy's EventsExecutor costs a third of the CPU per message of the
+    SingleThreadedExecutor here (`rehab bench` prints both)."""
     kind = kind or os.environ.get("REHAB_EXECUTOR", "events")
     if kind == "events":
         from rclpy.experimental import EventsExecutor
@@ -107,3 +41,108 @@ def make_executor(kind: str | None = None):
 
         return SingleThreadedExecutor()
     raise ValueError(f"REHAB_EXECUTOR must be 'events' or 'single', not {kind!r}")
+
+
+def _hook(node: Node, name: str, default: Any) -> Any:
+    fn = getattr(node, name, None)
+    return fn() if callable(fn) else default
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *, bus: Any = None,
+              done: Callable[[Node], bool] | None = None, linger_s: float | None = None,
+              drain: Callable[[Node], bool] | None = None, on_exit: Callable[[Node], None] | None = None) -> int:
+    """Create the nodes (inside `bus`, when given), spin them, shut down.
+
+    A node's session hooks (RehabNode: ``session_done``, ``linger_s``,
+    ``draining``, ``close``) say when to end and how; `done`, `linger_s`,
+    `drain`, `on_exit` override them for a single-node main. A ValueError
+    or FileExistsError from a factory (an invalid parameter, an existing
+    bag) exits with code 2 and a one-line message. With REHAB_PROFILE_DIR
+    set, the spin runs under cProfile (<dir>/<first node>.prof).
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):  # noqa: ARG001
+        stop["flag"] = True
+
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, on_signal)
+    nodes: list[Node] = []
+    code = 0
+    profile = None
+    executor = None
+    try:
+        if bus is not None:
+            with bus:
+                nodes.extend(f() for f in factories)
+            bus.finalize()
+        else:
+            nodes.extend(f() for f in factories)
+        executor = make_executor()
+        for n in nodes:
+            executor.add_node(n)
+        if os.environ.get("REHAB_PROFILE_DIR"):
+            import cProfile
+
+            profile = cProfile.Profile()
+            profile.enable()
+
+        def is_done() -> bool:
+            if done is not None:
+                return any(done(n) for n in nodes)
+            return any(_hook(n, "session_done", False) for n in nodes)
+
+        def spin(timeout: float) -> None:
+            if bus is not None and bus.pending():
+                bus.pump()
+                executor.spin_once(timeout_sec=0.0)
+            else:
+                executor.spin_once(timeout_sec=timeout)
+
+        while rclpy.ok() and not stop["flag"] and not is_done():
+            spin(0.1 if bus is None else 0.01)
+        lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
+        if not stop["flag"] and lingering > 0:
+            end = time.monotonic() + lingering
+            while rclpy.ok() and not stop["flag"] and time.monotonic() < end:
+                spin(0.05)
+
+        def is_draining() -> bool:
+            if drain is not None:
+                return any(drain(n) for n in nodes)
+            return any(_hook(n, "draining", False) for n in nodes)
+
+        end = time.monotonic() + 30.0
+        while rclpy.ok() and is_draining() and time.monotonic() < end:
+            spin(0.05)
+    except (ValueError, FileExistsError) as exc:  # invalid configuration: refuse to start
+        print(f"{nodes[-1].get_name() if nodes else 'node'}: {exc}", flush=True)
+        code = 2
+    finally:
+        if profile is not None and nodes:
+            profile.disable()
+            profile.dump_stats(os.path.join(os.environ["REHAB_PROFILE_DIR"], f"{nodes[0].get_name()}.prof"))
+        import resource
+
+        ru = resource.getrusage(resource.RUSAGE_SELF)
+        for n in nodes:
+            try:
+                if on_exit is not None:
+                    on_exit(n)
+                else:
+                    _hook(n, "close", None)
+            finally:
+                n.get_logger().info(f"exit: cpu user {ru.ru_utime:.2f} s, system {ru.ru_stime:.2f} s, "
+                                    f"max rss {ru.ru_maxrss / 1024:.0f} MiB (process)")
+                n.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, **kwargs: Any) -> int:
+    """The main() of a node executable: :func:`run_nodes` with one node."""
+    return run_nodes([factory], args, **kwargs)

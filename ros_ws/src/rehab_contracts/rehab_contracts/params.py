@@ -83,18 +83,41 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
         else:
             # Descriptor ranges are enforced by rclpy at declare time too; check
             # ourselves first for a clearer message.
+            # A float parameter takes an integer too (a params file's `1` for
+            # 1.0): typed dynamically, then stored as the double it is.
+            is_float = isinstance(default, float)
             node.declare_parameter(p.name, default, ParameterDescriptor(
                 description=p.description, read_only=p.read_only,
                 additional_constraints=p.descriptor().additional_constraints,
-                dynamic_typing=isinstance(default, list)))
+                dynamic_typing=isinstance(default, list) or is_float))
             value = node.get_parameter(p.name).value
             if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
                 value = list(value)
+            value = _as_declared(p, value)
+            if is_float and isinstance(value, float) and not isinstance(node.get_parameter(p.name).value, float):
+                from rclpy.parameter import Parameter
+
+                node.set_parameters([Parameter(p.name, value=value)])
         reason = p.check(value)
         if reason:
             raise ValueError(f"parameter {reason}")
         values[p.name] = value
     return values
+
+
+def _as_declared(p: Param, value: Any) -> Any:
+    """An int where the table declares a float becomes that float; any other
+    type mismatch is refused with the parameter's name."""
+    default = p.default
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"parameter {p.name}={value!r} must be true or false")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"parameter {p.name}={value!r} must be a number")
+        return float(value)
+    return value
 
 
 def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]], str | None] | None = None):
@@ -116,6 +139,10 @@ def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]
             value = prm.value
             if hasattr(value, "tolist"):
                 value = value.tolist()
+            try:
+                value = _as_declared(spec, value)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
             reason = spec.check(value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)

@@ -9,21 +9,33 @@ from __future__ import annotations
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
-from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS
+from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
+from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import stamp_to_ns, step_of
-from rehab_contracts.topics import COMMAND, INTERACTION, JOINT_STATES, MODE, REFERENCE, ROBOT_DESCRIPTION, WRENCH_PREFIX
+from rehab_contracts.topics import (
+    CLAIM_SERVICE,
+    COMMAND,
+    INTERACTION,
+    JOINT_STATES,
+    MODE,
+    REFERENCE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+    WRENCH_PREFIX,
+)
 from rehab_control.core.controller_core import ControllerCore
 from rehab_control.core.laws import LAWS
 from rehab_control.core.laws.parameters import LAW_PARAMETERS
-from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
+from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference, SafetyStatus
+from rehab_msgs.srv import ClaimCommand
 
 P = Param
 NODE_PARAMETERS: list[Param] = [
@@ -45,7 +57,11 @@ PARAMETERS: list[Param] = NODE_PARAMETERS + LAW_NODE_PARAMETERS
 LAW_KEYS = {p.name for p in LAW_PARAMETERS}
 
 
-class ControllerNode(Node):
+#: plant safety states in which the controller freezes its integrators and adaptation
+FROZEN_STATES = (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
+
+
+class ControllerNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("controller", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -62,22 +78,27 @@ class ControllerNode(Node):
         self.last_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.pending_mode: ControlMode | None = None
         self.steps_done = 0
-        self.gate_open = self.p["wait_subscribers"] == 0
+        self.frozen = False          # the plant is in safe hold or e-stop: no integration, no adaptation
+        self.frozen_steps = 0
+        self.claim = 0               # the plant's command claim (0 = not granted yet)
+        self.claim_pending = False
 
         self.msg_cmd = EffortCommand()
+        self.msg_cmd.commander = self.get_name()
         self.msg_inter = InteractionState()
-        self.pub_cmd = self.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
-        self.pub_inter = self.create_publisher(InteractionState, INTERACTION, LOOP_QOS)
+        self.pub_cmd = self.loop_publisher(EffortCommand, COMMAND)
+        self.pub_inter = self.loop_publisher(InteractionState, INTERACTION)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
-        self.create_subscription(Reference, REFERENCE, self.on_reference, LOOP_QOS)
+        self.loop_subscription(JointState, JOINT_STATES, self.on_state)
+        self.loop_subscription(Reference, REFERENCE, self.on_reference)
+        self.loop_subscription(SafetyStatus, SAFETY, self.on_safety, SAFETY_QOS)
         self.create_subscription(ControlMode, MODE, self.on_mode, LATCHED_QOS)
         self.wrench_sub = None
-        if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
         if self.p["wrench_topic"]:
-            self.wrench_sub = self.create_subscription(
-                WrenchStamped, self.p["wrench_topic"], self.on_wrench, LOOP_QOS)
+            self.wrench_sub = self.loop_subscription(WrenchStamped, self.p["wrench_topic"], self.on_wrench)
+        self.claim_client = self.create_client(ClaimCommand, CLAIM_SERVICE)
+        self.claim_timer = self.create_timer(0.05, self.request_claim, clock=WALL_CLOCK)
+        self.open_when_matched(self.pub_cmd, self.p["wait_subscribers"], self.answer_newest)
 
     @property
     def law(self):
@@ -229,18 +250,51 @@ class ControllerNode(Node):
                 return reason
         return None
 
-    def check_gate(self) -> None:
-        if self.pub_cmd.get_subscription_count() >= self.p["wait_subscribers"]:
-            self.gate_open = True
-            self.destroy_timer(self.gate_timer)
-            if self.states:  # answer only the newest state: older ones are stale
-                newest = max(self.states)
-                self.states = {newest: self.states[newest]}
-                self.try_compute(newest)
+    def answer_newest(self) -> None:
+        """Once the gate is open and the claim held: answer only the newest
+        state (older ones are stale)."""
+        if self.states and self.gate_open and self.claim:
+            newest = max(self.states)
+            self.states = {newest: self.states[newest]}
+            self.try_compute(newest)
+
+    # ------------------------------------------------------------ the command claim
+    def request_claim(self) -> None:
+        """Claim the plant's command interface (exactly one commander)."""
+        if self.claim or self.claim_pending or not self.claim_client.service_is_ready():
+            return
+        self.claim_pending = True
+        future = self.claim_client.call_async(ClaimCommand.Request(commander=self.get_name()))
+        future.add_done_callback(self.on_claim_answer)
+
+    def on_claim_answer(self, future) -> None:
+        self.claim_pending = False
+        res = future.result()
+        if res is None or not res.granted:
+            self.diag.report(ERROR, "command claim refused",
+                             (res.message if res is not None else "no answer") + "; no command is sent")
+            return
+        self.claim = int(res.claim)
+        self.msg_cmd.claim = self.claim
+        self.destroy_timer(self.claim_timer)
+        self.get_logger().info(f"command claim {self.claim} granted")
+        self.answer_newest()
+
+    # ------------------------------------------------------------ lifecycle on safety events
+    def on_safety(self, msg: SafetyStatus) -> None:
+        """Freeze integrators and adaptation while the plant holds or is
+        stopped; resume where they were on reset (the plant ramps the
+        torque back in, the interpolator restarts from the limb)."""
+        if msg.commander != self.get_name():
+            return  # not the plant this controller commands (the hmi's supervisor publishes here too)
+        frozen = msg.state in FROZEN_STATES
+        if frozen != self.frozen:
+            self.frozen = frozen
+            self.get_logger().info(("frozen: " if frozen else "resumed: ") + f"plant {msg.state_name} {msg.reason}")
 
     # ------------------------------------------------------------ the step
     def try_compute(self, k: int) -> None:
-        if self.core is None or not self.gate_open or k not in self.states:
+        if self.core is None or not self.gate_open or not self.claim or k not in self.states:
             return
         ref = self.refs.get(k)
         if k not in self.refs:
@@ -261,6 +315,10 @@ class ControllerNode(Node):
         q[order], v[order] = pos, vel
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
+        if self.frozen:
+            self.publish_command(stamp, k, np.zeros(len(self.names)), self.core.law_name + ":frozen")
+            self.frozen_steps += 1
+            return
         out = self.core.step(stamp_to_ns(stamp) * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2],
                              force)
         robot = out.tau
@@ -268,14 +326,7 @@ class ControllerNode(Node):
             self.diag.report(ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=stamp)
             return
-        cmd = self.msg_cmd  # reused: building a message costs more than the law
-        cmd.header.stamp = stamp
-        cmd.step = k
-        cmd.name = self.names
-        cmd.effort = robot.tolist()
-        cmd.law = self.core.law_name
-        self.pub_cmd.publish(cmd)
-        self.steps_done += 1
+        self.publish_command(stamp, k, robot, self.core.law_name)
         if out.voluntary_force is not None:
             m = self.msg_inter
             m.header.stamp = stamp
@@ -288,6 +339,19 @@ class ControllerNode(Node):
             m.measured_force = out.pressing_force
             m.mode = InteractionState.MODE_ASSIST if out.mode == "assist" else InteractionState.MODE_RESIST
             self.pub_inter.publish(m)
+
+    def publish_command(self, stamp, k: int, tau: np.ndarray, law: str) -> None:
+        cmd = self.msg_cmd  # reused: building a message costs more than the law
+        cmd.header.stamp = stamp
+        cmd.step = k
+        cmd.name = self.names
+        cmd.effort = tau.tolist()
+        cmd.law = law
+        self.pub_cmd.publish(cmd)
+        self.steps_done += 1
+
+
+NODE_CLASS = ControllerNode
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,20 +28,22 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters
-from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS
+from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
-from rehab_contracts.topics import JOINT_STATES, PLAN, PSTIL, REFERENCE, ROBOT_DESCRIPTION
+from rehab_contracts.topics import JOINT_STATES, PLAN, PSTIL, REFERENCE, ROBOT_DESCRIPTION, SAFETY
 from rehab_control.core.interpolation.plan import METHODS, PlanError, make_plan
-from rehab_control.core.reference_stream import ReferenceStream, build_stream
-from rehab_msgs.msg import ExercisePlan, PstilState, Reference
+from rehab_control.core.reference_stream import build_stream
+from rehab_control.core.resumable_stream import ResumableStream
+from rehab_msgs.msg import ExercisePlan, PstilState, Reference, SafetyStatus
 
 P = Param
 PARAMETERS: list[Param] = [
@@ -86,12 +88,14 @@ PARAMETERS: list[Param] = [
       0.0, 100.0),
     P("dynamic_methods", ["lspb", "linear", "pulse_linear"], "dynamic: methods for no, small, large disturbance "
       "(pan2013)", choices=("lspb", "linear", "pulse_linear", "cubic", "quintic")),
+    P("resume_blend_s", 0.5, "after the plant's reset: the reference restarts from where the limb is and blends "
+      "onto the stream over this long [s]", 0.0, 60.0),
     P("pstil_timeout_s", 0.5, "dynamic: wall time to wait for a late PSTIL before keeping the last level", 0.001,
       60.0),
 ]
 
 
-class InterpolatorNode(Node):
+class InterpolatorNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("interpolator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -101,28 +105,34 @@ class InterpolatorNode(Node):
         self.rate_hz = float(self.p["rate_hz"])
         self.dt = period_ns(self.rate_hz) * 1e-9
         self.model: RobotModel | None = None
-        self.stream: ReferenceStream | None = None
+        self.stream: ResumableStream | None = None
         self.pending: list[JointState] = []
         self.waiting: list[tuple[JointState, float]] = []   # states waiting for their PSTIL
         self.pstil: dict[int, PstilState] = {}
         self.last_pstil_step = -1
         self.pending_plan: ExercisePlan | None = None
         self.published_up_to = -1
-        self.gate_open = self.p["wait_subscribers"] == 0
-        self.pub = self.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.plant_stopped = False
+        self.pub = self.loop_publisher(Reference, REFERENCE)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         self.create_subscription(ExercisePlan, PLAN, self.on_plan, LATCHED_QOS)
-        self.create_subscription(PstilState, PSTIL, self.on_pstil, LOOP_QOS)
+        self.loop_subscription(PstilState, PSTIL, self.on_pstil, LOOP_QOS)
+        self.loop_subscription(SafetyStatus, SAFETY, self.on_safety, SAFETY_QOS)
         self.create_timer(0.05, self.check_pstil_timeout, clock=WALL_CLOCK)
-        if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
+        self.open_when_matched(self.pub, self.p["wait_subscribers"], self.flush_pending)
 
-    def check_gate(self) -> None:
-        if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
-            self.gate_open = True
-            self.destroy_timer(self.gate_timer)
-            self.flush_pending()
+    def on_safety(self, msg: SafetyStatus) -> None:
+        """The plant's safe hold or e-stop holds the reference; its reset
+        restarts it from where the limb is (ResumableStream)."""
+        if not msg.commander or self.stream is None:
+            return  # only the plant names its commander; the hmi publishes here too
+        stopped = msg.state in (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
+        if stopped and not self.plant_stopped:
+            self.stream.stop(max(int(msg.step), self.published_up_to + 1))
+        elif not stopped and self.plant_stopped and msg.state == SafetyState.OK:
+            self.stream.resume(self.published_up_to + 1)
+        self.plant_stopped = stopped
 
     def flush_pending(self) -> None:
         if self.model is None or not self.gate_open:
@@ -134,7 +144,7 @@ class InterpolatorNode(Node):
     def on_description(self, msg: String) -> None:
         try:
             model = RobotModel.from_urdf_string(msg.data)
-            stream = build_stream(model, self.p, self.dt)
+            stream = ResumableStream(build_stream(model, self.p, self.dt), self.dt, self.p["resume_blend_s"])
         except Exception as exc:  # noqa: BLE001 - a bad description is rejected, not fatal
             self.diag.report(ERROR, "rejected configuration", str(exc))
             return
@@ -169,7 +179,7 @@ class InterpolatorNode(Node):
                 rom_min=list(msg.rom_min), rom_max=list(msg.rom_max),
                 start_position=None if last is None else last.copy())
             start = max(self.published_up_to + 1, step_of(msg.header.stamp, self.rate_hz))
-            self.stream.set_plan(plan, start)
+            self.stream.set_plan(plan, start - self.stream.offset)  # the stream's own time
         except (PlanError, ValueError) as exc:
             self.diag.report(WARN, "rejected plan", f"plan {what}: {exc}; the last safe plan goes on")
             return
@@ -246,6 +256,9 @@ class InterpolatorNode(Node):
         msg.repetition = int(getattr(r, "repetition", 0))
         self.pub.publish(msg)
         self.published_up_to = max(self.published_up_to, k)
+
+
+NODE_CLASS = InterpolatorNode
 
 
 def main(args: list[str] | None = None) -> int:

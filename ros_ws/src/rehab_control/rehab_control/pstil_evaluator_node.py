@@ -13,13 +13,13 @@ message comes a full step before it is needed. The computation is
 from __future__ import annotations
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
-from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters
-from rehab_contracts.qos import LOOP_DEPTH, LOOP_QOS
+from rehab_contracts.qos import LOOP_DEPTH
+from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
 from rehab_contracts.topics import JOINT_STATES, PSTIL, REFERENCE
 from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
@@ -50,7 +50,7 @@ PARAMETERS: list[Param] = [
 ]
 
 
-class PstilEvaluatorNode(Node):
+class PstilEvaluatorNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("pstil_evaluator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -64,20 +64,15 @@ class PstilEvaluatorNode(Node):
         self.refs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.next_step: int | None = None
         self.held: list[PstilState] = []
-        self.gate_open = self.p["wait_subscribers"] == 0
-        self.pub = self.create_publisher(PstilState, PSTIL, LOOP_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
-        self.create_subscription(Reference, REFERENCE, self.on_reference, LOOP_QOS)
-        if not self.gate_open:
-            self.gate_timer = self.create_timer(0.01, self.check_gate, clock=WALL_CLOCK)
+        self.pub = self.loop_publisher(PstilState, PSTIL)
+        self.loop_subscription(JointState, JOINT_STATES, self.on_state)
+        self.loop_subscription(Reference, REFERENCE, self.on_reference)
+        self.open_when_matched(self.pub, self.p["wait_subscribers"], self.publish_held)
 
-    def check_gate(self) -> None:
-        if self.pub.get_subscription_count() >= self.p["wait_subscribers"]:
-            self.gate_open = True
-            self.destroy_timer(self.gate_timer)
-            held, self.held = self.held, []
-            for m in held:
-                self.pub.publish(m)
+    def publish_held(self) -> None:
+        held, self.held = self.held, []
+        for m in held:
+            self.pub.publish(m)
 
     def on_state(self, msg: JointState) -> None:
         names = list(msg.name)
@@ -165,6 +160,9 @@ class PstilEvaluatorNode(Node):
         else:
             self.held.append(m)
             del self.held[:-LOOP_DEPTH]  # bounded while nobody listens
+
+
+NODE_CLASS = PstilEvaluatorNode
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -38,6 +37,7 @@ from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
+from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
 from rehab_contracts.topics import (
@@ -91,7 +91,7 @@ HMI_RESET_SERVICE = "/rehab/hmi/reset"
 SENSORS = ("thigh", "calf")
 
 
-class HmiNode(Node):
+class HmiNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("hmi", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_hmi")
@@ -114,12 +114,12 @@ class HmiNode(Node):
 
         self.pub_mode = self.create_publisher(ControlMode, MODE, LATCHED_QOS)
         self.pub_plan = self.create_publisher(ExercisePlan, PLAN, LATCHED_QOS)
-        self.pub_ref = self.create_publisher(Reference, REFERENCE, LOOP_QOS)
+        self.pub_ref = self.loop_publisher(Reference, REFERENCE)
         self.pub_safety = self.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, LOOP_QOS)
+        self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         for s in SENSORS:
-            self.create_subscription(WrenchStamped, WRENCH_PREFIX + s, lambda m, s=s: self.on_wrench(s, m),
+            self.loop_subscription(WrenchStamped, WRENCH_PREFIX + s, lambda m, s=s: self.on_wrench(s, m),
                                      LOOP_QOS)
         self.create_subscription(SafetyStatus, SAFETY, self.on_safety, SAFETY_QOS)
         self.create_service(StartExercise, START_SERVICE, self.on_start_service)
@@ -440,6 +440,9 @@ class HmiNode(Node):
         m.latched = latched
         m.step = int(step)
         self.pub_safety.publish(m)
+
+
+NODE_CLASS = HmiNode
 
 
 def main(args: list[str] | None = None) -> int:

@@ -15,6 +15,11 @@ bool latched                # needs an explicit reset
 uint64 step
 uint64 deadline_misses      # realtime: late commands
 uint64 lockstep_timeouts    # lockstep: steps taken with the hold torque after a timeout
-uint64 rejected_commands
+uint64 rejected_commands    # every command not applied, of every kind below
+uint64 rejected_invalid     # NaN/inf, wrong length, unknown or repeated joint
+uint64 rejected_wrong_step  # for another step than the one being answered
+uint64 rejected_foreign     # from a publisher that does not hold the command claim
+uint64 commander_faults     # the commander died or went silent
+string commander            # who holds the command claim ('' = nobody)
 uint64 saturations          # steps in which a torque was clamped
 string[] saturated_joints

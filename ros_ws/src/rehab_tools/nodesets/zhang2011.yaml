@@ -34,3 +34,8 @@ nodes:
     package: rehab_bag
     executable: recorder
     parameters: {}
+# The loop's nodes share one process (a container): each period runs
+# plant -> controller -> plant without a DDS hop; every topic is still
+# published for the recorder. `rehab up --distributed` runs one per node.
+processes:
+  loop: [recorder, plant, controller, interpolator]

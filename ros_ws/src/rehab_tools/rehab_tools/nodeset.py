@@ -8,11 +8,18 @@ A node set is a YAML file (``nodesets/<name>.yaml`` of this package)::
     nodes:
       plant: {package: rehab_hw_sim, executable: plant, parameters: {...}}
       ...
+    processes:                 # optional: nodes that share one process
+      loop: [plant, controller, interpolator]
 
 Every node's executable is the console script ``ros2 run <package>
 <executable>`` would start; its module ``<package>.<executable>_node``
 declares the node's parameters up front in ``PARAMETERS``, which is how
-``--set NAME=VALUE`` is checked before anything starts.
+``--set NAME=VALUE`` is checked before anything starts, and names its node
+class in ``NODE_CLASS``, which is how a container loads it.
+
+``processes`` composes nodes: each group runs in one container process
+(``rehab_contracts`` ``container``) with the loop delivered in-process; the
+other nodes run alone. ``rehab up --distributed`` ignores it.
 """
 from __future__ import annotations
 
@@ -39,6 +46,17 @@ class NodeSpec:
     @property
     def module(self) -> str:
         return f"{self.package}.{self.executable}_node"
+
+    def class_spec(self) -> str:
+        """'module:Class' of the node, for a container."""
+        try:
+            mod = importlib.import_module(self.module)
+        except ImportError as exc:
+            raise NodeSetError(f"node '{self.name}': cannot import {self.module}: {exc}") from exc
+        cls = getattr(mod, "NODE_CLASS", None)
+        if cls is None:
+            raise NodeSetError(f"node '{self.name}': {self.module} has no NODE_CLASS, it cannot be composed")
+        return f"{self.module}:{cls.__name__}"
 
     def declared(self) -> dict[str, Any]:
         """The node's declared parameters and their defaults."""
@@ -68,6 +86,7 @@ class NodeSet:
     nodes: list[NodeSpec]
     duration_s: float | None = None
     path: Path | None = None
+    processes: dict[str, list[str]] = field(default_factory=dict)
 
     def node(self, name: str) -> NodeSpec:
         for n in self.nodes:
@@ -123,7 +142,10 @@ def _coerce(value: Any, default: Any, key: str) -> Any:
         return float(value)
     if isinstance(default, list):
         value = value if isinstance(value, list) else [value]
-        if default and isinstance(default[0], float):
+        if not default or isinstance(default[0], float):  # float arrays ([] is declared as one)
+            bad = [v for v in value if isinstance(v, bool) or not isinstance(v, (int, float))]
+            if bad:
+                raise NodeSetError(f"--set {key}: expected numbers, got {bad[0]!r}")
             return [float(v) for v in value]
         return value
     if isinstance(default, (int, float)) and not isinstance(value, (int, float)):
@@ -178,5 +200,19 @@ def load_nodeset(name_or_path: str) -> NodeSet:
             raise NodeSetError(f"{path}: parameters of node '{nname}' must be a mapping")
         nodes.append(NodeSpec(str(nname), str(spec["package"]), str(spec["executable"]), dict(params)))
     duration = data.get("duration_s")
+    processes = data.get("processes") or {}
+    names = [n.name for n in nodes]
+    if not isinstance(processes, dict) or not all(isinstance(v, list) and v for v in processes.values()):
+        raise NodeSetError(f"{path}: 'processes' must map a process name to a list of node names")
+    seen: set[str] = set()
+    for pname, members in processes.items():
+        unknown = [m for m in members if m not in names]
+        if unknown:
+            raise NodeSetError(f"{path}: process '{pname}' names unknown node(s) {unknown} (nodes: {names})")
+        twice = seen.intersection(members)
+        if twice:
+            raise NodeSetError(f"{path}: node(s) {sorted(twice)} are in two processes")
+        seen.update(members)
     return NodeSet(str(data.get("name", path.stem)), str(data.get("description", "")), nodes,
-                   float(duration) if duration is not None else None, path)
+                   float(duration) if duration is not None else None, path,
+                   {str(k): [str(m) for m in v] for k, v in processes.items()})

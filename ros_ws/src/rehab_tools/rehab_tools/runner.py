@@ -1,10 +1,17 @@
-"""Bring up a node set: each node in its own process, as ``ros2 run`` would.
+"""Bring up a node set: its processes, as ``ros2 run`` would start them.
 
 There is no ``launch`` here, so the runner starts the installed executables
-itself with ``--ros-args``, a params file per node, an isolated DDS domain,
-records the session (the set's recorder node), waits for the plant to finish
-its ``duration_s`` (or for Ctrl-C), then stops everything cleanly: SIGINT,
-wait, then kill. The recorder is stopped last so it can drain its queues.
+itself with ``--ros-args`` and a params file: each node alone, or the nodes
+a set composes (``processes:``) together in one container process with the
+loop delivered in-process. It isolates DDS (a domain id no other session on
+this machine holds, loopback-only sockets: :mod:`rehab_tools.isolation`),
+records the session (the set's recorder node), waits for the plant to
+finish its ``duration_s`` (or for Ctrl-C, SIGTERM, SIGHUP), then stops
+everything cleanly: SIGINT, wait, then kill, the recorder last so it drains.
+
+A process that dies mid-session is a fault: the plant's process is told at
+once (SIGUSR1: the plant enters its safe hold and records why), the runner
+waits for the plant to have done so, and only then stops the rest.
 """
 from __future__ import annotations
 
@@ -18,18 +25,23 @@ from pathlib import Path
 
 import yaml
 
-from rehab_tools.nodeset import NodeSet, NodeSetError
+from rehab_tools.isolation import DomainLease, isolated_env
+from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
 
 RECORDER = ("rehab_bag", "recorder")
 PLANT = ("rehab_hw_sim", "plant")
+CONTAINER = NodeSpec("container", "rehab_contracts", "container")
+PEER_DIED_SIGNAL = signal.SIGUSR1       # the plant's "a node of the session died"
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 
 @dataclass
 class NodeResult:
-    name: str
+    name: str               # the process: a node's name, or a container's process name
     returncode: int | None
     log: Path
     died: bool = False      # exited before it was asked to stop, with an error
+    nodes: tuple[str, ...] = ()
 
 
 @dataclass
@@ -40,119 +52,191 @@ class RunResult:
     wall_s: float
     nodes: list[NodeResult] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    domain_id: int | None = None
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
 
+@dataclass
+class ProcessPlan:
+    name: str
+    nodes: list[NodeSpec]
+    command: list[str] = field(default_factory=list)
+
+    @property
+    def has_plant(self) -> bool:
+        return any((n.package, n.executable) == PLANT for n in self.nodes)
+
+    @property
+    def has_recorder(self) -> bool:
+        return any((n.package, n.executable) == RECORDER for n in self.nodes)
+
+
+class Stopped(Exception):
+    """SIGTERM or SIGHUP reached the runner."""
+
+
 def default_bag_path(root: Path, nodeset: str) -> Path:
     return root / "bags" / f"{nodeset}_{datetime.now():%Y%m%d_%H%M%S_%f}"
 
 
-def isolated_env(domain_id: int | None = None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if domain_id is not None:
-        env["ROS_DOMAIN_ID"] = str(domain_id)
-    elif "ROS_DOMAIN_ID" not in env:
-        env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+def plan_processes(ns: NodeSet, logs: Path, *, distributed: bool = False) -> list[ProcessPlan]:
+    """One process per node, or per `processes` group of the set; the
+    command lines with their params files written to `logs`."""
+    groups = {} if distributed else ns.processes
+    grouped = {m for members in groups.values() for m in members}
+    plans = [ProcessPlan(pname, [ns.node(m) for m in members]) for pname, members in groups.items()]
+    plans += [ProcessPlan(n.name, [n]) for n in ns.nodes if n.name not in grouped]
+    for plan in plans:
+        params_file = logs / f"{plan.name}.params.yaml"
+        params_file.write_text(yaml.safe_dump({n.name: {"ros__parameters": n.parameters} for n in plan.nodes},
+                                               sort_keys=True))
+        if len(plan.nodes) == 1 and plan.name == plan.nodes[0].name:
+            n = plan.nodes[0]
+            plan.command = [str(n.executable_path()), "--ros-args", "-r", f"__node:={n.name}",
+                            "--params-file", str(params_file)]
+        else:
+            plan.command = [str(CONTAINER.executable_path())]
+            for n in plan.nodes:
+                plan.command += ["--node", f"{n.name}={n.class_spec()}"]
+            plan.command += ["--ros-args", "--params-file", str(params_file)]
+    # The recorder first, so it has subscribed before the plant starts.
+    return sorted(plans, key=lambda p: 0 if p.has_recorder else 1)
 
 
-def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep", bag: Path | None,
-                overrides: list[str] | None = None, log=print, domain_id: int | None = None,
-                stop_timeout_s: float = 10.0, wall_timeout_s: float | None = None) -> RunResult:
-    """Run `ns` to completion and return what happened (never raises for a
-    node's failure: that is in the result's problems)."""
+def prepare(ns: NodeSet, *, duration_s: float | None, mode: str, bag: Path | None,
+            overrides: list[str] | None) -> float | None:
+    """Check everything and set the parameters the runner owns, before
+    anything starts (NodeSetError with one line otherwise)."""
     if mode not in ("lockstep", "realtime"):
         raise NodeSetError(f"--mode must be lockstep or realtime, not {mode!r}")
+    if duration_s is not None and not duration_s > 0:
+        raise NodeSetError(f"--duration must be a positive number of seconds, got {duration_s:g}")
     ns.apply_overrides(list(overrides or []))
     duration = duration_s if duration_s is not None else ns.duration_s
     recorder = [n for n in ns.nodes if (n.package, n.executable) == RECORDER]
-    plants = [n for n in ns.nodes if (n.package, n.executable) == PLANT]
     if bag is not None and not recorder:
         raise NodeSetError(f"node set '{ns.name}' has no recorder node; cannot record {bag}")
     if bag is not None and bag.exists():
         raise NodeSetError(f"bag directory {bag} exists already; choose another --bag")
-    for n in plants:
-        n.parameters["mode"] = mode
-        if duration:
-            n.parameters["duration_s"] = float(duration)
-    for n in recorder:
-        if bag is not None:
-            n.parameters["bag_path"] = str(bag)
     for n in ns.nodes:
-        if (n.package, n.executable) != PLANT:
+        if (n.package, n.executable) == PLANT:
+            n.parameters["mode"] = mode
+            if duration:
+                n.parameters["duration_s"] = float(duration)
+        else:
             n.parameters.setdefault("use_sim_time", True)
+        if (n.package, n.executable) == RECORDER and bag is not None:
+            n.parameters["bag_path"] = str(bag)
+    return duration
+
+
+def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep", bag: Path | None,
+                overrides: list[str] | None = None, log=print, domain_id: int | None = None,
+                stop_timeout_s: float = 10.0, wall_timeout_s: float | None = None,
+                distributed: bool = False, fault_grace_s: float = 3.0) -> RunResult:
+    """Run `ns` to completion and return what happened (never raises for a
+    node's failure: that is in the result's problems)."""
+    duration = prepare(ns, duration_s=duration_s, mode=mode, bag=bag, overrides=overrides)
     logs = (bag.parent / (bag.name + ".logs")) if bag is not None else Path(
         f"/tmp/rehab_{ns.name}_{os.getpid()}.logs")
     logs.mkdir(parents=True, exist_ok=True)
     if bag is not None:
         bag.parent.mkdir(parents=True, exist_ok=True)
-    env = isolated_env(domain_id)
+    plans = plan_processes(ns, logs, distributed=distributed)
+    with DomainLease(domain_id) as lease:
+        env = isolated_env(lease.domain_id)
+        result = RunResult(ns.name, bag, logs, 0.0, domain_id=lease.domain_id)
+        _run(plans, env, result, log=log, mode=mode, duration=duration, stop_timeout_s=stop_timeout_s,
+             wall_timeout_s=wall_timeout_s, fault_grace_s=fault_grace_s)
+    return result
 
-    commands = []
-    for n in ns.nodes:
-        exe = n.executable_path()
-        params_file = logs / f"{n.name}.params.yaml"
-        params_file.write_text(yaml.safe_dump({n.name: {"ros__parameters": n.parameters}}, sort_keys=True))
-        commands.append((n, [str(exe), "--ros-args", "-r", f"__node:={n.name}", "--params-file", str(params_file)]))
 
+def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, log, mode: str,
+         duration: float | None, stop_timeout_s: float, wall_timeout_s: float | None, fault_grace_s: float) -> None:
     procs: dict[str, subprocess.Popen] = {}
     files = []
     t0 = time.monotonic()
-    result = RunResult(ns.name, bag, logs, 0.0)
-    interrupted = False
+    interrupted = None
+    early: set[str] = set()
+
+    def on_stop(signum, frame):  # noqa: ARG001
+        raise Stopped(signal.Signals(signum).name)
+
+    previous = {s: signal.signal(s, on_stop) for s in STOP_SIGNALS}
+    plant_procs = [p.name for p in plans if p.has_plant]
     try:
-        # The recorder first, so it has subscribed before the plant starts.
-        order = sorted(commands, key=lambda c: 0 if (c[0].package, c[0].executable) == RECORDER else 1)
-        for n, cmd in order:
-            f = open(logs / f"{n.name}.log", "wb")
+        for plan in plans:
+            f = open(result.logs / f"{plan.name}.log", "wb")  # noqa: SIM115 - closed in finally
             files.append(f)
-            procs[n.name] = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env,
-                                             start_new_session=True)
-        log(f"[rehab up] {ns.name}: {len(procs)} nodes ({', '.join(procs)}), {mode}, "
+            procs[plan.name] = subprocess.Popen(plan.command, stdout=f, stderr=subprocess.STDOUT, env=env,
+                                                start_new_session=True)
+        shape = ", ".join(p.name if len(p.nodes) == 1 and p.name == p.nodes[0].name
+                          else f"{p.name}[{'+'.join(n.name for n in p.nodes)}]" for p in plans)
+        log(f"[rehab up] {result.nodeset}: {len(procs)} processes ({shape}), {mode}, "
             f"{f'{duration:g} s' if duration else 'until Ctrl-C'}; ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; "
-            f"logs {logs}")
-        plant_names = {n.name for n in plants}
+            f"logs {result.logs}")
         while True:
-            time.sleep(0.05)
+            time.sleep(0.02)
             dead = {name: p.returncode for name, p in procs.items() if p.poll() is not None}
-            bad = {name: rc for name, rc in dead.items() if name not in plant_names or rc != 0}
+            bad = {name: rc for name, rc in dead.items() if name not in plant_procs or rc != 0}
             if bad:
                 for name, rc in bad.items():
-                    result.problems.append(f"node '{name}' exited early with code {rc} (see {logs / (name + '.log')})")
+                    early.add(name)
+                    result.problems.append(f"process '{name}' exited early with code {rc} "
+                                           f"(see {result.logs / (name + '.log')})")
+                _fault_to_plant(procs, plant_procs, bad, fault_grace_s, log)
                 break
-            if plant_names and plant_names <= set(dead):
+            if plant_procs and set(plant_procs) <= set(dead):
                 break  # every plant finished its duration
             if wall_timeout_s is not None and time.monotonic() - t0 > wall_timeout_s:
                 result.problems.append(f"wall-clock timeout after {wall_timeout_s:g} s")
                 break
     except KeyboardInterrupt:
-        interrupted = True
-        log("[rehab up] interrupted: stopping the node set")
+        interrupted = "Ctrl-C"
+    except Stopped as exc:
+        interrupted = str(exc)
     finally:
-        early = {p for p in result.problems}
-        _stop(procs, last=[n.name for n in recorder], timeout_s=stop_timeout_s, log=log)
+        if interrupted:
+            log(f"[rehab up] {interrupted}: stopping the node set")
+        for s, h in previous.items():
+            signal.signal(s, h)
+        recorders = [p.name for p in plans if p.has_recorder]
+        _stop(procs, last=recorders, timeout_s=stop_timeout_s, log=log)
         for f in files:
             f.close()
     result.wall_s = time.monotonic() - t0
-    for n in ns.nodes:
-        p = procs.get(n.name)
+    for plan in plans:
+        p = procs.get(plan.name)
         rc = None if p is None else p.returncode
-        died = any(f"node '{n.name}'" in e for e in early)
-        result.nodes.append(NodeResult(n.name, rc, logs / f"{n.name}.log", died))
-        if rc not in (0, None) and not died:
-            result.problems.append(f"node '{n.name}' ended with code {rc} (see {logs / (n.name + '.log')})")
+        result.nodes.append(NodeResult(plan.name, rc, result.logs / f"{plan.name}.log", plan.name in early,
+                                       tuple(n.name for n in plan.nodes)))
+        if rc not in (0, None) and plan.name not in early:
+            result.problems.append(f"process '{plan.name}' ended with code {rc} "
+                                   f"(see {result.logs / (plan.name + '.log')})")
     if interrupted:
-        result.problems.append("interrupted by the user")
-    return result
+        result.problems.append(f"interrupted ({interrupted})")
+
+
+def _fault_to_plant(procs: dict[str, subprocess.Popen], plant_procs: list[str], dead: dict[str, int],
+                    grace_s: float, log) -> None:
+    """A process died: tell the plant now, and give it the time to reach
+    and record its safe hold before anything is stopped."""
+    alive = [n for n in plant_procs if n not in dead and procs[n].poll() is None]
+    for name in alive:
+        log(f"[rehab up] {', '.join(dead)} died: the plant ({name}) goes to its safe hold")
+        try:
+            procs[name].send_signal(PEER_DIED_SIGNAL)
+        except ProcessLookupError:
+            pass
+    if alive:
+        time.sleep(min(grace_s, 0.5))
 
 
 def _stop(procs: dict[str, subprocess.Popen], last: list[str], timeout_s: float, log) -> None:
-    """SIGINT every node (the recorder last), wait, then SIGKILL stragglers."""
+    """SIGINT every process (the recorder last), wait, then SIGKILL stragglers."""
     first = [n for n in procs if n not in last]
     for group in (first, last):
         for name in group:
@@ -168,11 +252,9 @@ def _stop(procs: dict[str, subprocess.Popen], last: list[str], timeout_s: float,
             try:
                 p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                log(f"[rehab up] node '{name}' did not stop on SIGINT; killing it")
+                log(f"[rehab up] process '{name}' did not stop on SIGINT; killing it")
                 try:
                     os.killpg(p.pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
                 p.wait()
-
-

@@ -34,6 +34,7 @@ class SafetyLimits:
     watchdog_s: float = 0.05    # no valid command for this long -> safe hold
     hold_kp: float = 2000.0     # safe-hold stiffness [N m/rad]
     hold_kd: float = 100.0      # safe-hold damping [N m s/rad]
+    reset_ramp_s: float = 0.5   # after a reset: hold torque -> command over this long (bumpless)
 
     def __post_init__(self) -> None:
         for name in ("effort", "lower", "upper", "velocity"):
@@ -59,6 +60,8 @@ class SafetyLayer:
     saturations: int = 0
     saturated_joints: list[int] = field(default_factory=list)
     events: list[tuple[float, str]] = field(default_factory=list)
+    ramp_from: np.ndarray | None = None   # after a reset: the hold position the torque ramps away from
+    ramp_t0: float = 0.0
 
     # ------------------------------------------------------------------
     def emergency_stop(self, t: float, reason: str) -> None:
@@ -74,9 +77,17 @@ class SafetyLayer:
             self.hold_position = np.array(q, dtype=float)
             self.events.append((t, f"safe hold: {reason}"))
 
-    def reset(self, t: float) -> str:
-        """Clear a latched stop. Returns what was cleared."""
+    def reset(self, t: float, q: np.ndarray | None = None) -> str:
+        """Clear a latched stop. Returns what was cleared.
+
+        With `q` (the joints now), the torque re-enters bumplessly: for
+        ``reset_ramp_s`` it blends from the hold torque at the stop's position
+        (the brakes' position after an emergency stop) to the command, so a
+        stop of any length resumes without a torque step."""
         was = self.state
+        if was != SafetyState.OK and q is not None and self.limits.reset_ramp_s > 0:
+            self.ramp_from = np.array(self.hold_position if self.hold_position is not None else q, dtype=float)
+            self.ramp_t0 = t
         self.state = SafetyState.OK
         self.reason = ""
         self.hold_position = None
@@ -124,6 +135,13 @@ class SafetyLayer:
         if command is None:
             # A single missing or rejected command: hold where we are.
             return self.hold_torque(q, v, q), False
+        if self.ramp_from is not None:
+            a = (t - self.ramp_t0) / lim.reset_ramp_s
+            if a >= 1.0:
+                self.ramp_from = None
+            else:
+                a = max(a, 0.0)
+                command = (1.0 - a) * self.hold_torque(q, v, self.ramp_from) + a * np.asarray(command)
         clipped = np.clip(command, -lim.effort, lim.effort)
         sat = np.flatnonzero(clipped != command)
         if sat.size:

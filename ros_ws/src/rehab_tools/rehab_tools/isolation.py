@@ -1,0 +1,129 @@
+"""DDS isolation of a session: a domain id of its own, loopback sockets.
+
+- :class:`DomainLease` holds an exclusive lock on a domain id for the
+  session's lifetime (``<tmp>/rehab-domains/<id>.lock``, flock): two
+  sessions on one machine never share a domain (a requested or exported
+  ``ROS_DOMAIN_ID`` that another session holds is refused, not shared).
+- :func:`isolated_env` sets localhost-only discovery and a Fast DDS profile
+  (``FASTRTPS_DEFAULT_PROFILES_FILE``, the only variable Fast DDS 2.14 reads)
+  whose transports are shared memory plus UDP bound to 127.0.0.1, so no node
+  opens a socket on the machine's external addresses; the participant lease
+  is short (1 s), so a killed process leaves the graph within about a second.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+from pathlib import Path
+
+from rehab_tools.nodeset import NodeSetError
+
+#: domain ids usable with the default port mapping on one host
+DOMAIN_IDS = range(1, 102)
+
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<!-- rehab stack: shared memory + UDP on loopback only; short participant lease -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>rehab_shm</transport_id>
+      <type>SHM</type>
+    </transport_descriptor>
+    <transport_descriptor>
+      <transport_id>rehab_udp_loopback</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="rehab_loopback" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>rehab_shm</transport_id>
+        <transport_id>rehab_udp_loopback</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>1</sec></leaseDuration>
+          <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+        <initialPeersList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </initialPeersList>
+      </builtin>
+    </rtps>
+  </participant>
+</profiles>
+"""
+
+
+def _lock_dir() -> Path:
+    d = Path(tempfile.gettempdir()) / "rehab-domains"
+    d.mkdir(mode=0o1777, exist_ok=True)
+    return d
+
+
+class DomainLease:
+    """An exclusive domain id for one session (a context manager)."""
+
+    def __init__(self, domain_id: int | None = None) -> None:
+        if domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
+            try:
+                domain_id = int(os.environ["ROS_DOMAIN_ID"])
+            except ValueError as exc:
+                raise NodeSetError(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']!r} is not a number") from exc
+        if domain_id is not None and domain_id not in DOMAIN_IDS:
+            raise NodeSetError(f"domain id {domain_id} is outside {DOMAIN_IDS.start}-{DOMAIN_IDS.stop - 1}")
+        self.requested = domain_id
+        self.domain_id: int | None = None
+        self._fd: int | None = None
+
+    def _try(self, d: int) -> bool:
+        fd = os.open(_lock_dir() / f"{d}.lock", os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            return False
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._fd, self.domain_id = fd, d
+        return True
+
+    def __enter__(self) -> DomainLease:
+        if self.requested is not None:
+            if not self._try(self.requested):
+                holder = (_lock_dir() / f"{self.requested}.lock").read_text().strip() or "?"
+                raise NodeSetError(f"ROS domain {self.requested} is in use by another rehab session (pid {holder}); "
+                                   "unset ROS_DOMAIN_ID to get a free one")
+            return self
+        start = os.getpid() % len(DOMAIN_IDS)
+        for i in range(len(DOMAIN_IDS)):
+            if self._try(DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]):
+                return self
+        raise NodeSetError("no free ROS domain id on this machine (all 101 held by rehab sessions)")
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def fastdds_profile() -> Path:
+    """The loopback profile, written once per user to the temp directory."""
+    path = Path(tempfile.gettempdir()) / f"rehab_fastdds_loopback_{os.getuid()}.xml"
+    if not path.is_file() or path.read_text() != FASTDDS_PROFILE:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(FASTDDS_PROFILE)
+        tmp.replace(path)
+    return path
+
+
+def isolated_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(fastdds_profile()))
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
