@@ -56,9 +56,7 @@ def test_recorded_qos_and_late_joiner(harness, sample):
 
 
 def _logs(bag, topic):
-    conns = [c for c in bag.reader.connections if c.topic == topic]
-    for c, log, raw in bag.reader.messages(connections=conns):
-        yield c.topic, log, raw
+    yield from bag.messages([topic])
 
 
 def test_start_offset_hands_over_the_latched_state(harness, sample):

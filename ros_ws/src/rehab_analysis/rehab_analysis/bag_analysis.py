@@ -159,11 +159,10 @@ def _missing(counts: dict[str, int], types: dict[str, str], mismatched: list[tup
 
 def _first_joint_names(stream: BagStream) -> list[str]:
     """Names of the first /joint_states message."""
-    conns = [c for c in stream.reader.connections if c.topic == JOINT_STATES_TOPIC]
-    messages = stream.reader.messages(connections=conns)
+    messages = stream.decoded([JOINT_STATES_TOPIC])
     try:
-        for conn, _, raw in messages:
-            return list(stream.reader.deserialize(raw, conn.msgtype).name)
+        for _, _, msg in messages:
+            return list(msg.name)
     except Exception as exc:  # noqa: BLE001 - a corrupt file fails here first
         raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES_TOPIC}: {_explain(exc)}") from exc
     finally:

@@ -30,17 +30,13 @@ def _number(v: str) -> Any:
 def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
     """(episodes, pstil) of a bag: the plant's last episode report, and the
     PSTIL stream as arrays ``step``, ``rho_max``, ``level`` (empty if none)."""
-    from rosbags.highlevel import AnyReader
-
-    from rehab_bag.typestore import rehab_typestore
+    from rehab_bag.reader import BagStream
 
     episodes: list[dict[str, Any]] = []
     steps, rho, level = [], [], []
-    with AnyReader([Path(bag)], default_typestore=rehab_typestore()) as reader:
-        conns = [c for c in reader.connections if c.topic in ("/diagnostics", PSTIL_TOPIC)]
-        for conn, _, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == PSTIL_TOPIC:
+    with BagStream(Path(bag)) as reader:
+        for topic, _, msg in reader.decoded(["/diagnostics", PSTIL_TOPIC]):
+            if topic == PSTIL_TOPIC:
                 steps.append(int(msg.step))
                 rho.append(float(msg.rho_max))
                 level.append(int(msg.level))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import fnmatch
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +23,6 @@ __all__ = [
     "QosSpec",
     "Schedule",
     "adapted_qos",
-    "iter_messages",
     "latched_before",
     "select_topics",
 ]
@@ -148,19 +147,10 @@ class Schedule:
             self._wall0 = self._clock()
 
 
-def iter_messages(reader: Any, topics: Sequence[str], start_ns: int | None = None,
-                  stop_ns: int | None = None) -> Iterator[tuple[str, int, bytes]]:
-    """(topic, log time [ns], CDR bytes) of ``topics`` in log-time order, start ≤ t < stop."""
-    conns = [c for c in reader.connections if c.topic in set(topics)]
-    if not conns:
-        return
-    for conn, log_ns, raw in reader.messages(connections=conns, start=start_ns, stop=stop_ns):
-        yield conn.topic, int(log_ns), raw if isinstance(raw, bytes) else bytes(raw)
-
-
-def latched_before(reader: Any, topics: Sequence[str], before_ns: int) -> list[tuple[str, int, bytes]]:
-    """The last message of each of ``topics`` logged before ``before_ns``, in log-time order."""
+def latched_before(bag: Any, topics: Sequence[str], before_ns: int) -> list[tuple[str, int, bytes]]:
+    """The last message of each of ``topics`` of a :class:`~rehab_bag.reader.BagStream` logged
+    before ``before_ns``, in log-time order."""
     last: dict[str, tuple[str, int, bytes]] = {}
-    for item in iter_messages(reader, topics, None, before_ns):
+    for item in bag.messages(topics, None, before_ns) if topics else ():
         last[item[0]] = item
     return sorted(last.values(), key=lambda m: m[1])

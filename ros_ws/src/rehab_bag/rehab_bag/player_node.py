@@ -34,7 +34,6 @@ from rehab_bag.playback import (
     QosSpec,
     Schedule,
     adapted_qos,
-    iter_messages,
     latched_before,
     select_topics,
 )
@@ -195,18 +194,17 @@ class PlayerNode(Node):
         self._next_tick = time.monotonic() + 1.0 / self.clock_hz
 
     def _play_pass(self, first: bool) -> None:
-        reader = self.bag.reader
         topics = list(self.pubs)
         latched = [t for t in topics if self.qos[t].transient_local]
         self.schedule.restart(self.start_ns)
         if first and self.start_ns > self.bag.start_ns and latched:
-            for topic, _, raw in latched_before(reader, latched, self.start_ns):
+            for topic, _, raw in latched_before(self.bag, latched, self.start_ns):
                 self.pubs[topic].publish(raw)
                 self.counts[topic] += 1
         if self.clock_pub is not None:
             self._next_tick = 0.0
             self._tick()
-        for topic, log_ns, raw in iter_messages(reader, topics, self.start_ns, self.stop_ns):
+        for topic, log_ns, raw in self.bag.messages(topics, self.start_ns, self.stop_ns):
             if self._stop.is_set():
                 return
             while self.schedule.paused and not self._stop.is_set():

@@ -24,9 +24,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection, Nodetype
+from rosbags.interfaces import Nodetype
 from rosbags.typesys.store import Typestore
 
+from rehab_bag.source import BagReadError, UnclosedBag, open_source, reading_unclosed_bags
+from rehab_bag.source import explain as _explain
 from rehab_bag.typestore import rehab_typestore
 
 __all__ = [
@@ -40,7 +42,9 @@ __all__ = [
     "TopicChunk",
     "TopicInfo",
     "TopicSpec",
+    "UnclosedBag",
     "load_session",
+    "reading_unclosed_bags",
 ]
 
 JOINT_STATES_TOPIC = "/joint_states"
@@ -82,10 +86,6 @@ _PRIMITIVES: dict[str, str] = {
 
 #: layouts tried per message length before the rest is decoded one by one.
 _MAX_LAYOUTS_PER_LENGTH = 8
-
-
-class BagReadError(RuntimeError):
-    """The path is not a readable bag, or a topic has an unexpected type."""
 
 
 @dataclass
@@ -395,45 +395,6 @@ def _scalars(groups: list[_Group], n: int, path: str, dtype: type) -> NDArray[An
 # ---------------------------------------------------------------------------
 # loading
 # ---------------------------------------------------------------------------
-def _open_reader(path: Path, store: Typestore) -> AnyReader:
-    """Open ``path`` with rosbags, or raise :class:`BagReadError` saying why not."""
-    if not path.exists():
-        raise BagReadError(f"{path} does not exist")
-    if path.is_dir() and not (path / "metadata.yaml").is_file():
-        files = sorted(p.name for p in path.iterdir() if p.suffix in (".mcap", ".db3"))
-        if files:
-            raise BagReadError(
-                f"{path} is not a rosbag2 bag: the directory has no metadata.yaml but holds "
-                f"{', '.join(files)}: the recording was not closed (was the recorder killed?)"
-            )
-        raise BagReadError(f"{path} is not a rosbag2 bag: the directory has no metadata.yaml")
-    if path.is_file() and path.suffix not in (".mcap", ".db3"):
-        raise BagReadError(
-            f"{path} is not a rosbag2 bag: give a bag directory (with metadata.yaml), "
-            "an .mcap or a .db3 file"
-        )
-    try:
-        reader = AnyReader([path], default_typestore=store)
-        reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds for corrupt files
-        raise BagReadError(f"{path} is not a readable rosbag2 bag: {_explain(exc)}") from exc
-    return reader
-
-
-def _explain(exc: BaseException) -> str:
-    """rosbags' message for a broken bag, with what it usually means."""
-    text = str(exc) or type(exc).__name__
-    lowered = text.lower()
-    if "end magic" in lowered or "footer" in lowered or "not enough bytes" in lowered or "read_exact" in lowered:
-        return (f"{text} (the MCAP file is truncated: the recorder was probably killed or the disk "
-                "filled before the bag was closed)")
-    if "seems to be empty" in lowered:
-        return f"{text} (the storage file has no data at all)"
-    if "file magic" in lowered:
-        return f"{text} (the storage file is not an MCAP file)"
-    return text
-
-
 def _complete_types(reader: AnyReader, store: Typestore, msgtypes: Iterable[str]) -> None:
     """Give the reader our definitions of types its bag does not define."""
     have = reader.typestore.fielddefs
@@ -445,6 +406,9 @@ def _complete_types(reader: AnyReader, store: Typestore, msgtypes: Iterable[str]
 def load_session(path: Path | str, typestore: Typestore | None = None) -> Session:
     """Load the streams of one recorded session.
 
+    Reads through :class:`BagStream` (so what it opens, and refuses, is the
+    same), holding the four topics' messages in memory at once.
+
     Args:
         path: rosbag2 bag directory (MCAP or SQLite storage).
         typestore: types for bags without embedded definitions; defaults to
@@ -455,33 +419,20 @@ def load_session(path: Path | str, typestore: Typestore | None = None) -> Sessio
             topics has an unexpected message type.
     """
     path = Path(path)
-    store = typestore if typestore is not None else rehab_typestore()
-    reader = _open_reader(path, store)
-    try:
-        topics: dict[str, int] = {}
-        msgtypes: dict[str, str] = {}
-        for conn in reader.connections:
-            topics[conn.topic] = topics.get(conn.topic, 0) + conn.msgcount
-            msgtypes.setdefault(conn.topic, conn.msgtype)
-        wanted: list[Connection] = []
-        for conn in reader.connections:
+    with BagStream(path, typestore) as bag:
+        topics = {t: i.count for t, i in bag.topics.items()}
+        msgtypes = {t: i.msgtype for t, i in bag.topics.items()}
+        for conn in bag.reader.connections:
             expected = _EXPECTED_TYPES.get(conn.topic)
-            if expected is None:
-                continue
-            if conn.msgtype != expected:
+            if expected is not None and conn.msgtype != expected:
                 raise BagReadError(
                     f"{path}: topic {conn.topic} has type {conn.msgtype}, expected {expected}"
                 )
-            wanted.append(conn)
-        _complete_types(reader, store, {c.msgtype for c in wanted})
         raws: dict[str, list[bytes]] = {t: [] for t in _EXPECTED_TYPES}
-        if wanted:
-            by_id = {c.id: raws[c.topic] for c in wanted}
-            for conn, _, raw in reader.messages(connections=wanted):
-                by_id[conn.id].append(raw)
-        rstore = reader.typestore
-        start_ns = int(reader.start_time) if reader.message_count else 0
-        end_ns = int(reader.end_time) if reader.message_count else 0
+        for topic, _, raw in bag.messages([t for t in _EXPECTED_TYPES if t in topics]):
+            raws[topic].append(raw)
+        rstore = bag.typestore
+        start_ns, end_ns = bag.start_ns, bag.end_ns
         diagnostics: list[tuple[float, int, str, str]] = []
         for raw in raws[DIAGNOSTICS_TOPIC]:
             msg = rstore.deserialize_cdr(raw, DIAGNOSTICS_TYPE)
@@ -490,8 +441,6 @@ def load_session(path: Path | str, typestore: Typestore | None = None) -> Sessio
                 level = status.level
                 level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
                 diagnostics.append((stamp, level, status.name, status.message))
-    finally:
-        reader.close()
 
     # /joint_states
     js_raws = raws[JOINT_STATES_TOPIC]
@@ -638,7 +587,16 @@ class TopicInfo:
 
 
 class BagStream:
-    """An open bag, read in log-time order in chunks of bounded size.
+    """An open bag, read in log-time order: the project's one way to read a bag.
+
+    Any rosbag2 bag (MCAP or SQLite, a directory or one file) is read by
+    rosbags; an MCAP bag that was never closed (the recorder was killed:
+    no footer) is refused with the command that repairs it, or — with
+    ``read_unclosed`` or inside :func:`reading_unclosed_bags` — read by a
+    scan of its complete records (:mod:`rehab_bag.mcap_scan`), and
+    :attr:`unclosed` says what was read. Three ways to read:
+    :meth:`messages` (raw CDR), :meth:`decoded` (rosbags message objects)
+    and :meth:`chunks` (numeric fields as numpy columns, vectorised).
 
     Example::
 
@@ -652,10 +610,20 @@ class BagStream:
             short is found only when its messages are read).
     """
 
-    def __init__(self, path: Path | str, typestore: Typestore | None = None) -> None:
+    def __init__(self, path: Path | str, typestore: Typestore | None = None, *,
+                 read_unclosed: bool | None = None) -> None:
+        """Open ``path``.
+
+        Args:
+            typestore: types for bags without embedded definitions; defaults
+                to :func:`~rehab_bag.typestore.rehab_typestore`.
+            read_unclosed: read a bag that was never closed (True) or refuse
+                it (False); None: read it only inside
+                :func:`reading_unclosed_bags`.
+        """
         self.path = Path(path)
         self._store = typestore if typestore is not None else rehab_typestore()
-        self.reader = _open_reader(self.path, self._store)
+        self.reader, self.unclosed = open_source(self.path, self._store, read_unclosed)
         self.topics: dict[str, TopicInfo] = {}
         for conn in self.reader.connections:
             info = self.topics.get(conn.topic)
@@ -675,6 +643,8 @@ class BagStream:
     @property
     def storage(self) -> str:
         """'mcap' or 'sqlite3' (from metadata.yaml or the file's suffix)."""
+        if self.unclosed is not None:
+            return "mcap"
         meta = self.path / "metadata.yaml"
         if meta.is_file():
             import yaml
@@ -684,7 +654,55 @@ class BagStream:
                 return str(info.get("storage_identifier", ""))
             except (yaml.YAMLError, KeyError, TypeError):
                 return ""
+        if self.path.is_dir():
+            return "mcap" if any(self.path.glob("*.mcap")) else ""
         return {".mcap": "mcap", ".db3": "sqlite3"}.get(self.path.suffix, "")
+
+    @property
+    def typestore(self) -> Typestore:
+        """The types messages are decoded with (the bag's own, then the project's)."""
+        return self.reader.typestore
+
+    def _connections(self, topics: Iterable[str] | None) -> list[Any]:
+        """The connections of ``topics`` (all if None), their types known to :attr:`typestore`."""
+        wanted = None if topics is None else set(topics)
+        conns = [c for c in self.reader.connections if wanted is None or c.topic in wanted]
+        _complete_types(self.reader, self._store, {c.msgtype for c in conns})
+        return conns
+
+    def _read(self, conns: list[Any], start_ns: int | None, stop_ns: int | None
+              ) -> Iterator[tuple[Any, int, bytes]]:
+        """(connection, log time, CDR) from the reader; its errors as :class:`BagReadError`."""
+        if not conns:
+            return
+        read = 0
+        try:
+            for conn, log_ns, raw in self.reader.messages(connections=conns, start=start_ns, stop=stop_ns):
+                read += 1
+                yield conn, int(log_ns), raw if isinstance(raw, bytes) else bytes(raw)
+        except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds for corrupt data
+            raise BagReadError(f"{self.path}: reading failed after {read} messages: {_explain(exc)}") from exc
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
+                 stop_ns: int | None = None) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log time [ns], CDR bytes) of ``topics`` (None: all), start ≤ log time < stop.
+
+        In log-time order (equal log times in recording order).
+        """
+        for conn, log_ns, raw in self._read(self._connections(topics), start_ns, stop_ns):
+            yield conn.topic, log_ns, raw
+
+    def decoded(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
+                stop_ns: int | None = None) -> Iterator[tuple[str, int, Any]]:
+        """As :meth:`messages`, each message deserialised (a rosbags message object)."""
+        store = self.reader.typestore
+        for conn, log_ns, raw in self._read(self._connections(topics), start_ns, stop_ns):
+            yield conn.topic, log_ns, store.deserialize_cdr(raw, conn.msgtype)
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        """One CDR message of ``msgtype`` as a rosbags message object."""
+        _complete_types(self.reader, self._store, (msgtype,))
+        return self.reader.typestore.deserialize_cdr(raw, msgtype)
 
     def chunks(
         self, specs: Mapping[str, TopicSpec], chunk_messages: int = 20000

@@ -1,11 +1,21 @@
 """Session bag writer: a rosbag2 directory (metadata.yaml + one .mcap file).
 
-A thin layer over :class:`rosbags.rosbag2.Writer` with the MCAP storage
-plugin, so the result is what ``ros2 bag record -s mcap`` produces and what
-``ros2 bag info``/``play``, rosbags and MCAP viewers open: one schema per
-message type (``ros2msg`` encoding, the definition generated from the
+A layer over the ``mcap`` library's :class:`mcap.writer.Writer`, so the
+result is what ``ros2 bag record -s mcap`` produces and what ``ros2 bag
+info``/``play``, rosbags and MCAP viewers open: profile ``ros2``, one schema
+per message type (``ros2msg`` encoding, the definition generated from the
 typestore), one channel per topic with its offered QoS profiles, CDR
-payloads, and message counts in metadata.yaml that match the file.
+payloads, and at close the summary, the ``rosbag2`` metadata record and a
+metadata.yaml whose counts match the file (:mod:`rehab_bag.metadata`).
+
+Bounded loss: the messages go into chunks of at most ``chunk_s`` of log
+time (and ``chunk_wall_s`` of wall time, and 1 MiB); each chunk, with its
+message index, is handed to the operating system when it is complete
+(flushed, not fsynced). A writer killed without warning (SIGKILL, OOM)
+therefore leaves every complete chunk on disk and loses only the chunk
+being filled; :func:`rehab_bag.recover.recover_bag` rebuilds the summary and
+metadata.yaml from what is there. (A machine that loses power can lose what
+the OS had not yet written back.)
 
 No rclpy import: the recorder node hands over the raw CDR bytes of its
 serialized subscriptions.
@@ -13,27 +23,34 @@ serialized subscriptions.
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, BinaryIO
 
-from rosbags.interfaces import Connection, Qos
-from rosbags.rosbag2 import StoragePlugin, Writer
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys.store import Typestore
 
-from rehab_bag.typestore import rehab_typestore
+from rehab_bag.metadata import BAG_VERSION, TopicEntry, bag_metadata, dump_yaml, qos_yaml, write_metadata
+from rehab_bag.typestore import msgdef_for, rehab_typestore
 
 __all__ = [
     "BAG_VERSION",
+    "CHUNK_S",
     "SessionBagWriter",
     "has_leading_stamp",
     "stamp_ns_from_cdr",
 ]
 
-#: rosbag2 metadata version written (the newest rosbags supports; Jazzy's).
-BAG_VERSION: int = int(getattr(Writer, "VERSION_LATEST", 9))
+#: log time one chunk spans at most [s]: what a killed writer loses at most
+CHUNK_S = 0.1
+#: bytes of messages after which a chunk is closed regardless of time
+CHUNK_BYTES = 1 << 20
+LIBRARY = f"rehab_bag ({LIBRARY_IDENTIFIER})"
 
 _STAMP_TYPES = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
 _SEC_NSEC_LE = struct.Struct("<iI")
@@ -78,13 +95,26 @@ def has_leading_stamp(msgtype: str, typestore: Typestore | None = None) -> bool:
     return isinstance(desc[1], str) and desc[1] in _STAMP_TYPES
 
 
+@dataclass
+class _Channel:
+    topic: str
+    msgtype: str
+    qos: list[Qos]
+    serialization_format: str
+    digest: str
+    count: int = 0
+    extra: dict[str, str] = field(default_factory=dict)
+
+
 class SessionBagWriter:
     """Write one session as a rosbag2 MCAP bag directory.
 
     The bag is opened on construction and finalised (MCAP summary and
     metadata.yaml written) by :meth:`close` or on leaving the ``with``
     block — also when the block raises, so a session cut short by an error
-    still leaves a readable bag.
+    still leaves a readable bag. Killed without :meth:`close`, it leaves the
+    complete chunks (all but the last ``chunk_s`` of log time) for
+    :func:`~rehab_bag.recover.recover_bag`.
 
     Example::
 
@@ -93,13 +123,21 @@ class SessionBagWriter:
             bag.write_raw("/joint_states", stamp_ns, cdr_bytes)
     """
 
-    def __init__(self, path: Path | str, typestore: Typestore | None = None) -> None:
+    def __init__(self, path: Path | str, typestore: Typestore | None = None, *, chunk_s: float = CHUNK_S,
+                 chunk_wall_s: float = CHUNK_S, file_name: str | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         """Create the bag directory ``path``.
 
         Args:
             path: bag directory to create; it must not exist.
             typestore: types for the schemas and :meth:`write`; defaults to
                 :func:`~rehab_bag.typestore.rehab_typestore`.
+            chunk_s: a chunk is written when its messages span this much
+                log time [s].
+            chunk_wall_s: ... or when it has been open this long [s] (see
+                :meth:`flush_if_due` for a writer that receives nothing).
+            file_name: the MCAP file's name; default ``<dir name>.mcap``.
+            clock: wall clock [s] for ``chunk_wall_s``.
 
         Raises:
             FileExistsError: ``path`` exists already (bags are never
@@ -112,10 +150,22 @@ class SessionBagWriter:
                 "(choose a new session name or remove the old bag)"
             )
         self.typestore: Typestore = typestore if typestore is not None else rehab_typestore()
-        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
-        self._connections: dict[str, Connection] = {}
-        self._counts: dict[str, int] = {}
+        self.path.mkdir(parents=True)
+        self.file = self.path / (file_name or f"{self.path.name}.mcap")
+        self._stream: BinaryIO = self.file.open("xb")
+        self._mcap = Writer(self._stream, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE)
+        self._mcap.start(profile="ros2", library=LIBRARY)
+        self._stream.flush()
+        self._chunk_ns = int(chunk_s * 1e9)
+        self._chunk_wall_s = float(chunk_wall_s)
+        self._clock = clock
+        self._chunk_first_ns: int | None = None  # log time of the open chunk's first message
+        self._chunk_opened = 0.0
+        self._schemas: dict[tuple[str, str, bytes], int] = {}
+        self._channels: dict[int, _Channel] = {}
+        self._by_topic: dict[str, int] = {}
+        self._start_ns = 2**63
+        self._end_ns = 0
         self._closed = False
 
     # -- topics -----------------------------------------------------------
@@ -134,28 +184,53 @@ class SessionBagWriter:
             RuntimeError: the bag is closed.
         """
         self._check_open()
-        if topic in self._connections:
+        if topic in self._by_topic:
             raise ValueError(f"topic {topic!r} was already added to bag {self.path}")
         if msgtype not in self.typestore.fielddefs:
             raise ValueError(
                 f"unknown message type {msgtype!r} for topic {topic!r}: not in the typestore"
             )
         qos: Sequence[Qos] = parse_qos(qos_profiles) if qos_profiles else ()
-        conn = self._writer.add_connection(
-            topic, msgtype, typestore=self.typestore, offered_qos_profiles=qos
-        )
-        self._connections[topic] = conn
-        self._counts[topic] = 0
+        self._by_topic[topic] = self.add_channel(topic, msgtype, qos)
+
+    def add_channel(self, topic: str, msgtype: str, qos: Sequence[Qos] = (), *, schema_encoding: str = "ros2msg",
+                    schema_data: bytes | None = None, serialization_format: str = "cdr",
+                    digest: str | None = None) -> int:
+        """Register a channel and return its id (for :meth:`write_channel`).
+
+        Without ``schema_data`` the definition is generated from the
+        typestore; with it (copying another bag's schema) the type need not
+        be known, and ``digest`` is its RIHS01 hash ('' if unknown).
+        """
+        self._check_open()
+        if schema_data is None:
+            schema_data = msgdef_for(self.typestore, msgtype).encode()
+        if digest is None:
+            try:
+                digest = self.typestore.hash_rihs01(msgtype)
+            except Exception:  # noqa: BLE001 - a type the typestore cannot hash
+                digest = ""
+        key = (msgtype, schema_encoding, schema_data)
+        sid = self._schemas.get(key)
+        if sid is None:
+            sid = self._schemas[key] = self._mcap.register_schema(msgtype, schema_encoding, schema_data)
+        cid = self._mcap.register_channel(topic, serialization_format, sid,
+                                          {"offered_qos_profiles": qos_yaml(qos)})
+        self._channels[cid] = _Channel(topic, msgtype, list(qos), serialization_format, digest)
+        return cid
 
     @property
     def topics(self) -> dict[str, str]:
         """Registered topics and their message types."""
-        return {t: c.msgtype for t, c in self._connections.items()}
+        return {c.topic: c.msgtype for c in self._channels.values()}
 
     @property
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic (a copy)."""
-        return dict(self._counts)
+        out: dict[str, int] = {}
+        for c in self._channels.values():
+            out[c.topic] = out.get(c.topic, 0) + c.count
+        return out
 
     # -- writing ----------------------------------------------------------
     def write_raw(self, topic: str, log_time_ns: int, cdr: bytes | bytearray | memoryview) -> None:
@@ -168,24 +243,57 @@ class SessionBagWriter:
         """
         self._check_open()
         try:
-            conn = self._connections[topic]
+            cid = self._by_topic[topic]
         except KeyError:
             raise KeyError(
                 f"topic {topic!r} not added to bag {self.path}; call add_topic first"
             ) from None
-        self._writer.write(conn, int(log_time_ns), cdr)
-        self._counts[topic] += 1
+        self.write_channel(cid, log_time_ns, cdr)
+
+    def write_channel(self, channel_id: int, log_time_ns: int, data: bytes | bytearray | memoryview,
+                      publish_time_ns: int | None = None, sequence: int = 0) -> None:
+        """Write one message record on a channel of :meth:`add_channel`."""
+        self._check_open()
+        log = int(log_time_ns)
+        if self._chunk_first_ns is None:
+            self._chunk_first_ns = log
+            self._chunk_opened = self._clock()
+        self._mcap.add_message(channel_id, log, bytes(data), log if publish_time_ns is None else int(publish_time_ns),
+                               sequence)
+        self._channels[channel_id].count += 1
+        if log < self._start_ns:
+            self._start_ns = log
+        if log > self._end_ns:
+            self._end_ns = log
+        if (log - self._chunk_first_ns >= self._chunk_ns
+                or self._clock() - self._chunk_opened >= self._chunk_wall_s):
+            self.flush()
 
     def write(self, topic: str, log_time_ns: int, msg: Any) -> None:
         """Serialize a rosbags message object to CDR and write it."""
         self._check_open()
         try:
-            msgtype = self._connections[topic].msgtype
+            msgtype = self._channels[self._by_topic[topic]].msgtype
         except KeyError:
             raise KeyError(
                 f"topic {topic!r} not added to bag {self.path}; call add_topic first"
             ) from None
         self.write_raw(topic, log_time_ns, self.typestore.serialize_cdr(msg, msgtype))
+
+    def flush(self) -> None:
+        """Write the open chunk and its message index, and hand them to the OS (no fsync)."""
+        self._check_open()
+        self._mcap.flush()
+        self._chunk_first_ns = None
+
+    def flush_if_due(self) -> bool:
+        """:meth:`flush` if the open chunk has been open ``chunk_wall_s``; whether it did."""
+        if self._closed or self._chunk_first_ns is None:
+            return False
+        if self._clock() - self._chunk_opened < self._chunk_wall_s:
+            return False
+        self.flush()
+        return True
 
     # -- lifetime ---------------------------------------------------------
     @property
@@ -193,12 +301,23 @@ class SessionBagWriter:
         """True once :meth:`close` has run."""
         return self._closed
 
+    def metadata(self) -> dict[str, Any]:
+        """The bag's metadata.yaml mapping as it stands."""
+        entries = [TopicEntry(c.topic, c.msgtype, c.count, c.qos, c.serialization_format, c.digest)
+                   for c in self._channels.values()]
+        return bag_metadata(self.file.name, entries, self._start_ns, self._end_ns)
+
     def close(self) -> None:
-        """Finalise the MCAP file and write metadata.yaml (idempotent)."""
+        """Finalise the MCAP file (summary, footer) and write metadata.yaml (idempotent)."""
         if self._closed:
             return
         self._closed = True
-        self._writer.close()
+        info = self.metadata()
+        self._mcap.flush()
+        self._mcap.add_metadata("rosbag2", {"serialized_metadata": dump_yaml(info).strip()})
+        self._mcap.finish()
+        self._stream.close()
+        write_metadata(self.path, info)
 
     def _check_open(self) -> None:
         if self._closed:

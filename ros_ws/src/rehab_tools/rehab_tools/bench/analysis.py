@@ -5,7 +5,7 @@
    directory.
 2. Per bag, each in a fresh child process (so the memory figures are its
    own): *raw*, rosbags alone reading and deserialising every message
-   (``AnyReader.messages`` + ``deserialize``); *analysis*, what ``rehab
+   (``BagStream.decoded``: ``AnyReader.messages`` + ``deserialize``); *analysis*, what ``rehab
    analyze`` runs (the streaming session analysis); and *load_session*, the
    foundation's in-memory loader, for contrast.
 3. The ratio analysis rate / raw rate on the long bag (goal ≥ 0.5), and the
@@ -40,17 +40,13 @@ def _rss_mib() -> float:
 def _child(kind: str, bag: str) -> dict:
     """One measurement in this (fresh) process."""
     if kind == "raw":
-        from rosbags.highlevel import AnyReader
+        from rehab_bag.reader import BagStream
 
-        from rehab_bag.typestore import rehab_typestore
-
-        store = rehab_typestore()
         base = _rss_mib()
         t0 = time.perf_counter()
         n = 0
-        with AnyReader([Path(bag)], default_typestore=store) as reader:
-            for conn, _, raw in reader.messages():
-                reader.deserialize(raw, conn.msgtype)
+        with BagStream(Path(bag)) as reader:
+            for _ in reader.decoded():
                 n += 1
         elapsed = time.perf_counter() - t0
     elif kind == "analysis":

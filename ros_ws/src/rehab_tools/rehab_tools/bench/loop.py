@@ -91,9 +91,7 @@ def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict
 
 
 def lockstep_rate(duration_s: float, domain_id: int) -> dict:
-    from rosbags.highlevel import AnyReader
-
-    from rehab_bag.typestore import rehab_typestore
+    from rehab_bag.reader import BagStream
     from rehab_tools.nodeset import load_nodeset
     from rehab_tools.runner import run_nodeset
 
@@ -102,10 +100,9 @@ def lockstep_rate(duration_s: float, domain_id: int) -> dict:
         res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, bag=bag, log=lambda m: None,
                           domain_id=domain_id)
         values = {}
-        with AnyReader([bag], default_typestore=rehab_typestore()) as r:
-            conns = [c for c in r.connections if c.topic == "/diagnostics"]
-            for c, _, raw in r.messages(connections=conns):
-                for st in r.deserialize(raw, c.msgtype).status:
+        with BagStream(bag) as r:
+            for _, _, msg in r.decoded(["/diagnostics"]):
+                for st in msg.status:
                     if st.name.endswith(": finished"):
                         values = {kv.key: kv.value for kv in st.values}
     if not values:

@@ -35,15 +35,11 @@ def add_arguments(parser) -> None:
 
 def _joint_topic(bag: Path, topic: str) -> tuple[np.ndarray, list[str], np.ndarray]:
     """(stamps ns, names, effort) of a sensor_msgs/JointState topic."""
-    from rosbags.highlevel import AnyReader
-
-    from rehab_bag.typestore import rehab_typestore
+    from rehab_bag.reader import BagStream
 
     stamps, efforts, names = [], [], []
-    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
-        conns = [c for c in r.connections if c.topic == topic]
-        for c, _, raw in r.messages(connections=conns):
-            m = r.deserialize(raw, c.msgtype)
+    with BagStream(bag) as r:
+        for _, _, m in r.decoded([topic]):
             stamps.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
             names = list(m.name)
             efforts.append(np.asarray(m.effort, dtype=float))

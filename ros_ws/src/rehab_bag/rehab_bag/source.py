@@ -1,0 +1,199 @@
+"""Where a bag's messages come from: rosbags for a closed bag, a raw scan for one never closed.
+
+:func:`open_source` takes what the user gave (a bag directory, an .mcap or
+a .db3 file) and returns an open reader with rosbags' ``AnyReader``
+interface, or raises :class:`BagReadError` with a one-line reason:
+
+- a closed bag (metadata.yaml, MCAP with footer; or SQLite): rosbags'
+  ``AnyReader``;
+- an MCAP file with its footer but no metadata.yaml beside it (written by
+  another tool, or copied without it): rosbags reads the file itself — it
+  is complete, only the rosbag2 wrapper is missing;
+- an MCAP file without footer (the recorder was killed, or the file was cut
+  short): *not closed*. Refused by default, with the command that repairs
+  it; read by :class:`~rehab_bag.mcap_scan.UnclosedMcapReader` (what the
+  complete records hold) inside :func:`reading_unclosed_bags`, which also
+  collects an :class:`UnclosedBag` per bag so read, for the caller to say so.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rosbags.highlevel import AnyReader
+from rosbags.typesys.store import Typestore
+
+from rehab_bag.mcap_scan import MAGIC, McapScanError, UnclosedMcapReader, has_footer
+from rehab_bag.metadata import METADATA_FILE
+
+__all__ = ["BagReadError", "UnclosedBag", "explain", "open_source", "reading_unclosed_bags"]
+
+
+class BagReadError(RuntimeError):
+    """The path is not a readable bag, or a topic has an unexpected type."""
+
+
+@dataclass(frozen=True)
+class UnclosedBag:
+    """A bag read although it was never closed, and what could be read of it."""
+
+    #: the bag as given (directory or file)
+    path: Path
+    #: the MCAP file read
+    file: Path
+    #: why it counts as not closed
+    reason: str
+    messages: int
+    #: first and last log time read [ns] (0 without messages)
+    start_ns: int
+    end_ns: int
+    #: bytes at the end of the file that are no whole record (the lost tail)
+    unread_bytes: int
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) * 1e-9 if self.messages else 0.0
+
+    def notice(self) -> str:
+        """The one line a command prints about it."""
+        return (f"bag not closed (recorder killed?): recovered {self.messages} messages, "
+                f"{self.duration_s:.3f} s; run `rehab bag recover {self.path}` to repair it")
+
+
+_READ_UNCLOSED: ContextVar[list[UnclosedBag] | None] = ContextVar("rehab_bag_read_unclosed", default=None)
+
+
+@contextmanager
+def reading_unclosed_bags() -> Iterator[list[UnclosedBag]]:
+    """Within the block, bags never closed are read (not refused); yields the list of those read.
+
+    For a command that should report what a killed recording holds
+    (``rehab analyze``) without every function between it and the reader
+    passing a flag on. Each bag appears once, however often it is opened.
+    """
+    seen: list[UnclosedBag] = []
+    token = _READ_UNCLOSED.set(seen)
+    try:
+        yield seen
+    finally:
+        _READ_UNCLOSED.reset(token)
+
+
+def explain(exc: BaseException) -> str:
+    """rosbags' message for a broken bag, with what it usually means."""
+    text = str(exc) or type(exc).__name__
+    lowered = text.lower()
+    if "end magic" in lowered or "footer" in lowered or "not enough bytes" in lowered or "read_exact" in lowered:
+        return (f"{text} (the MCAP file is truncated: the recorder was probably killed or the disk "
+                "filled before the bag was closed)")
+    if "seems to be empty" in lowered:
+        return f"{text} (the storage file has no data at all)"
+    if "file magic" in lowered:
+        return f"{text} (the storage file is not an MCAP file)"
+    return text
+
+
+def _starts_as_mcap(path: Path) -> bool:
+    try:
+        with path.open("rb") as f:
+            return f.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return False
+
+
+def _metadata_files(path: Path) -> list[Path]:
+    """The MCAP files a bag directory's metadata.yaml lists ([] if SQLite or unreadable)."""
+    try:
+        info = yaml.safe_load((path / METADATA_FILE).read_text())["rosbag2_bagfile_information"]
+        if str(info.get("storage_identifier", "")) != "mcap":
+            return []
+        return [path / f for f in info.get("relative_file_paths") or []]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return []
+
+
+def _unclosed_file(path: Path) -> tuple[Path, str] | None:
+    """(MCAP file, reason) if ``path`` is a bag never closed, else None."""
+    if path.is_file():
+        if path.suffix == ".mcap" and _starts_as_mcap(path) and not has_footer(path):
+            return path, f"{path.name} has no MCAP footer"
+        return None
+    if (path / METADATA_FILE).is_file():
+        for f in _metadata_files(path):
+            if f.is_file() and _starts_as_mcap(f) and not has_footer(f):
+                return f, (f"its MCAP file {f.name} has no footer (the file is truncated: the recorder was "
+                           "killed or the disk filled before the bag was closed)")
+        return None
+    mcaps = sorted(path.glob("*.mcap"))
+    if len(mcaps) == 1 and _starts_as_mcap(mcaps[0]) and not has_footer(mcaps[0]):
+        return mcaps[0], f"the directory has no {METADATA_FILE} and {mcaps[0].name} has no MCAP footer"
+    return None
+
+
+def _closed_target(path: Path) -> Path:
+    """What rosbags opens for ``path``, or :class:`BagReadError` if it is not a bag."""
+    if path.is_file():
+        if path.suffix not in (".mcap", ".db3"):
+            raise BagReadError(
+                f"{path} is not a rosbag2 bag: give a bag directory (with metadata.yaml), "
+                "an .mcap or a .db3 file"
+            )
+        return path
+    if (path / METADATA_FILE).is_file():
+        return path
+    mcaps = sorted(path.glob("*.mcap"))
+    if len(mcaps) == 1:
+        return mcaps[0]  # complete MCAP (it has its footer) without the rosbag2 wrapper
+    files = sorted(p.name for p in path.iterdir() if p.suffix in (".mcap", ".db3"))
+    if files:
+        raise BagReadError(
+            f"{path} is not a rosbag2 bag: the directory has no metadata.yaml but holds "
+            f"{', '.join(files)}: the recording was not closed (was the recorder killed?); give one "
+            "of the files"
+        )
+    raise BagReadError(f"{path} is not a rosbag2 bag: the directory has no metadata.yaml")
+
+
+def open_source(path: Path, store: Typestore, read_unclosed: bool | None = None) -> tuple[Any, UnclosedBag | None]:
+    """Open the bag ``path``: (reader, None) if it is closed, (reader, what was read) if not.
+
+    Args:
+        store: types for bags without embedded definitions.
+        read_unclosed: read a bag never closed (True), refuse it (False);
+            None: read it inside :func:`reading_unclosed_bags`, else refuse.
+
+    Raises:
+        BagReadError: not a bag, not readable, or not closed and not to be read.
+    """
+    if not path.exists():
+        raise BagReadError(f"{path} does not exist")
+    collect = _READ_UNCLOSED.get()
+    if read_unclosed is None:
+        read_unclosed = collect is not None
+    unclosed = _unclosed_file(path)
+    if unclosed is not None:
+        file, reason = unclosed
+        if not read_unclosed:
+            raise BagReadError(f"{path}: bag not closed (recorder killed?): {reason}; run "
+                               f"`rehab bag recover {path}` to repair it")
+        try:
+            reader = UnclosedMcapReader(file, store)
+        except (McapScanError, OSError) as exc:
+            raise BagReadError(f"{path} is not a readable rosbag2 bag: {exc}") from exc
+        scan = reader.scan
+        info = UnclosedBag(path, file, reason, scan.message_count, scan.start_ns, scan.end_ns, scan.unread_bytes)
+        if collect is not None and all(u.path != path for u in collect):
+            collect.append(info)
+        return reader, info
+    target = _closed_target(path)
+    try:
+        reader = AnyReader([target], default_typestore=store)
+        reader.open()
+    except Exception as exc:  # noqa: BLE001 - rosbags raises many kinds for corrupt files
+        raise BagReadError(f"{path} is not a readable rosbag2 bag: {explain(exc)}") from exc
+    return reader, None
