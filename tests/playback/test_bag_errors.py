@@ -1,6 +1,8 @@
 """A bag missing topics, a truncated MCAP (recorder killed), an empty bag and a
 file that is not a bag: every command gets a clear one-line message and a
-non-zero exit, never a traceback."""
+non-zero exit, never a traceback — except ``rehab analyze`` on a bag that was
+not closed (MCAP without footer), which says so in one line and analyses what
+it can read (tests/bag/test_recover.py)."""
 from __future__ import annotations
 
 import os
@@ -14,6 +16,8 @@ from rehab_tools import cli
 from .helpers import env_for, executable, rehab, write_known_session
 
 COMMANDS = (["analyze"], ["report", "--out", "{tmp}/report"], ["compare"], ["play"])
+#: bags not closed: refused with the command that repairs them; analyze reads them
+UNCLOSED = ("truncated mcap", "recorder killed")
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +67,12 @@ def test_every_command_refuses_every_broken_bag(broken, command, tmp_path, capfd
         argv = [a.format(tmp=tmp_path) for a in command]
         code = cli.main([argv[0], str(path), *argv[1:]])
         out, err = capfd.readouterr()
+        if name in UNCLOSED:
+            assert f"`rehab bag recover {path}` to repair it" in err, (command[0], name, err)
+            if command[0] == "analyze":
+                assert err.startswith("rehab analyze: bag not closed (recorder killed?): recovered ")
+                assert "Traceback" not in err
+                continue
         assert code != 0, (command[0], name, out, err)
         assert err.startswith(f"rehab {command[0]}:"), (command[0], name, code, out, err)
         assert "Traceback" not in err
@@ -80,12 +90,16 @@ def test_play_refuses_topics_the_bag_lacks_and_a_start_past_its_end(sample, capf
 
 def test_no_traceback_from_a_fresh_process(broken):
     env = env_for(int(os.environ.get("ROS_DOMAIN_ID", "0")))
-    for name in ("truncated mcap", "empty bag", "text file", "missing topics"):
+    for name in ("empty bag", "text file", "missing topics", "truncated mcap"):
         path, words = broken[name]
-        r = rehab("analyze", str(path), env=env)
+        r = rehab("analyze", str(path), env=env) if name != "truncated mcap" else rehab("report", str(path), env=env)
         assert r.returncode == 2, (name, r.stdout, r.stderr)
         assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1, (name, r.stderr)
         assert words[0] in r.stderr
+    path, _ = broken["truncated mcap"]
+    r = rehab("analyze", str(path), env=env)  # what the complete chunks hold, and one line saying so
+    assert r.returncode == 0 and r.stderr.startswith("rehab analyze: bag not closed") and r.stderr.count("\n") == 1
+    assert "samples" in r.stdout
 
 
 def test_player_executable_refuses_a_broken_bag_with_exit_code_2(broken):

@@ -7,6 +7,14 @@ on every run. It is never waited for: the loop topics' deep reliable history
 lets it fall behind without losing a message. On SIGINT/SIGTERM it drains
 what is still queued, then closes the bag so the metadata's counts match the
 file.
+
+Killed without warning (SIGKILL, OOM, power cut of the process), it leaves
+every complete chunk of the MCAP file on disk: the writer closes a chunk
+when it spans ``chunk_s`` of log time or has been open ``chunk_s`` of wall
+time (a wall-clock timer closes it when messages stop coming), and hands it
+to the OS at once. So at most ``chunk_s`` (0.1 s) of the session is lost,
+plus what DDS had delivered but the recorder not yet taken; ``rehab bag
+recover`` then rebuilds the summary and metadata.yaml (docs/bags.md).
 """
 from __future__ import annotations
 
@@ -17,10 +25,10 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from rehab_bag.writer import SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
+from rehab_bag.writer import CHUNK_S, SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
 from rehab_contracts.diagnostics import Diagnostics
 from rehab_contracts.messages import message_class
-from rehab_contracts.node_main import run_node
+from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.topics import (
@@ -62,6 +70,8 @@ PARAMETERS: list[Param] = [
     P("bag_path", "", "bag directory to create; empty = bags/session_<date-time>"),
     P("topics", list(SESSION_TOPICS), "topics to record"),
     P("drain_s", 0.5, "on shutdown, keep reading until no message came for this long [s]", 0.0, 60.0),
+    P("chunk_s", CHUNK_S, "write the bag in chunks of at most this much log (and wall) time, each handed to "
+      "the OS when complete: what a killed recorder loses at most [s]", 0.01, 10.0, read_only=True),
 ]
 
 
@@ -80,7 +90,10 @@ class RecorderNode(Node):
         self.p = declare_parameters(self, PARAMETERS)
         path = self.p["bag_path"] or f"bags/session_{datetime.now():%Y%m%d_%H%M%S}"
         self.bag_path = Path(path)
-        self.writer = SessionBagWriter(self.bag_path)
+        chunk_s = float(self.p["chunk_s"])
+        self.writer = SessionBagWriter(self.bag_path, chunk_s=chunk_s, chunk_wall_s=chunk_s)
+        # a chunk open while nothing comes is written after chunk_s of wall time
+        self.create_timer(chunk_s / 2, self.writer.flush_if_due, clock=WALL_CLOCK)
         self.last_stamp_ns = 0
         self.last_message = time.monotonic()
         self.received = 0

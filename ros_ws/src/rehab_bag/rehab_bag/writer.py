@@ -22,6 +22,7 @@ serialized subscriptions.
 """
 from __future__ import annotations
 
+import fcntl
 import struct
 import time
 from collections.abc import Callable, Sequence
@@ -153,6 +154,9 @@ class SessionBagWriter:
         self.path.mkdir(parents=True)
         self.file = self.path / (file_name or f"{self.path.name}.mcap")
         self._stream: BinaryIO = self.file.open("xb")
+        # held while the file is written (the OS drops it when the process dies):
+        # recover_bag refuses a file that is locked
+        fcntl.flock(self._stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         self._mcap = Writer(self._stream, chunk_size=CHUNK_BYTES, compression=CompressionType.NONE)
         self._mcap.start(profile="ros2", library=LIBRARY)
         self._stream.flush()
@@ -195,12 +199,14 @@ class SessionBagWriter:
 
     def add_channel(self, topic: str, msgtype: str, qos: Sequence[Qos] = (), *, schema_encoding: str = "ros2msg",
                     schema_data: bytes | None = None, serialization_format: str = "cdr",
-                    digest: str | None = None) -> int:
+                    digest: str | None = None, channel_metadata: dict[str, str] | None = None) -> int:
         """Register a channel and return its id (for :meth:`write_channel`).
 
         Without ``schema_data`` the definition is generated from the
         typestore; with it (copying another bag's schema) the type need not
         be known, and ``digest`` is its RIHS01 hash ('' if unknown).
+        ``channel_metadata`` replaces the channel's metadata (default: the
+        ``offered_qos_profiles`` of ``qos``).
         """
         self._check_open()
         if schema_data is None:
@@ -214,8 +220,8 @@ class SessionBagWriter:
         sid = self._schemas.get(key)
         if sid is None:
             sid = self._schemas[key] = self._mcap.register_schema(msgtype, schema_encoding, schema_data)
-        cid = self._mcap.register_channel(topic, serialization_format, sid,
-                                          {"offered_qos_profiles": qos_yaml(qos)})
+        meta = dict(channel_metadata) if channel_metadata is not None else {"offered_qos_profiles": qos_yaml(qos)}
+        cid = self._mcap.register_channel(topic, serialization_format, sid, meta)
         self._channels[cid] = _Channel(topic, msgtype, list(qos), serialization_format, digest)
         return cid
 

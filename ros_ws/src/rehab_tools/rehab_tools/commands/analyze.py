@@ -4,8 +4,11 @@ Any rosbag2 bag with ``/joint_states`` (MCAP or SQLite, from this stack or
 ``ros2 bag record``): tracking and torque indices per joint, range of
 motion, robot vs patient torque, interaction forces, deadline misses and
 safety events, per segment; the figures the bag lacks the topics for are
-listed. Exit codes: 0 analysed, 2 not analysable (not a bag, empty,
-truncated, no /joint_states), 3 with ``--strict`` when figures are missing.
+listed. A bag never closed (the recorder was killed: MCAP without footer)
+is analysed as far as its complete chunks go, with one line on stderr
+saying so and how to repair it (``rehab bag recover``); the exit code is
+then that of the analysis. Exit codes: 0 analysed, 2 not analysable (not a
+bag, empty, no /joint_states), 3 with ``--strict`` when figures are missing.
 """
 from __future__ import annotations
 
@@ -18,13 +21,21 @@ from pathlib import Path
 def cmd_analyze(args: argparse.Namespace) -> int:
     from rehab_analysis.bag_analysis import AnalysisError, analyze_bag
     from rehab_analysis.text import format_analysis, format_missing
+    from rehab_bag.reader import reading_unclosed_bags
 
-    try:
-        result = analyze_bag(Path(args.bag), after_s=args.after, require_reference=False)
-    except AnalysisError as exc:
-        print(f"rehab analyze: {exc}", file=sys.stderr)
+    # a bag never closed (recorder killed) is analysed as far as it can be read, and said so
+    with reading_unclosed_bags() as unclosed:
+        try:
+            result = analyze_bag(Path(args.bag), after_s=args.after, require_reference=False)
+        except AnalysisError as exc:
+            result, error = None, exc
+    for bag in unclosed:
+        print(f"rehab analyze: {bag.notice()}", file=sys.stderr)
+    if result is None:
+        print(f"rehab analyze: {error}", file=sys.stderr)
         return 2
     if args.json:
+        result["notes"][:0] = [bag.notice() for bag in unclosed]
         print(json.dumps(result))
     else:
         print(format_analysis(result, segments_detail=args.segments))
