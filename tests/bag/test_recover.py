@@ -227,6 +227,20 @@ def test_recover_rebuilds_summary_footer_and_metadata(killed):
     assert recover_bag(bag).action == "closed"
 
 
+def test_a_bag_cut_in_its_summary_keeps_every_message(tmp_path):
+    """metadata.yaml there, the MCAP's end lost (disk full while closing): every message is in the data."""
+    _, written = write_and_kill(tmp_path, 800)
+    bag = tmp_path / "live"
+    (f,) = bag.glob("*.mcap")
+    f.write_bytes(f.read_bytes()[:-40])
+    with pytest.raises(BagReadError, match="has no footer .*truncated.*rehab bag recover"):
+        BagStream(bag)
+    assert _read_all(bag, read_unclosed=True) == written
+    rec = recover_bag(bag)
+    assert rec.data_complete and rec.messages == len(written) and "only the summary was missing" in rec.describe()
+    _check_readable(bag, written)
+
+
 def test_recover_keeps_the_original_when_asked(killed):
     bag, _ = killed
     before = (bag / "killed.mcap").read_bytes()

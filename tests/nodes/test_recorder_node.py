@@ -203,3 +203,159 @@ def test_existing_bag_path_is_refused(harness, tmp_path):
     gc.collect()  # the half-built node
     assert (old / "metadata.yaml").read_text() == "keep me\n"
     assert sorted(p.name for p in old.iterdir()) == ["metadata.yaml"]
+
+
+# ---------------------------------------------------------------------------
+# the recorder killed: real processes (the installed recorder, a 1 kHz publisher), SIGKILL
+# ---------------------------------------------------------------------------
+PUBLISHER = """
+import sys, time
+import numpy as np
+import rclpy
+from sensor_msgs.msg import JointState
+from rehab_contracts.qos import LOOP_QOS
+from rehab_contracts.stamps import ns_to_stamp
+
+duration_s, out = float(sys.argv[1]), sys.argv[2]
+rclpy.init()
+node = rclpy.create_node("joint_state_publisher")
+pub = node.create_publisher(JointState, "/joint_states", LOOP_QOS)
+deadline = time.monotonic() + 30.0
+while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+    time.sleep(0.01)
+print(f"publishing to {pub.get_subscription_count()} subscriber(s)", flush=True)
+msg = JointState(name=["hip", "knee"])
+stamps = []
+t0 = time.monotonic()
+i = 0
+while time.monotonic() - t0 < duration_s:
+    due = t0 + i * 1e-3  # 1 kHz
+    now = time.monotonic()
+    if now < due:
+        time.sleep(due - now)
+    ns = time.time_ns()  # stamped with the wall clock: what was published before the kill is known
+    msg.header.stamp = ns_to_stamp(ns)
+    msg.position = [float(i), -float(i)]
+    pub.publish(msg)
+    stamps.append(ns)
+    i += 1
+np.save(out, np.asarray(stamps, dtype=np.int64))
+print(f"published {i}", flush=True)
+node.destroy_node()
+rclpy.shutdown()
+"""
+#: the writer's bound (one chunk of 0.1 s) plus what DDS and the executor hold on a loaded machine
+LOSS_BOUND_S = 0.1 + 0.1
+
+
+@pytest.fixture(scope="module")
+def killed_recording(tmp_path_factory):
+    """(bag, stamps of every published message [ns], wall time of the SIGKILL [ns])."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from playback.helpers import domain, env_for, executable
+
+    env = env_for(domain(33))
+    base = tmp_path_factory.mktemp("killed")
+    bag = base / "session"
+    rec = subprocess.Popen([str(executable("recorder")), "--ros-args", "-p", f"bag_path:={bag}"], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, "4.0", str(base / "stamps.npy")], env=env,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        started = pub.stdout.readline()
+        assert started.startswith("publishing to 1 subscriber"), started + pub.stderr.read()
+        time.sleep(2.5)  # a session of ~2.5 s, then the recorder dies without warning
+        kill_ns = time.time_ns()
+        rec.send_signal(signal.SIGKILL)
+        rec.wait(timeout=10)
+        out, err = pub.communicate(timeout=60)
+        assert pub.returncode == 0, out + err
+    finally:
+        for p in (rec, pub):
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+    assert rec.returncode == -signal.SIGKILL
+    return bag, np.load(base / "stamps.npy"), kill_ns
+
+
+def _copy(recording, tmp_path):
+    import shutil
+
+    bag = tmp_path / "session"
+    shutil.copytree(recording[0], bag)
+    return bag
+
+
+def _recovered_states(bag) -> np.ndarray:
+    """Index (position[0]) of every /joint_states message the raw read of an unclosed bag finds."""
+    from rehab_bag.reader import BagStream
+
+    with BagStream(bag, read_unclosed=True) as b:
+        assert b.unclosed is not None
+        return np.array([int(m.position[0]) for _, _, m in b.decoded([JOINT_STATES])], dtype=np.int64)
+
+
+def test_a_killed_recorder_loses_at_most_its_last_chunk(killed_recording):
+    bag, stamps, kill_ns = killed_recording
+    assert not (bag / "metadata.yaml").exists()  # killed: never closed
+    got = _recovered_states(bag)
+    before_kill = int(np.sum(stamps < kill_ns))
+    # every message up to the last one recovered is there: none lost while running
+    np.testing.assert_array_equal(got, np.arange(got.size))
+    lost = before_kill - got.size
+    lost_s = (kill_ns - stamps[got.size - 1]) * 1e-9
+    print(f"\nSIGKILL after {before_kill} published messages: recovered {got.size}, lost {lost} "
+          f"({lost_s * 1e3:.0f} ms of the session)")
+    assert 0 <= lost and lost_s <= LOSS_BOUND_S
+
+
+def test_recover_makes_the_killed_bag_readable(killed_recording, tmp_path):
+    from mcap.reader import make_reader
+    from playback.helpers import env_for, rehab
+
+    bag = _copy(killed_recording, tmp_path)
+    n = _recovered_states(bag).size
+    r = rehab("bag", "recover", str(bag), env=env_for(0))
+    assert r.returncode == 0 and r.stdout.startswith(f"{bag}: recovered "), r.stdout + r.stderr
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts[JOINT_STATES] == n and meta["message_count"] == sum(counts.values())
+    with AnyReader([bag], default_typestore=rehab_typestore()) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == counts
+        seen: dict[str, int] = {}
+        for conn, _, _ in reader.messages():
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+    assert seen == {t: c for t, c in counts.items() if c}
+    (name,) = meta["relative_file_paths"]
+    with (bag / name).open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert {c.topic: summary.statistics.channel_message_counts.get(cid, 0)
+                for cid, c in summary.channels.items()} == counts
+        assert sum(1 for _ in reader.iter_messages()) == meta["message_count"]
+
+
+def test_rehab_analyze_reads_the_killed_bag_then_the_recovered_one(killed_recording, tmp_path):
+    import json
+
+    from playback.helpers import env_for, rehab
+
+    bag = _copy(killed_recording, tmp_path)
+    n = _recovered_states(bag).size
+    env = env_for(0)
+    r = rehab("analyze", str(bag), "--json", env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith("rehab analyze: bag not closed (recorder killed?): recovered ")
+    assert r.stderr.strip().endswith(f"run `rehab bag recover {bag}` to repair it") and r.stderr.count("\n") == 1
+    before = json.loads(r.stdout)
+    assert before["state_samples"] == n and before["topics"][JOINT_STATES] == n
+    assert rehab("bag", "recover", str(bag), env=env).returncode == 0
+    r = rehab("analyze", str(bag), "--json", env=env)
+    assert r.returncode == 0 and r.stderr == ""
+    after = json.loads(r.stdout)
+    assert after["state_samples"] == n and after["per_joint"] == before["per_joint"]

@@ -63,6 +63,8 @@ class Recovery:
     orphans: int = 0
     #: why the scan of the old file stopped (None: at its end)
     stopped: str | None = None
+    #: the old file's data section was whole (it ended with DataEnd: only the summary was missing)
+    data_complete: bool = False
     kept: Path | None = None
 
     @property
@@ -74,8 +76,12 @@ class Recovery:
         if self.action == "closed":
             return f"{self.bag}: the bag is closed, nothing to recover ({self.messages} messages)"
         what = "wrote metadata.yaml for" if self.action == "metadata" else "recovered"
-        line = f"{self.bag}: {what} {self.messages} messages, {self.duration_s:.3f} s, {len(self.counts)} topics"
-        if self.action == "rebuilt":
+        k = len(self.counts)
+        line = (f"{self.bag}: {what} {self.messages} messages on {k} topic{'' if k == 1 else 's'}, "
+                f"{self.duration_s:.3f} s")
+        if self.action == "rebuilt" and self.data_complete:
+            line += "; the data was whole, only the summary was missing"
+        elif self.action == "rebuilt":
             line += f"; {self.dropped_bytes} bytes of an unfinished record dropped"
             if self.orphans:
                 line += f", {self.orphans} messages of unknown channels left out"
@@ -161,7 +167,7 @@ def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool) -> Reco
     if work.exists():
         shutil.rmtree(work)  # a recover killed before
     rec = Recovery(bag if bag is not None else file, file, "rebuilt", dropped_bytes=scan.unread_bytes,
-                   stopped=scan.stopped)
+                   stopped=scan.stopped, data_complete=scan.complete)
     try:
         writer = SessionBagWriter(work, reader.typestore, file_name=file.name, chunk_wall_s=float("inf"))
         ids: dict[int, int] = {}

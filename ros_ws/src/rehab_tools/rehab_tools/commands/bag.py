@@ -27,7 +27,8 @@ def cmd_recover(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"bag": str(rec.bag), "file": str(rec.file), "action": rec.action,
                           "messages": rec.messages, "counts": rec.counts, "duration_s": rec.duration_s,
-                          "dropped_bytes": rec.dropped_bytes, "orphans": rec.orphans, "stopped": rec.stopped,
+                          "dropped_bytes": rec.dropped_bytes, "data_complete": rec.data_complete,
+                          "orphans": rec.orphans, "stopped": rec.stopped,
                           "kept": str(rec.kept) if rec.kept else None}))
     else:
         print(rec.describe())
