@@ -1,5 +1,7 @@
 """The recorder node, launch-free: publish a known session, close the bag as
-run_node's on_exit does, read it back with rosbags and with the mcap reader."""
+run_node's on_exit does, read it back with rosbags and with the mcap reader.
+And the installed recorder killed (SIGKILL) in a separate process while a
+1 kHz publisher runs: what survives, ``rehab bag recover``, ``rehab analyze``."""
 from __future__ import annotations
 
 import gc

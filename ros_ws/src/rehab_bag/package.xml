@@ -12,6 +12,7 @@
   <exec_depend>rosbags</exec_depend>
   <exec_depend>mcap</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <export>
     <build_type>ament_python</build_type>
   </export>
