@@ -26,12 +26,20 @@ from typing import Any
 
 import numpy as np
 
-from rehab_analysis.session_analyzer import SessionAnalyzer
+from rehab_analysis.bag_topics import (
+    FIGURES,
+    ORDER,
+    SPECS,
+    WRENCH_SPEC,
+    WRENCH_TYPE,
+    feed,
+    first_joint_names,
+    missing_figures,
+)
+from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
 from rehab_bag.reader import (
     COMMAND_TOPIC,
     COMMAND_TYPE,
-    DIAGNOSTICS_TOPIC,
-    DIAGNOSTICS_TYPE,
     JOINT_STATE_TYPE,
     JOINT_STATES_TOPIC,
     REFERENCE_TOPIC,
@@ -39,9 +47,7 @@ from rehab_bag.reader import (
     BagReadError,
     BagStream,
     Session,
-    TopicChunk,
     TopicSpec,
-    _explain,
     load_session,
 )
 
@@ -53,50 +59,6 @@ __all__ = [
     "format_summary",
     "run_analysis",
 ]
-
-#: diagnostic_msgs/DiagnosticStatus.ERROR
-DIAG_ERROR = 2
-
-PATIENT_EFFORT_TOPIC = "/rehab/patient/effort"
-INTERACTION_TOPIC = "/rehab/interaction"
-PSTIL_TOPIC = "/rehab/pstil"
-MODE_TOPIC = "/rehab/mode"
-PLAN_TOPIC = "/rehab/plan"
-SAFETY_TOPIC = "/rehab/safety"
-WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
-
-_XYZ = ("x", "y", "z")
-SPECS: dict[str, TopicSpec] = {
-    JOINT_STATES_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("position", "velocity", "effort")),
-    REFERENCE_TOPIC: TopicSpec(REFERENCE_TYPE, ("position", "method", "repetition"), strings=("plan_id",)),
-    COMMAND_TOPIC: TopicSpec(COMMAND_TYPE, ("effort",), strings=("law",)),
-    PATIENT_EFFORT_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("effort",)),
-    INTERACTION_TOPIC: TopicSpec(
-        "rehab_msgs/msg/InteractionState",
-        ("voluntary_torque", "robot_torque", "static_force", "measured_force", "mode")
-        + tuple(f"voluntary_force.{a}" for a in _XYZ),
-    ),
-    PSTIL_TOPIC: TopicSpec("rehab_msgs/msg/PstilState", ("rho_max", "level")),
-    MODE_TOPIC: TopicSpec("rehab_msgs/msg/ControlMode", objects=True),
-    PLAN_TOPIC: TopicSpec("rehab_msgs/msg/ExercisePlan", objects=True),
-    SAFETY_TOPIC: TopicSpec("rehab_msgs/msg/SafetyStatus", objects=True),
-    DIAGNOSTICS_TOPIC: TopicSpec(DIAGNOSTICS_TYPE, objects=True),
-}
-WRENCH_SPEC = TopicSpec(WRENCH_TYPE, tuple(f"wrench.{k}.{a}" for k in ("force", "torque") for a in _XYZ))
-
-#: what each topic gives, for the list of figures a bag lacks
-FIGURES: dict[str, str] = {
-    REFERENCE_TOPIC: "tracking indices (MAE, SAE, RMS, MAE after), segments by interpolation method and "
-                     "repetition, the desired trajectory in the plots",
-    COMMAND_TOPIC: "commanded torque and segments by controller law (MAT/MART use JointState.effort instead)",
-    PATIENT_EFFORT_TOPIC: "patient torque (the simulated patient's voluntary torque) and patient work",
-    INTERACTION_TOPIC: "estimated voluntary torque, measured vs static pressing force, assist/resist share",
-    "/rehab/wrench/*": "interaction forces at the force/torque sensors (peak and mean |F|)",
-    SAFETY_TOPIC: "deadline misses, lockstep timeouts, saturations, safety events and segments by safety state",
-    DIAGNOSTICS_TOPIC: "faults and warnings reported by the nodes",
-    PSTIL_TOPIC: "segments by disturbance episode (PSTIL level) and rho over time",
-    MODE_TOPIC: "segments by exercise mode",
-}
 
 
 class AnalysisError(Exception):
@@ -132,134 +94,14 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
             raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it")
 
 
-def _missing(counts: dict[str, int], types: dict[str, str], mismatched: list[tuple[str, str, str]],
-             has_wrench: bool) -> list[dict[str, str]]:
-    out = []
-    bad = {t: (got, want) for t, got, want in mismatched}
-    for topic, figure in FIGURES.items():
-        if topic == "/rehab/wrench/*":
-            if not has_wrench:
-                out.append({"figure": figure, "needs": f"{topic} ({WRENCH_TYPE})",
-                            "why": "no WrenchStamped topic with messages in the bag"})
-            continue
-        want = SPECS[topic].msgtype
-        if topic in bad:
-            why = f"{topic} has type {bad[topic][0]}, expected {want}"
-        elif topic not in counts:
-            why = "not in the bag"
-        elif types.get(topic) != want:
-            why = f"{topic} has type {types[topic]}, expected {want}"
-        elif counts[topic] == 0:
-            why = "the topic has no messages"
-        else:
-            continue
-        out.append({"figure": figure, "needs": f"{topic} ({want})", "why": why})
-    return out
-
-
-def _first_joint_names(stream: BagStream) -> list[str]:
-    """Names of the first /joint_states message."""
-    conns = [c for c in stream.reader.connections if c.topic == JOINT_STATES_TOPIC]
-    messages = stream.reader.messages(connections=conns)
-    try:
-        for conn, _, raw in messages:
-            return list(stream.reader.deserialize(raw, conn.msgtype).name)
-    except Exception as exc:  # noqa: BLE001 - a corrupt file fails here first
-        raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES_TOPIC}: {_explain(exc)}") from exc
-    finally:
-        messages.close()
-    return []
-
-
-#: the plant's report of the disturbance episodes it applies (rehab_hw_sim plant_node)
-EPISODES_STATUS_SUFFIX = ": disturbance episodes"
-
-
-def _episodes(values: Any) -> list[dict[str, Any]]:
-    """``episode<i>.<key>`` key/values of the plant's episodes status as one dict per episode."""
-    kv = {v.key: v.value for v in values}
-    out = []
-    for i in range(int(float(kv.get("episodes", 0) or 0))):
-        prefix = f"episode{i}."
-        ep: dict[str, Any] = {}
-        for k, v in kv.items():
-            if k.startswith(prefix):
-                try:
-                    ep[k[len(prefix):]] = float(v)
-                except ValueError:
-                    ep[k[len(prefix):]] = v
-        if {"kind", "start_s", "duration_s"} <= set(ep):
-            out.append(ep)
-    return out
-
-
-def _level(level: Any) -> int:
-    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
-
-
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def _feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
-    """Hand one topic's chunk to the analyzer."""
-    J = an.joints
-    if topic == JOINT_STATES_TOPIC:
-        an.add_state(ch.stamps_ns(), ch.columns("position", J), ch.columns("velocity", J),
-                     ch.columns("effort", J))
-    elif topic == REFERENCE_TOPIC:
-        an.add_reference(ch.stamps_ns(), ch.columns("position", J), ch.scalars("method", np.int64),
-                         ch.scalars("repetition", np.int64), ch.strings("plan_id"))
-    elif topic == COMMAND_TOPIC:
-        an.add_command(ch.stamps_ns(), ch.columns("effort", J), ch.strings("law"))
-    elif topic == PATIENT_EFFORT_TOPIC:
-        an.add_patient(ch.stamps_ns(), ch.columns("effort", J))
-    elif topic == INTERACTION_TOPIC:
-        vf = np.column_stack([ch.scalars(f"voluntary_force.{a}") for a in _XYZ])
-        an.add_interaction(ch.stamps_ns(), ch.columns("voluntary_torque", J),
-                           ch.columns("robot_torque", J), vf, ch.scalars("static_force"),
-                           ch.scalars("measured_force"), ch.scalars("mode", np.int64))
-    elif topic == PSTIL_TOPIC:
-        an.add_pstil(ch.stamps_ns(), ch.scalars("rho_max"), ch.scalars("level", np.int64))
-    elif topic == MODE_TOPIC:
-        for m in ch.messages:
-            an.add_mode(_stamp_ns(m.header.stamp), m.exercise, m.law)
-    elif topic == PLAN_TOPIC:
-        for m in ch.messages:
-            an.add_plan(_stamp_ns(m.header.stamp), m.plan_id, m.exercise, m.method, m.repetitions)
-    elif topic == SAFETY_TOPIC:
-        for m in ch.messages:
-            counters = {k: int(getattr(m, k)) for k in
-                        ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
-            an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
-                          counters, list(m.saturated_joints))
-    elif topic == DIAGNOSTICS_TOPIC:
-        items = []
-        for m in ch.messages:
-            ns = _stamp_ns(m.header.stamp)
-            items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)
-            for s in m.status:
-                if s.name.endswith(EPISODES_STATUS_SUFFIX):
-                    an.add_episodes(_episodes(s.values))
-        an.add_diagnostics(items)
-    elif ch.spec.msgtype == WRENCH_TYPE:
-        f = np.column_stack([ch.scalars(f"wrench.force.{a}") for a in _XYZ])
-        m = np.column_stack([ch.scalars(f"wrench.torque.{a}") for a in _XYZ])
-        an.add_wrench(topic, ch.stamps_ns(), f, m)
-
-
-#: order within a chunk: the states first, so that their stamps lead
-_ORDER = {JOINT_STATES_TOPIC: 0}
-
-
 def _analyze_stream(stream: BagStream, joints: list[str], after_s: float, has_reference: bool,
                     has_command: bool, keep_series: bool, chunk_messages: int,
                     specs: dict[str, TopicSpec]) -> SessionAnalyzer:
     an = SessionAnalyzer(joints, after_s=after_s, has_reference=has_reference, has_command=has_command,
-                         keep_series=keep_series)
+                         torque_from="command" if has_command else "effort", keep_series=keep_series)
     for chunk in stream.chunks(specs, chunk_messages):
-        for topic in sorted(chunk, key=lambda t: _ORDER.get(t, 1)):
-            _feed(an, topic, chunk[topic])
+        for topic in sorted(chunk, key=lambda t: ORDER.get(t, 1)):
+            feed(an, topic, chunk[topic])
         an.advance()
     an.finish()
     return an
@@ -285,7 +127,7 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         _check_required(path, counts, types, stream.message_count, require_reference)
         has_reference = counts.get(REFERENCE_TOPIC, 0) > 0 and types.get(REFERENCE_TOPIC) == REFERENCE_TYPE
         has_command = counts.get(COMMAND_TOPIC, 0) > 0 and types.get(COMMAND_TOPIC) == COMMAND_TYPE
-        joints = _first_joint_names(stream)
+        joints = first_joint_names(stream)
         specs = {t: s for t, s in SPECS.items() if t in counts}
         wrenches = [t for t, ty in types.items() if ty == WRENCH_TYPE and counts[t] > 0]
         specs.update({t: WRENCH_SPEC for t in wrenches})
@@ -293,16 +135,7 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         an = _analyze_stream(stream, joints, after_s, has_reference, has_command, keep_series,
                              chunk_messages, specs)
         # the reference or the command there but never on the state stamps
-        problem_ref = problem_cmd = None
-        if has_reference and an.samples == 0:
-            problem_ref = (f"bag {path}: no {REFERENCE_TOPIC} stamp equals a {JOINT_STATES_TOPIC} "
-                           "stamp; a reference must carry the stamp of the plant step it is for")
-        elif has_reference and not any(s.n for s in an.err):
-            problem_ref = (f"bag {path}: {REFERENCE_TOPIC} names none of the joints of "
-                           f"{JOINT_STATES_TOPIC} ({', '.join(joints) or 'none'})")
-        if has_command and an.matched["cmd"] == 0:
-            problem_cmd = (f"bag {path}: no {COMMAND_TOPIC} stamp equals a paired state stamp; "
-                           "an effort command must carry the stamp of the JointState it answers")
+        problem_ref, problem_cmd = _pairing_problems(an.result(), path, has_reference, has_command)
         if require_reference and (problem_ref or problem_cmd):
             raise AnalysisError(problem_ref or problem_cmd)
         if problem_ref or problem_cmd:
@@ -321,59 +154,76 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
     finally:
         stream.close()
 
-    missing = _missing(counts, types, mismatched, bool(wrenches))
+    missing = missing_figures(counts, types, mismatched, bool(wrenches))
     if problem_ref:
         missing.insert(0, {"figure": FIGURES[REFERENCE_TOPIC], "needs": REFERENCE_TOPIC, "why": problem_ref})
     if problem_cmd:
         missing.insert(0, {"figure": FIGURES[COMMAND_TOPIC], "needs": COMMAND_TOPIC, "why": problem_cmd})
     for topic, got, want in mismatched:
         notes.append(f"{topic} has type {got}, expected {want}: not analysed")
-    if an.late_messages:
-        notes.append(f"{an.late_messages} /joint_states message(s) came more than 1 s (of stamps) after "
-                     "newer ones and were left out")
-    result = _result(an, path, after_s, counts, has_reference, has_command)
+    res = an.result()
+    if res.pairing.late_messages:
+        notes.append(f"{res.pairing.late_messages} /joint_states message(s) came more than 1 s (of stamps) "
+                     "after newer ones and were left out")
+    result = _result(res, path, after_s, counts, has_reference, has_command)
     result.update({"storage": storage, "messages": message_count, "missing": missing, "notes": notes})
     series = an.series() if keep_series else {}
     return SessionAnalysis(result, series, an.label_runs())
 
 
-def _result(an: SessionAnalyzer, path: Path, after_s: float, counts: dict[str, int], has_reference: bool,
+def _pairing_problems(res: SessionResult, path: Path, has_reference: bool,
+                      has_command: bool) -> tuple[str | None, str | None]:
+    """Why the reference or the command, though in the bag, met no state stamp (None: they did)."""
+    problem_ref = problem_cmd = None
+    if has_reference and res.samples == 0:
+        problem_ref = (f"bag {path}: no {REFERENCE_TOPIC} stamp equals a {JOINT_STATES_TOPIC} "
+                       "stamp; a reference must carry the stamp of the plant step it is for")
+    elif has_reference and not any(res.tracking.samples):
+        problem_ref = (f"bag {path}: {REFERENCE_TOPIC} names none of the joints of "
+                       f"{JOINT_STATES_TOPIC} ({', '.join(res.joints) or 'none'})")
+    if has_command and res.pairing.matched["cmd"] == 0:
+        problem_cmd = (f"bag {path}: no {COMMAND_TOPIC} stamp equals a paired state stamp; "
+                       "an effort command must carry the stamp of the JointState it answers")
+    return problem_ref, problem_cmd
+
+
+def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, int], has_reference: bool,
             has_command: bool) -> dict[str, Any]:
-    per_joint_all = an.per_joint()
+    per_joint_all = res.per_joint()
     if has_reference:
-        joints = [j for k, j in enumerate(an.joints) if an.err[k].n]
+        joints = [j for k, j in enumerate(res.joints) if res.tracking.samples[k]]
     else:
-        joints = list(an.joints)
-    origin = an.origin_ns if an.origin_ns is not None else (an.first_state_ns or 0)
-    last = an.last_timeline_ns if an.last_timeline_ns is not None else origin
+        joints = list(res.joints)
+    origin = res.origin_ns
+    p = res.pairing
     return {
         "bag": str(path),
-        "duration_s": float(last - origin) * 1e-9,
-        "samples": an.samples,
+        "duration_s": float(res.last_ns - origin) * 1e-9,
+        "samples": res.samples,
         "joints": joints,
         "per_joint": {j: per_joint_all[j] for j in joints},
         "after_s": after_s,
         "topics": dict(counts),
-        "faults": an.faults,
+        "faults": res.diagnostics.errors,
         "t0_s": float(origin) * 1e-9,
         "torque_source": COMMAND_TOPIC if has_command else f"{JOINT_STATES_TOPIC} effort",
-        "torque_samples": {j: an.tau[k].n for k, j in enumerate(an.joints) if j in joints},
+        "torque_samples": {j: res.torque.samples[k] for k, j in enumerate(res.joints) if j in joints},
         "timeline": (f"{JOINT_STATES_TOPIC} paired with {REFERENCE_TOPIC} on their stamps" if has_reference
                      else f"every {JOINT_STATES_TOPIC} sample (no reference)"),
-        "state_samples": an.state_samples,
-        "all_joints": list(an.joints),
-        "torques": an.torques(),
-        "forces": an.forces(),
-        "interaction": an.interaction(),
-        "pstil": an.pstil(),
-        "safety": an.safety(origin),
-        "diagnostics": an.diagnostics(origin),
-        "segments": an.segments(origin),
-        "modes": [dict(m, t_s=(m["stamp_ns"] - origin) * 1e-9) for m in an.modes],
-        "episodes": list(an.episodes),
-        "plans": [dict(p, t_s=(p["stamp_ns"] - origin) * 1e-9) for p in an.plans],
-        "pairing": {"matched": dict(an.matched), "unmatched": dict(an.unmatched),
-                    "late_messages": an.late_messages, "duplicate_stamps": an.duplicate_stamps},
+        "state_samples": res.state_samples,
+        "all_joints": list(res.joints),
+        "torques": {j: t.to_dict() for j, t in zip(res.joints, res.torques, strict=True)},
+        "forces": {topic: w.to_dict() for topic, w in res.forces.items()},
+        "interaction": res.interaction.to_dict() if res.interaction else None,
+        "pstil": res.pstil.to_dict() if res.pstil else None,
+        "safety": res.safety.to_dict() if res.safety else None,
+        "diagnostics": res.diagnostics.to_dict(),
+        "segments": {kind: k.to_dict() for kind, k in res.segments.items()},
+        "modes": [dict(m, t_s=(m["stamp_ns"] - origin) * 1e-9) for m in res.modes],
+        "episodes": list(res.episodes),
+        "plans": [dict(p, t_s=(p["stamp_ns"] - origin) * 1e-9) for p in res.plans],
+        "pairing": {"matched": dict(p.matched), "unmatched": dict(p.unmatched),
+                    "late_messages": p.late_messages, "duplicate_stamps": p.duplicate_stamps},
     }
 
 
@@ -426,26 +276,19 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     types = dict(session.msgtypes)
     _check_required(session.path, counts, types, session.message_count, True)
     has_command = counts.get(COMMAND_TOPIC, 0) > 0
-    an = SessionAnalyzer(session.joint_names, after_s=after_s, has_reference=True, has_command=has_command)
+    an = SessionAnalyzer(session.joint_names, after_s=after_s, has_reference=True, has_command=has_command,
+                         torque_from="command" if has_command else "effort")
     an.add_state(session.state_ns, session.q, session.qdot, session.effort_applied)
     an.add_reference(session.ref_ns, session.qd, session.method, np.zeros(session.ref_ns.size),
                      [""] * session.ref_ns.size)
     an.add_command(session.cmd_ns, session.tau, [""] * session.cmd_ns.size)
     an.add_diagnostics([(int(round(s * 1e9)), lvl, name, msg) for s, lvl, name, msg in session.diagnostics])
     an.finish()
-    if an.samples == 0:
-        raise AnalysisError(
-            f"bag {session.path}: no {REFERENCE_TOPIC} stamp equals a {JOINT_STATES_TOPIC} "
-            "stamp; a reference must carry the stamp of the plant step it is for")
-    if not any(s.n for s in an.err):
-        raise AnalysisError(
-            f"bag {session.path}: {REFERENCE_TOPIC} names none of the joints of "
-            f"{JOINT_STATES_TOPIC} ({', '.join(session.joint_names) or 'none'})")
-    if has_command and an.matched["cmd"] == 0:
-        raise AnalysisError(
-            f"bag {session.path}: no {COMMAND_TOPIC} stamp equals a paired state stamp; "
-            "an effort command must carry the stamp of the JointState it answers")
-    return _result(an, session.path, after_s, counts, True, has_command)
+    res = an.result()
+    problem = next((p for p in _pairing_problems(res, session.path, True, has_command) if p), None)
+    if problem:
+        raise AnalysisError(problem)
+    return _result(res, session.path, after_s, counts, True, has_command)
 
 
 def load_and_analyze(path: Path | str, after_s: float = 9.0) -> dict[str, Any]:

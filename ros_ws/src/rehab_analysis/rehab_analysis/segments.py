@@ -8,7 +8,8 @@ segments"). Over the whole run and over each segment, per joint:
 
 - MAE max |e| and SAE Σ|e| over the segment's samples (1 kHz), e = q − q_ref;
 - MAT max |τ|, MART max |Δτ/Δt| over consecutive samples both in the
-  segment, 0.1 s MART max |τ(t+0.1) − τ(t)|/0.1 over pairs both in it;
+  segment, 0.1 s MART max |τ(t+0.1) − τ(t)|/0.1 over pairs within one run of
+  it (the accumulators of :mod:`rehab_analysis.indices`, fed run by run);
 
 and how often each interpolation method (rehab_msgs/Reference METHOD_*) was
 in use. Plain numpy on arrays: :mod:`rehab_analysis.segment_report` reads them
@@ -21,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from rehab_analysis.indices import TorqueIndices, TrackingIndices
 from rehab_contracts.codes import METHOD_NAMES
 
 _TOL = 1e-9
@@ -37,42 +39,43 @@ def disturbed_mask(t: np.ndarray, episodes: Iterable[Mapping[str, Any]], tail_s:
     return mask
 
 
-def _2d(x: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    return x[:, None] if x.ndim == 1 else x
+def runs(mask: np.ndarray) -> list[slice]:
+    """The maximal runs of True in ``mask``, as slices."""
+    m = np.asarray(mask, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], m, [False])).astype(np.int8)))
+    return [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _joints(x: np.ndarray) -> int:
+    return 1 if np.ndim(x) == 1 else int(np.shape(x)[1])
 
 
 def tracking(e: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
     """MAE and SAE per joint over the samples of ``mask`` (all when None)."""
-    e = _2d(e)
-    sel = np.ones(e.shape[0], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-    if not sel.any():
-        return {"mae_rad": [None] * e.shape[1], "sae_rad": [0.0] * e.shape[1], "samples": 0}
-    a = np.abs(e[sel])
-    return {"mae_rad": a.max(axis=0).tolist(), "sae_rad": a.sum(axis=0).tolist(), "samples": int(sel.sum())}
+    e = np.asarray(e, dtype=float)
+    if mask is not None:
+        e = e[np.asarray(mask, dtype=bool)]
+    acc = TrackingIndices(_joints(e))
+    acc.add(e)
+    r = acc.result()
+    return {"mae_rad": r.mae_rad, "sae_rad": [0.0 if x is None else x for x in r.sae_rad],
+            "samples": int(e.shape[0])}
 
 
 def torque(t: np.ndarray, tau: np.ndarray, mask: np.ndarray | None = None, window_s: float = 0.1) -> dict[str, Any]:
-    """MAT, MART and windowed MART per joint, within ``mask`` (all when None)."""
+    """MAT, MART and windowed MART per joint, within ``mask`` (all when None).
+
+    Each run of the mask is fed on its own: a rate or a 0.1 s window never
+    pairs samples of two runs (it would span the excluded samples between them).
+    """
     t = np.asarray(t, dtype=float)
-    tau = _2d(tau)
-    sel = np.ones(t.size, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-    none = [None] * tau.shape[1]
-    out: dict[str, Any] = {"mat_nm": none, "mart_nm_s": none, "mart_0p1s_nm_s": none}
-    if not sel.any():
-        return out
-    out["mat_nm"] = np.abs(tau[sel]).max(axis=0).tolist()
-    pair = sel[:-1] & sel[1:]
-    if pair.any():
-        rate = np.abs(np.diff(tau, axis=0)) / np.diff(t)[:, None]
-        out["mart_nm_s"] = rate[pair].max(axis=0).tolist()
-    later = np.searchsorted(t, t + window_s - _TOL, side="left")
-    ok = (later < t.size) & sel
-    ok[ok] &= sel[later[ok]]
-    if ok.any():
-        idx = np.flatnonzero(ok)
-        out["mart_0p1s_nm_s"] = (np.abs(tau[later[idx]] - tau[idx]).max(axis=0) / window_s).tolist()
-    return out
+    tau = np.asarray(tau, dtype=float)
+    acc = TorqueIndices(_joints(tau), window_s)
+    for run in runs(np.ones(t.size, dtype=bool) if mask is None else mask):
+        acc.add(t[run], tau[run])
+        acc.restart()
+    r = acc.result()
+    return {"mat_nm": r.mat_nm, "mart_nm_s": r.mart_nm_s, "mart_0p1s_nm_s": r.mart_0p1s_nm_s}
 
 
 def method_share(method: np.ndarray, mask: np.ndarray | None = None,

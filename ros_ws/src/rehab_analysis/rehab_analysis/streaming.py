@@ -1,9 +1,13 @@
-"""Streaming accumulators: the indices of :mod:`rehab_analysis.metrics`, fed in chunks.
+"""Streaming accumulators: the implementation of every tracking and torque index.
 
 A session bag of any length is analysed in constant memory by feeding its
-samples chunk by chunk, in increasing time, to these accumulators. Each gives
-exactly what the batch function of :mod:`~rehab_analysis.metrics` gives on
-the concatenation of the chunks (sums up to floating-point summation order).
+samples chunk by chunk, in increasing time, to these accumulators. Chunking
+does not change what they give (sums up to floating-point summation order).
+They are the one implementation of max |x|, Σ|x|, RMS, the consecutive-sample
+rate and the windowed rate: :mod:`rehab_analysis.indices` composes them into
+pan2013's and zhang2011's indices per joint, which the batch functions of
+:mod:`rehab_analysis.metrics`, the per-segment figures of
+:mod:`rehab_analysis.segments` and the session analysis all use.
 
 Conventions as in :mod:`~rehab_analysis.metrics`: ``t`` [s] shape (n,),
 strictly increasing across all chunks; values shape (n,) for one channel.
@@ -23,11 +27,28 @@ __all__ = [
     "Decimator",
     "RateMax",
     "RunningStats",
+    "StatsSummary",
     "WindowRateMax",
 ]
 
 #: slack of the windowed rate's look-up, as in metrics.mart_window.
 _TIME_TOL_S = 1e-9
+
+
+@dataclass(frozen=True)
+class StatsSummary:
+    """Peak |x|, RMS, mean, mean |x| and count of a :class:`RunningStats` with samples."""
+
+    peak: float
+    rms: float
+    mean: float
+    mean_abs: float
+    samples: int
+
+    def to_dict(self, unit: str) -> dict[str, float | int]:
+        """``{peak_<unit>, rms_<unit>, mean_<unit>, mean_abs_<unit>, samples}``."""
+        return {f"peak_{unit}": self.peak, f"rms_{unit}": self.rms, f"mean_{unit}": self.mean,
+                f"mean_abs_{unit}": self.mean_abs, "samples": self.samples}
 
 
 @dataclass
@@ -86,6 +107,13 @@ class RunningStats:
         """max |x|, None without samples."""
         return self.max_abs if self.n else None
 
+    def summary(self) -> StatsSummary | None:
+        """The figures as one typed result, None without samples."""
+        if self.n == 0:
+            return None
+        return StatsSummary(self.max_abs, float(np.sqrt(self.sum_sq / self.n)), self.sum / self.n,
+                            self.sum_abs / self.n, self.n)
+
 
 @dataclass
 class RateMax:
@@ -111,6 +139,10 @@ class RateMax:
             self.value = max(self.value, float(rate.max()))
         self.count += int(ok.sum())
         self._last_t, self._last_x = float(t[-1]), float(x[-1])
+
+    def restart(self) -> None:
+        """The next samples do not follow the last ones (a new run of a segment): no rate spans the break."""
+        self._last_t = None
 
     @property
     def result(self) -> float | None:
@@ -153,6 +185,11 @@ class WindowRateMax:
             diff = np.abs(xx[later[:n_valid]] - xx[:n_valid])
             self.value = max(self.value, float(diff.max()) / self.window_s)
         self._tail_t, self._tail_x = tt[n_valid:], xx[n_valid:]
+
+    def restart(self) -> None:
+        """The next samples do not follow the last ones: no window pairs a sample before the break
+        with one after it (the start samples still waiting for a partner are dropped)."""
+        self._tail_t, self._tail_x = np.zeros(0), np.zeros(0)
 
     @property
     def result(self) -> float | None:

@@ -1,0 +1,194 @@
+"""The topics a session analysis reads, and how each topic's chunk feeds the analyzer.
+
+Per topic: its message type and the fields decoded (:data:`SPECS`, for
+:class:`~rehab_bag.reader.BagStream`), the figures it gives (:data:`FIGURES`,
+for the list of what a bag lacks), and :func:`feed`, which hands a decoded
+chunk to :class:`~rehab_analysis.session_analyzer.SessionAnalyzer`.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rehab_analysis.session_analyzer import SessionAnalyzer
+from rehab_bag.reader import (
+    COMMAND_TOPIC,
+    COMMAND_TYPE,
+    DIAGNOSTICS_TOPIC,
+    DIAGNOSTICS_TYPE,
+    JOINT_STATE_TYPE,
+    JOINT_STATES_TOPIC,
+    REFERENCE_TOPIC,
+    REFERENCE_TYPE,
+    BagReadError,
+    BagStream,
+    TopicChunk,
+    TopicSpec,
+    _explain,
+)
+
+__all__ = ["FIGURES", "ORDER", "SPECS", "WRENCH_SPEC", "WRENCH_TYPE", "feed", "first_joint_names",
+           "missing_figures"]
+
+PATIENT_EFFORT_TOPIC = "/rehab/patient/effort"
+INTERACTION_TOPIC = "/rehab/interaction"
+PSTIL_TOPIC = "/rehab/pstil"
+MODE_TOPIC = "/rehab/mode"
+PLAN_TOPIC = "/rehab/plan"
+SAFETY_TOPIC = "/rehab/safety"
+WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
+
+_XYZ = ("x", "y", "z")
+SPECS: dict[str, TopicSpec] = {
+    JOINT_STATES_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("position", "velocity", "effort")),
+    REFERENCE_TOPIC: TopicSpec(REFERENCE_TYPE, ("position", "method", "repetition"), strings=("plan_id",)),
+    COMMAND_TOPIC: TopicSpec(COMMAND_TYPE, ("effort",), strings=("law",)),
+    PATIENT_EFFORT_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("effort",)),
+    INTERACTION_TOPIC: TopicSpec(
+        "rehab_msgs/msg/InteractionState",
+        ("voluntary_torque", "robot_torque", "static_force", "measured_force", "mode")
+        + tuple(f"voluntary_force.{a}" for a in _XYZ),
+    ),
+    PSTIL_TOPIC: TopicSpec("rehab_msgs/msg/PstilState", ("rho_max", "level")),
+    MODE_TOPIC: TopicSpec("rehab_msgs/msg/ControlMode", objects=True),
+    PLAN_TOPIC: TopicSpec("rehab_msgs/msg/ExercisePlan", objects=True),
+    SAFETY_TOPIC: TopicSpec("rehab_msgs/msg/SafetyStatus", objects=True),
+    DIAGNOSTICS_TOPIC: TopicSpec(DIAGNOSTICS_TYPE, objects=True),
+}
+WRENCH_SPEC = TopicSpec(WRENCH_TYPE, tuple(f"wrench.{k}.{a}" for k in ("force", "torque") for a in _XYZ))
+
+#: what each topic gives, for the list of figures a bag lacks
+FIGURES: dict[str, str] = {
+    REFERENCE_TOPIC: "tracking indices (MAE, SAE, RMS, MAE after), segments by interpolation method and "
+                     "repetition, the desired trajectory in the plots",
+    COMMAND_TOPIC: "commanded torque and segments by controller law (MAT/MART use JointState.effort instead)",
+    PATIENT_EFFORT_TOPIC: "patient torque (the simulated patient's voluntary torque) and patient work",
+    INTERACTION_TOPIC: "estimated voluntary torque, measured vs static pressing force, assist/resist share",
+    "/rehab/wrench/*": "interaction forces at the force/torque sensors (peak and mean |F|)",
+    SAFETY_TOPIC: "deadline misses, lockstep timeouts, saturations, safety events and segments by safety state",
+    DIAGNOSTICS_TOPIC: "faults and warnings reported by the nodes",
+    PSTIL_TOPIC: "segments by disturbance episode (PSTIL level) and rho over time",
+    MODE_TOPIC: "segments by exercise mode",
+}
+
+
+def missing_figures(counts: dict[str, int], types: dict[str, str], mismatched: list[tuple[str, str, str]],
+                    has_wrench: bool) -> list[dict[str, str]]:
+    """The figures the bag lacks the topics for: figure, needs (topic and type), why."""
+    out = []
+    bad = {t: (got, want) for t, got, want in mismatched}
+    for topic, figure in FIGURES.items():
+        if topic == "/rehab/wrench/*":
+            if not has_wrench:
+                out.append({"figure": figure, "needs": f"{topic} ({WRENCH_TYPE})",
+                            "why": "no WrenchStamped topic with messages in the bag"})
+            continue
+        want = SPECS[topic].msgtype
+        if topic in bad:
+            why = f"{topic} has type {bad[topic][0]}, expected {want}"
+        elif topic not in counts:
+            why = "not in the bag"
+        elif types.get(topic) != want:
+            why = f"{topic} has type {types[topic]}, expected {want}"
+        elif counts[topic] == 0:
+            why = "the topic has no messages"
+        else:
+            continue
+        out.append({"figure": figure, "needs": f"{topic} ({want})", "why": why})
+    return out
+
+
+def first_joint_names(stream: BagStream) -> list[str]:
+    """Names of the first /joint_states message."""
+    conns = [c for c in stream.reader.connections if c.topic == JOINT_STATES_TOPIC]
+    messages = stream.reader.messages(connections=conns)
+    try:
+        for conn, _, raw in messages:
+            return list(stream.reader.deserialize(raw, conn.msgtype).name)
+    except Exception as exc:  # noqa: BLE001 - a corrupt file fails here first
+        raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES_TOPIC}: {_explain(exc)}") from exc
+    finally:
+        messages.close()
+    return []
+
+
+#: the plant's report of the disturbance episodes it applies (rehab_hw_sim plant_node)
+EPISODES_STATUS_SUFFIX = ": disturbance episodes"
+
+
+def _episodes(values: Any) -> list[dict[str, Any]]:
+    """``episode<i>.<key>`` key/values of the plant's episodes status as one dict per episode."""
+    kv = {v.key: v.value for v in values}
+    out = []
+    for i in range(int(float(kv.get("episodes", 0) or 0))):
+        prefix = f"episode{i}."
+        ep: dict[str, Any] = {}
+        for k, v in kv.items():
+            if k.startswith(prefix):
+                try:
+                    ep[k[len(prefix):]] = float(v)
+                except ValueError:
+                    ep[k[len(prefix):]] = v
+        if {"kind", "start_s", "duration_s"} <= set(ep):
+            out.append(ep)
+    return out
+
+
+def _level(level: Any) -> int:
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
+    """Hand one topic's chunk to the analyzer."""
+    J = an.joints
+    if topic == JOINT_STATES_TOPIC:
+        an.add_state(ch.stamps_ns(), ch.columns("position", J), ch.columns("velocity", J),
+                     ch.columns("effort", J))
+    elif topic == REFERENCE_TOPIC:
+        an.add_reference(ch.stamps_ns(), ch.columns("position", J), ch.scalars("method", np.int64),
+                         ch.scalars("repetition", np.int64), ch.strings("plan_id"))
+    elif topic == COMMAND_TOPIC:
+        an.add_command(ch.stamps_ns(), ch.columns("effort", J), ch.strings("law"))
+    elif topic == PATIENT_EFFORT_TOPIC:
+        an.add_patient(ch.stamps_ns(), ch.columns("effort", J))
+    elif topic == INTERACTION_TOPIC:
+        vf = np.column_stack([ch.scalars(f"voluntary_force.{a}") for a in _XYZ])
+        an.add_interaction(ch.stamps_ns(), ch.columns("voluntary_torque", J),
+                           ch.columns("robot_torque", J), vf, ch.scalars("static_force"),
+                           ch.scalars("measured_force"), ch.scalars("mode", np.int64))
+    elif topic == PSTIL_TOPIC:
+        an.add_pstil(ch.stamps_ns(), ch.scalars("rho_max"), ch.scalars("level", np.int64))
+    elif topic == MODE_TOPIC:
+        for m in ch.messages:
+            an.add_mode(_stamp_ns(m.header.stamp), m.exercise, m.law)
+    elif topic == PLAN_TOPIC:
+        for m in ch.messages:
+            an.add_plan(_stamp_ns(m.header.stamp), m.plan_id, m.exercise, m.method, m.repetitions)
+    elif topic == SAFETY_TOPIC:
+        for m in ch.messages:
+            counters = {k: int(getattr(m, k)) for k in
+                        ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
+            an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
+                          counters, list(m.saturated_joints))
+    elif topic == DIAGNOSTICS_TOPIC:
+        items = []
+        for m in ch.messages:
+            ns = _stamp_ns(m.header.stamp)
+            items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)
+            for s in m.status:
+                if s.name.endswith(EPISODES_STATUS_SUFFIX):
+                    an.add_episodes(_episodes(s.values))
+        an.add_diagnostics(items)
+    elif ch.spec.msgtype == WRENCH_TYPE:
+        f = np.column_stack([ch.scalars(f"wrench.force.{a}") for a in _XYZ])
+        m = np.column_stack([ch.scalars(f"wrench.torque.{a}") for a in _XYZ])
+        an.add_wrench(topic, ch.stamps_ns(), f, m)
+
+
+#: order within a chunk: the states first, so that their stamps lead
+ORDER = {JOINT_STATES_TOPIC: 0}

@@ -1,0 +1,63 @@
+"""``/rehab/interaction``: measured vs static pressing force, voluntary force, assist/resist share.
+
+(Its per-joint torques — robot torque and the estimated voluntary torque —
+are in :mod:`rehab_analysis.streams.torques`.)
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rehab_analysis.streaming import RunningStats
+from rehab_contracts.codes import INTERACTION_MODES
+
+__all__ = ["InteractionResult", "InteractionStats"]
+
+
+@dataclass(frozen=True)
+class InteractionResult:
+    """Forces [N] of the interaction stream and the share of samples per mode."""
+
+    samples: int
+    measured_force_peak_n: float | None
+    measured_force_mean_n: float | None
+    static_force_mean_n: float | None
+    voluntary_force_peak_n: float | None
+    voluntary_force_mean_n: float | None
+    #: INTERACTION_MODES name -> share of the samples
+    share: dict[str, float]
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+class InteractionStats:
+    def __init__(self) -> None:
+        self.measured = RunningStats()
+        self.static = RunningStats()
+        self.vforce = RunningStats()
+        self.modes = np.zeros(3, dtype=np.int64)
+        self.n = 0
+
+    def add(self, vforce: NDArray, static: NDArray, measured: NDArray, mode: NDArray) -> NDArray[np.float64]:
+        """Voluntary force (n, 3) [N], static and measured pressing force (n,) [N], mode (n,);
+        returns |voluntary force| per row."""
+        self.n += len(mode)
+        fv = np.linalg.norm(vforce, axis=1)
+        self.vforce.add(fv)
+        self.static.add(static)
+        self.measured.add(measured)
+        m = np.asarray(mode, dtype=np.int64)
+        self.modes += np.bincount(np.clip(m, 0, 2), minlength=3)[:3]
+        return fv
+
+    def result(self) -> InteractionResult | None:
+        """None without samples."""
+        if not self.n:
+            return None
+        total = int(self.modes.sum()) or 1
+        return InteractionResult(
+            self.n, self.measured.peak, self.measured.mean, self.static.mean, self.vforce.peak,
+            self.vforce.mean, {INTERACTION_MODES[k]: float(self.modes[k]) / total for k in range(3)})
