@@ -51,6 +51,7 @@ def _joint_topic(bag: Path, topic: str) -> tuple[np.ndarray, list[str], np.ndarr
 
 
 def evaluate_bag(bag: Path) -> dict[str, Any]:
+    from rehab_analysis.indices import TrackingIndices
     from rehab_bag.reader import load_session
 
     s = load_session(bag)
@@ -65,15 +66,16 @@ def evaluate_bag(bag: Path) -> dict[str, Any]:
     pidx = {int(ns): i for i, ns in enumerate(p_ns)}
     order = [p_names.index(j) for j in s.joint_names]
     human = np.array([p_eff[pidx[int(ns)]][order] for ns in s.state_ns[si]])
-    after = t >= AFTER_S
+    tracking = TrackingIndices(len(s.joint_names), AFTER_S)
+    tracking.add(e, t)
+    tr = tracking.result()
     active = (np.abs(human) > 1e-9) & (np.abs(tau_robot) > 1e-9)
     same = (np.sign(human) == np.sign(tau_robot)) & active
     return {
         "bag": str(bag),
         "joints": s.joint_names,
-        "mae_after_9s_rad": {j: float(np.max(np.abs(e[after, i]))) if after.any() else None
-                             for i, j in enumerate(s.joint_names)},
-        "mae_rad": {j: float(np.max(np.abs(e[:, i]))) for i, j in enumerate(s.joint_names)},
+        "mae_after_9s_rad": dict(zip(s.joint_names, tr.mae_after_rad, strict=True)),
+        "mae_rad": dict(zip(s.joint_names, tr.mae_rad, strict=True)),
         "same_sign_share": {j: float(same[:, i].sum() / max(1, active[:, i].sum()))
                             for i, j in enumerate(s.joint_names)},
         "samples": int(t.size),
