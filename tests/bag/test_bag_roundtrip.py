@@ -42,6 +42,10 @@ Q = QD + E
 TAU_HIP = np.where(k >= 600, 5.0, 2.0)
 TAU_KNEE = -0.01 * k
 TAU = np.column_stack([TAU_HIP, TAU_KNEE])
+# What the plant applies: the command saturated at the hip's 4 N m limit. It reports the torque of
+# step i (the command answering state i) in the effort of state i + 1.
+APPLIED = np.clip(TAU, [-4.0, -50.0], [4.0, 50.0])
+EFFORT = np.vstack([np.zeros((1, 2)), APPLIED[:-1]])
 
 Time = TS.types["builtin_interfaces/msg/Time"]
 Header = TS.types["std_msgs/msg/Header"]
@@ -57,14 +61,14 @@ def _header(ns: int, frame: str = "") -> object:
     return Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame)
 
 
-def _state(i: int) -> object:
+def _state(i: int, effort: bool = True) -> object:
     ns = T0_NS + i * DT_NS
     return JointState(
         header=_header(ns, "base"),
         name=list(NAMES),
         position=Q[i].copy(),
         velocity=np.array([0.5, -0.25]),
-        effort=np.zeros(2),  # what the plant applied: not the analysed torque
+        effort=EFFORT[i].copy() if effort else np.zeros(0),
     )
 
 
@@ -100,7 +104,7 @@ def _diag(ns: int, level: int, name: str, message: str) -> object:
     )
 
 
-def write_session(path: Path, *, reference: bool = True, command: bool = True) -> dict:
+def write_session(path: Path, *, reference: bool = True, command: bool = True, effort: bool = True) -> dict:
     """The hand-built session; returns what was written per topic."""
     written: dict[str, list[tuple[int, bytes]]] = {}
 
@@ -131,11 +135,11 @@ def write_session(path: Path, *, reference: bool = True, command: bool = True) -
                         (ns, bytes(TS.serialize_cdr(_reference(i), "rehab_msgs/msg/Reference")))
                     )
             if i % 3:
-                raw(bag, "/joint_states", _state(i), "sensor_msgs/msg/JointState")
+                raw(bag, "/joint_states", _state(i, effort), "sensor_msgs/msg/JointState")
             else:
-                bag.write("/joint_states", ns, _state(i))
+                bag.write("/joint_states", ns, _state(i, effort))
                 written.setdefault("/joint_states", []).append(
-                    (ns, bytes(TS.serialize_cdr(_state(i), "sensor_msgs/msg/JointState")))
+                    (ns, bytes(TS.serialize_cdr(_state(i, effort), "sensor_msgs/msg/JointState")))
                 )
             if command:
                 raw(bag, "/rehab/command", _command(i), "rehab_msgs/msg/EffortCommand", 300_000)
@@ -286,7 +290,7 @@ def test_load_session_matches_names(session_bag: tuple[Path, dict]) -> None:
     np.testing.assert_array_equal(s.qd, QD)  # reordered by name
     np.testing.assert_array_equal(s.qd_dot[0], [1 / 1.024, -1 / 2.048])
     np.testing.assert_array_equal(s.tau, TAU)
-    np.testing.assert_array_equal(s.effort_applied, 0.0)
+    np.testing.assert_array_equal(s.effort_applied, EFFORT)
     np.testing.assert_array_equal(s.ref_step, k)
     assert s.method[0] == 0 and s.method[-1] == 1
     assert s.topics["/clock"] == N and s.topics["/diagnostics"] == 2
@@ -303,7 +307,8 @@ def test_analyze_known_indices(session_bag: tuple[Path, dict]) -> None:
     assert res["joints"] == NAMES
     assert res["after_s"] == 0.5
     assert res["faults"] == 1
-    assert res["torque_source"] == "/rehab/command"
+    assert res["torque_source"] == "/joint_states effort (applied)"
+    assert res["torque_samples"] == {"hip": N - 1, "knee": N - 1}  # the last command was never applied
     assert res["topics"]["/joint_states"] == N
     hip, knee = res["per_joint"]["hip"], res["per_joint"]["knee"]
     # hip: e = (k % 8) / 1024
@@ -316,12 +321,13 @@ def test_analyze_known_indices(session_bag: tuple[Path, dict]) -> None:
     assert knee["sae_rad"] == pytest.approx((N - 1) / 512 + 0.25, rel=1e-14)
     assert knee["rms_rad"] == pytest.approx(np.sqrt(((N - 1) / 512**2 + 0.0625) / N), rel=1e-14)
     assert knee["mae_after_rad"] == 1 / 512
-    # hip torque: 2 N m stepping to 5 N m at k = 600
-    assert hip["mat_nm"] == 5.0
-    assert hip["mart_nm_s"] == pytest.approx(3000.0, rel=1e-9)
-    assert hip["mart_0p1s_nm_s"] == pytest.approx(30.0, rel=1e-12)
-    # knee torque: ramp -10 N m/s
-    assert knee["mat_nm"] == pytest.approx(9.99, rel=1e-14)
+    # hip torque: 2 N m stepping at k = 600 to the 5 N m command, applied as the 4 N m limit
+    assert hip["mat_nm"] == 4.0
+    assert hip["mart_nm_s"] == pytest.approx(2000.0, rel=1e-9)
+    assert hip["mart_0p1s_nm_s"] == pytest.approx(20.0, rel=1e-12)
+    assert res["torques"]["hip"]["command"]["peak_nm"] == 5.0  # what was asked is still reported
+    # knee torque: ramp -10 N m/s; its last command (-9.99 N m) was never applied
+    assert knee["mat_nm"] == pytest.approx(9.98, rel=1e-14)
     assert knee["mart_nm_s"] == pytest.approx(10.0, rel=1e-9)
     assert knee["mart_0p1s_nm_s"] == pytest.approx(10.0, rel=1e-9)
     table = format_summary(res)
@@ -330,13 +336,28 @@ def test_analyze_known_indices(session_bag: tuple[Path, dict]) -> None:
     assert analyze_bag(path)["per_joint"]["hip"]["mae_after_rad"] is None
 
 
-def test_analyze_without_command_uses_joint_state_effort(tmp_path: Path) -> None:
+def test_analyze_without_command_uses_the_applied_effort(tmp_path: Path) -> None:
     path = tmp_path / "nocmd"
     write_session(path, command=False)
     res = analyze_bag(path, after_s=0.5)
-    assert res["torque_source"] == "/joint_states effort"
-    assert res["per_joint"]["hip"]["mat_nm"] == 0.0
+    assert res["torque_source"] == "/joint_states effort (applied)"
+    assert res["per_joint"]["hip"]["mat_nm"] == 4.0
     assert res["per_joint"]["hip"]["mae_rad"] == 7 / 1024
+
+
+def test_states_without_effort_fall_back_to_the_command_and_say_so(tmp_path: Path) -> None:
+    path = tmp_path / "noeffort"
+    write_session(path, effort=False)
+    res = analyze_bag(path, after_s=0.5)
+    assert res["torque_source"] == "/rehab/command (no effort in /joint_states)"
+    assert res["per_joint"]["hip"]["mat_nm"] == 5.0 and res["torque_samples"]["hip"] == N
+    assert any("carry no effort" in n and "not what the plant applied" in n for n in res["notes"])
+    assert "torque from /rehab/command (no effort in /joint_states)" in format_summary(res)
+    neither = tmp_path / "neither"
+    write_session(neither, effort=False, command=False)
+    res = analyze_bag(neither, after_s=0.5)
+    assert res["torque_source"] == "none (no effort in /joint_states, no /rehab/command)"
+    assert res["per_joint"]["hip"]["mat_nm"] is None and res["per_joint"]["hip"]["mae_rad"] == 7 / 1024
 
 
 def test_sqlite_bag_reads_too(tmp_path: Path) -> None:

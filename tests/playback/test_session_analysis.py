@@ -26,7 +26,10 @@ def test_foundation_indices(result):
     assert result["samples"] == N and result["joints"] == ["hip", "knee"]
     assert result["duration_s"] == pytest.approx((N - 1) * 1e-3, abs=1e-12)
     assert result["t0_s"] == pytest.approx(2.0)
-    assert result["torque_source"] == "/rehab/command"
+    # the known session's states carry the torque of the step they start (the plant's carry the
+    # previous step's): the applied torque of sample k is the effort of state k + 1
+    assert result["torque_source"] == "/joint_states effort (applied)"
+    assert result["torque_samples"] == {"hip": N - 1, "knee": N - 1}
     hip, knee = result["per_joint"]["hip"], result["per_joint"]["knee"]
     # hip: e = 1/128 for k < 1000, -1/64 after
     assert hip["mae_rad"] == 1 / 64
@@ -34,7 +37,7 @@ def test_foundation_indices(result):
     assert hip["rms_rad"] == pytest.approx(math.sqrt((1000 / 128**2 + 1000 / 64**2) / N), rel=1e-14)
     assert hip["mae_after_rad"] == 1 / 64
     assert knee["mae_rad"] == 1 / 256 and knee["rms_rad"] == pytest.approx(1 / 256, rel=1e-14)
-    # robot torque: hip 10 -> 20 N m at k = 1500, knee -5 N m
+    # robot torque: hip 10 -> 20 N m at k = 1499 (the effort of state 1500), knee -5 N m
     assert hip["mat_nm"] == 20.0 and knee["mat_nm"] == 5.0
     assert hip["mart_nm_s"] == pytest.approx(10_000.0, rel=1e-9)
     assert hip["mart_0p1s_nm_s"] == pytest.approx(100.0, rel=1e-12)
@@ -153,7 +156,7 @@ def test_a_bag_with_only_joint_states_says_what_it_lacks(tmp_path, capsys):
     with pytest.raises(AnalysisError, match="no /rehab/reference topic"):
         analyze_bag(bag)  # the foundation's contract (rehab up)
     res = analyze_bag(bag, require_reference=False)
-    assert res["samples"] == N and res["torque_source"] == "/joint_states effort"
+    assert res["samples"] == N and res["torque_source"] == "/joint_states effort (applied)"
     assert res["per_joint"]["hip"]["mae_rad"] is None
     assert res["per_joint"]["hip"]["mat_nm"] == 20.0  # JointState.effort
     assert res["per_joint"]["hip"]["rom_min_rad"] == 1 / 128

@@ -5,8 +5,10 @@ stack or by ``ros2 bag record``) in constant memory
 (:class:`~rehab_bag.reader.BagStream`) and returns the session's
 indices: the foundation's pan2013 / zhang2011 tracking and torque indices
 per joint (``/joint_states`` and ``/rehab/reference`` samples paired on
-their stamps, e = q − qd, τ from ``/rehab/command`` at the same stamps or
-``JointState.effort`` without one; time from the first paired sample), and
+their stamps, e = q − qd; τ what the plant applied — the ``/joint_states``
+effort, the command after saturation or the hold torque of a rejected one —
+and ``/rehab/command`` only for a bag whose states carry no effort
+(``torque_source`` says which); time from the first paired sample), and
 beside them range of motion, robot and patient torques, interaction forces,
 safety counters and events, diagnostics and per-segment figures
 (:mod:`rehab_analysis.session_analyzer`). Figures the bag lacks the topics
@@ -33,7 +35,7 @@ from rehab_analysis.bag_topics import (
     WRENCH_SPEC,
     WRENCH_TYPE,
     feed,
-    first_joint_names,
+    first_joint_state,
     missing_figures,
 )
 from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
@@ -94,11 +96,30 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
             raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it")
 
 
+#: what the timeline torque (MAT, MART, 0.1 s MART, the segments' MAT) is taken from, as ``torque_source`` says
+TORQUE_SOURCE = {
+    "applied": f"{JOINT_STATES_TOPIC} effort (applied)",
+    "command": f"{COMMAND_TOPIC} (no effort in {JOINT_STATES_TOPIC})",
+    "none": f"none (no effort in {JOINT_STATES_TOPIC}, no {COMMAND_TOPIC})",
+}
+COMMAND_TORQUE_NOTE = (f"the bag's {JOINT_STATES_TOPIC} messages carry no effort: MAT, MART and the segments' "
+                       f"MAT are from {COMMAND_TOPIC}, what the controller asked, not what the plant applied")
+
+
+def _torque_source(has_effort: bool, has_command: bool) -> str:
+    """The key of :data:`TORQUE_SOURCE`: the applied effort whenever the states carry it (the plant's
+    /joint_states effort is the torque after saturation, or its hold torque for a rejected command);
+    the command only without it."""
+    if has_effort:
+        return "applied"
+    return "command" if has_command else "none"
+
+
 def _analyze_stream(stream: BagStream, joints: list[str], after_s: float, has_reference: bool,
-                    has_command: bool, keep_series: bool, chunk_messages: int,
+                    has_command: bool, torque: str, keep_series: bool, chunk_messages: int,
                     specs: dict[str, TopicSpec]) -> SessionAnalyzer:
     an = SessionAnalyzer(joints, after_s=after_s, has_reference=has_reference, has_command=has_command,
-                         torque_from="command" if has_command else "effort", keep_series=keep_series)
+                         torque_from="command" if torque == "command" else "applied", keep_series=keep_series)
     for chunk in stream.chunks(specs, chunk_messages):
         for topic in sorted(chunk, key=lambda t: ORDER.get(t, 1)):
             feed(an, topic, chunk[topic])
@@ -127,12 +148,13 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         _check_required(path, counts, types, stream.message_count, require_reference)
         has_reference = counts.get(REFERENCE_TOPIC, 0) > 0 and types.get(REFERENCE_TOPIC) == REFERENCE_TYPE
         has_command = counts.get(COMMAND_TOPIC, 0) > 0 and types.get(COMMAND_TOPIC) == COMMAND_TYPE
-        joints = first_joint_names(stream)
+        joints, has_effort = first_joint_state(stream)
         specs = {t: s for t, s in SPECS.items() if t in counts}
         wrenches = [t for t, ty in types.items() if ty == WRENCH_TYPE and counts[t] > 0]
         specs.update({t: WRENCH_SPEC for t in wrenches})
         notes: list[str] = []
-        an = _analyze_stream(stream, joints, after_s, has_reference, has_command, keep_series,
+        torque = _torque_source(has_effort, has_command)
+        an = _analyze_stream(stream, joints, after_s, has_reference, has_command, torque, keep_series,
                              chunk_messages, specs)
         # the reference or the command there but never on the state stamps
         problem_ref, problem_cmd = _pairing_problems(an.result(), path, has_reference, has_command)
@@ -142,9 +164,10 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
             notes.extend(p for p in (problem_ref, problem_cmd) if p)
             has_reference = has_reference and problem_ref is None
             has_command = has_command and problem_cmd is None
+            torque = _torque_source(has_effort, has_command)
             stream.close()
             stream = BagStream(path)
-            an = _analyze_stream(stream, joints, after_s, has_reference, has_command, keep_series,
+            an = _analyze_stream(stream, joints, after_s, has_reference, has_command, torque, keep_series,
                                  chunk_messages, specs)
         mismatched = list(stream.mismatched)
         storage = stream.storage
@@ -165,7 +188,9 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
     if res.pairing.late_messages:
         notes.append(f"{res.pairing.late_messages} /joint_states message(s) came more than 1 s (of stamps) "
                      "after newer ones and were left out")
-    result = _result(res, path, after_s, counts, has_reference, has_command)
+    if torque == "command":
+        notes.append(COMMAND_TORQUE_NOTE)
+    result = _result(res, path, after_s, counts, has_reference, torque)
     result.update({"storage": storage, "messages": message_count, "missing": missing, "notes": notes})
     series = an.series() if keep_series else {}
     return SessionAnalysis(result, series, an.label_runs())
@@ -188,7 +213,7 @@ def _pairing_problems(res: SessionResult, path: Path, has_reference: bool,
 
 
 def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, int], has_reference: bool,
-            has_command: bool) -> dict[str, Any]:
+            torque: str) -> dict[str, Any]:
     per_joint_all = res.per_joint()
     if has_reference:
         joints = [j for k, j in enumerate(res.joints) if res.tracking.samples[k]]
@@ -206,7 +231,7 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         "topics": dict(counts),
         "faults": res.diagnostics.errors,
         "t0_s": float(origin) * 1e-9,
-        "torque_source": COMMAND_TOPIC if has_command else f"{JOINT_STATES_TOPIC} effort",
+        "torque_source": TORQUE_SOURCE[torque],
         "torque_samples": {j: res.torque.samples[k] for k, j in enumerate(res.joints) if j in joints},
         "timeline": (f"{JOINT_STATES_TOPIC} paired with {REFERENCE_TOPIC} on their stamps" if has_reference
                      else f"every {JOINT_STATES_TOPIC} sample (no reference)"),
@@ -276,8 +301,9 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     types = dict(session.msgtypes)
     _check_required(session.path, counts, types, session.message_count, True)
     has_command = counts.get(COMMAND_TOPIC, 0) > 0
+    torque = _torque_source(bool(np.isfinite(session.effort_applied).any()), has_command)
     an = SessionAnalyzer(session.joint_names, after_s=after_s, has_reference=True, has_command=has_command,
-                         torque_from="command" if has_command else "effort")
+                         torque_from="command" if torque == "command" else "applied")
     an.add_state(session.state_ns, session.q, session.qdot, session.effort_applied)
     an.add_reference(session.ref_ns, session.qd, session.method, np.zeros(session.ref_ns.size),
                      [""] * session.ref_ns.size)
@@ -288,7 +314,7 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     problem = next((p for p in _pairing_problems(res, session.path, True, has_command) if p), None)
     if problem:
         raise AnalysisError(problem)
-    return _result(res, session.path, after_s, counts, True, has_command)
+    return _result(res, session.path, after_s, counts, True, torque)
 
 
 def load_and_analyze(path: Path | str, after_s: float = 9.0) -> dict[str, Any]:

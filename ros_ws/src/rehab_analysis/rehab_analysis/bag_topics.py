@@ -28,7 +28,7 @@ from rehab_bag.reader import (
     _explain,
 )
 
-__all__ = ["FIGURES", "ORDER", "SPECS", "WRENCH_SPEC", "WRENCH_TYPE", "feed", "first_joint_names",
+__all__ = ["FIGURES", "ORDER", "SPECS", "WRENCH_SPEC", "WRENCH_TYPE", "feed", "first_joint_state",
            "missing_figures"]
 
 PATIENT_EFFORT_TOPIC = "/rehab/patient/effort"
@@ -62,7 +62,7 @@ WRENCH_SPEC = TopicSpec(WRENCH_TYPE, tuple(f"wrench.{k}.{a}" for k in ("force", 
 FIGURES: dict[str, str] = {
     REFERENCE_TOPIC: "tracking indices (MAE, SAE, RMS, MAE after), segments by interpolation method and "
                      "repetition, the desired trajectory in the plots",
-    COMMAND_TOPIC: "commanded torque and segments by controller law (MAT/MART use JointState.effort instead)",
+    COMMAND_TOPIC: "commanded torque and segments by controller law",
     PATIENT_EFFORT_TOPIC: "patient torque (the simulated patient's voluntary torque) and patient work",
     INTERACTION_TOPIC: "estimated voluntary torque, measured vs static pressing force, assist/resist share",
     "/rehab/wrench/*": "interaction forces at the force/torque sensors (peak and mean |F|)",
@@ -99,18 +99,19 @@ def missing_figures(counts: dict[str, int], types: dict[str, str], mismatched: l
     return out
 
 
-def first_joint_names(stream: BagStream) -> list[str]:
-    """Names of the first /joint_states message."""
+def first_joint_state(stream: BagStream) -> tuple[list[str], bool]:
+    """Names of the first /joint_states message, and whether it carries an effort per joint."""
     conns = [c for c in stream.reader.connections if c.topic == JOINT_STATES_TOPIC]
     messages = stream.reader.messages(connections=conns)
     try:
         for conn, _, raw in messages:
-            return list(stream.reader.deserialize(raw, conn.msgtype).name)
+            msg = stream.reader.deserialize(raw, conn.msgtype)
+            return list(msg.name), len(msg.effort) > 0 and len(msg.effort) == len(msg.name)
     except Exception as exc:  # noqa: BLE001 - a corrupt file fails here first
         raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES_TOPIC}: {_explain(exc)}") from exc
     finally:
         messages.close()
-    return []
+    return [], False
 
 
 #: the plant's report of the disturbance episodes it applies (rehab_hw_sim plant_node)

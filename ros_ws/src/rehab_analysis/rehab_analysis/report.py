@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from rehab_analysis.bag_analysis import run_analysis
+from rehab_analysis.bag_analysis import TORQUE_SOURCE, run_analysis
 from rehab_analysis.text import SEGMENT_TITLES, fmt
 
 __all__ = ["Report", "write_report"]
@@ -106,7 +106,7 @@ def _plot_torques(plt, an, joints):
         k = cols.index(j)
         if np.isfinite(tl["tau"][:, k]).any():
             ax.plot(tl["t"], tl["tau"][:, k], lw=1.0, label=f"robot ({an.result['torque_source']})")
-        if np.isfinite(tl["effort"][:, k]).any() and an.result["torque_source"] != "/joint_states effort":
+        if np.isfinite(tl["effort"][:, k]).any() and an.result["torque_source"] != TORQUE_SOURCE["applied"]:
             ax.plot(tl["t"], tl["effort"][:, k], lw=0.8, alpha=0.7, label="robot applied (/joint_states effort)")
         if pat is not None:
             ax.plot(pat["t"], pat["tau"][:, k], lw=1.0, label="patient (/rehab/patient/effort)")

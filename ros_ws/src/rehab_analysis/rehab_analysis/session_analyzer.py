@@ -14,9 +14,11 @@ timeline is the paired samples; without, every state sample. On it:
 
 - the tracking indices of :mod:`rehab_analysis.indices` on e = q − qd;
 - the torque indices on the torque chosen by ``torque_from``: ``"applied"``
-  (what the plant applied over the step that starts at the sample: the
-  effort of the next ``/joint_states`` message) or ``"command"``
-  (``/rehab/command``, what the controller asked);
+  (what the plant applied over the step that starts at the sample — the
+  command after saturation, or the hold torque when it rejected the
+  command: the effort of the next ``/joint_states`` message) or
+  ``"command"`` (``/rehab/command``, what the controller asked: only for a
+  session whose states carry no effort);
 - the same tracking/torque/ROM figures per segment: by interpolation method,
   repetition, controller law, exercise mode, disturbance episode and level
   (PSTIL) and safety state — whichever the session recorded.
@@ -60,7 +62,7 @@ __all__ = [
 ]
 
 #: the timeline torques ``torque_from`` chooses between
-TORQUE_FROM = ("applied", "command", "effort")
+TORQUE_FROM = ("applied", "command")
 
 
 @dataclass(frozen=True)
@@ -276,7 +278,7 @@ class SessionAnalyzer:
         law = cmd.column("law", n, fill=-1)
         if pat.rows is not None and pat.at.size:
             self.torques.add_patient_work(pat.column("tau", n, J), qdot, dt, int(pat.at.size))
-        tau_all = {"command": tau_cmd, "effort": eff, "applied": rows.partners["applied"].column("tau", n, J)}
+        tau_all = {"command": tau_cmd, "applied": rows.partners["applied"].column("tau", n, J)}
         # the timeline
         tl = paired if self.has_reference else np.ones(n, dtype=bool)
         if not tl.any():
