@@ -38,6 +38,23 @@ def test_tracking_and_torque_within_a_mask():
     assert whole["mart_0p1s_nm_s"] == [pytest.approx(20.0)]
 
 
+def test_runs_of_a_mask():
+    assert sg.runs(np.array([True, True, False, True, False, False, True])) == [slice(0, 2), slice(3, 4),
+                                                                               slice(6, 7)]
+    assert sg.runs(np.zeros(3, dtype=bool)) == [] and sg.runs(np.ones(2, dtype=bool)) == [slice(0, 2)]
+
+
+def test_no_rate_or_window_pairs_two_runs_of_a_segment():
+    """Two disturbed runs 50 ms apart: the torque step in the gap between them is not the segment's."""
+    episodes = [{"kind": "a", "start_s": 0.2, "duration_s": 0.2}, {"kind": "b", "start_s": 0.45, "duration_s": 0.2}]
+    m = sg.disturbed_mask(T, episodes, tail_s=0.0)
+    assert len(sg.runs(m)) == 2
+    tau = np.where(T >= 0.42, 3.0, 0.0)  # steps inside the gap [0.4, 0.45)
+    d = sg.torque(T, tau, m)
+    assert d["mat_nm"] == [3.0] and d["mart_nm_s"] == [0.0] and d["mart_0p1s_nm_s"] == [0.0]
+    assert sg.torque(T, tau)["mart_0p1s_nm_s"] == [pytest.approx(30.0)]
+
+
 def test_method_share():
     method = np.array([0] * 6 + [2] * 3 + [1])
     assert sg.method_share(method) == {"lspb": 0.6, "pulse_linear": 0.3, "linear": 0.1}

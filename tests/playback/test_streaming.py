@@ -1,5 +1,6 @@
-"""The streaming accumulators equal the batch indices of rehab_analysis.metrics
-in any chunking; bounded thinning; step functions; the synthetic bench bag."""
+"""The streaming accumulators give, in any chunking, what the batch front
+(rehab_analysis.metrics, one chunk) and a brute-force loop give; restarts;
+bounded thinning; step functions; the synthetic bench bag."""
 from __future__ import annotations
 
 import numpy as np
@@ -33,6 +34,49 @@ def test_accumulators_equal_the_batch_indices(seed):
     assert rate.result == pytest.approx(metrics.mart(t, x)[0], rel=1e-12)
     if t[-1] - t[0] >= 0.1:
         assert win.result == pytest.approx(metrics.mart_window(t, x, 0.1)[0], rel=1e-12)
+
+
+def _brute(t, x, w=0.1):
+    """MART and windowed MART by explicit loops (no shared code with the accumulators)."""
+    rate = max(abs((x[i + 1] - x[i]) / (t[i + 1] - t[i])) for i in range(len(t) - 1))
+    win = -1.0
+    for i in range(len(t)):
+        later = [j for j in range(i, len(t)) if t[j] >= t[i] + w - 1e-9]
+        if later:
+            win = max(win, abs(x[later[0]] - x[i]) / w)
+    return rate, (win if win >= 0 else None)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_accumulators_equal_a_brute_force_loop(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(50, 400))
+    t = np.cumsum(rng.uniform(0.0005, 0.003, n))
+    x = rng.normal(0, 3, n)
+    stats, rate, win = RunningStats(), RateMax(), WindowRateMax(0.1)
+    for s in _chunks(n, rng):
+        stats.add(x[s])
+        rate.add(t[s], x[s])
+        win.add(t[s], x[s])
+    brute_rate, brute_win = _brute(t, x)
+    assert stats.peak == max(abs(v) for v in x)
+    assert stats.sum_abs == pytest.approx(sum(abs(v) for v in x), rel=1e-12)
+    assert rate.result == pytest.approx(brute_rate, rel=1e-12)
+    assert win.result == (None if brute_win is None else pytest.approx(brute_win, rel=1e-12))
+
+
+def test_restart_breaks_rates_and_windows():
+    t = np.arange(400) * 1e-3
+    x = np.where(t >= 0.2, 5.0, 0.0)
+    rate, win = RateMax(), WindowRateMax(0.1)
+    for part in (slice(0, 200), slice(200, 400)):  # the step falls on the break
+        rate.add(t[part], x[part])
+        win.add(t[part], x[part])
+        rate.restart()
+        win.restart()
+    assert rate.result == 0.0 and win.result == 0.0
+    rate.add(np.array([1.0, 1.001]), np.array([0.0, 1.0]))
+    assert rate.result == pytest.approx(1000.0)
 
 
 def test_nan_samples_are_skipped_and_empty_is_none():
