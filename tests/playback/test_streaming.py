@@ -17,10 +17,10 @@ def _chunks(n: int, rng) -> list[slice]:
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=False)]
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_accumulators_equal_the_batch_indices(seed):
+def _fed_in_chunks(seed: int, longest: int):
+    """A random signal (t, x) and the accumulators fed it in random chunks."""
     rng = np.random.default_rng(seed)
-    n = int(rng.integers(50, 3000))
+    n = int(rng.integers(50, longest))
     t = np.cumsum(rng.uniform(0.0005, 0.003, n))
     x = rng.normal(0, 3, n)
     stats, rate, win = RunningStats(), RateMax(), WindowRateMax(0.1)
@@ -28,6 +28,12 @@ def test_accumulators_equal_the_batch_indices(seed):
         stats.add(x[s])
         rate.add(t[s], x[s])
         win.add(t[s], x[s])
+    return t, x, stats, rate, win
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_accumulators_equal_the_batch_indices(seed):
+    t, x, stats, rate, win = _fed_in_chunks(seed, 3000)
     assert stats.peak == metrics.mae(x)[0] == metrics.mat(x)[0]
     assert stats.sum_abs == pytest.approx(metrics.sae(x)[0], rel=1e-12)
     assert stats.rms == pytest.approx(metrics.rms(x)[0], rel=1e-12)
@@ -49,15 +55,7 @@ def _brute(t, x, w=0.1):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_accumulators_equal_a_brute_force_loop(seed):
-    rng = np.random.default_rng(100 + seed)
-    n = int(rng.integers(50, 400))
-    t = np.cumsum(rng.uniform(0.0005, 0.003, n))
-    x = rng.normal(0, 3, n)
-    stats, rate, win = RunningStats(), RateMax(), WindowRateMax(0.1)
-    for s in _chunks(n, rng):
-        stats.add(x[s])
-        rate.add(t[s], x[s])
-        win.add(t[s], x[s])
+    t, x, stats, rate, win = _fed_in_chunks(100 + seed, 400)
     brute_rate, brute_win = _brute(t, x)
     assert stats.peak == max(abs(v) for v in x)
     assert stats.sum_abs == pytest.approx(sum(abs(v) for v in x), rel=1e-12)
