@@ -81,6 +81,16 @@ def test_mat_and_mart_are_on_the_applied_effort(flooded):
     assert "torque from /joint_states effort (applied)" in text and "1e+12" not in text.split("\n\n")[0]
 
 
+def test_segments_report_uses_the_applied_effort_too(flooded):
+    from rehab_analysis.segment_report import analyze_segments, format_segments
+
+    r = analyze_segments(flooded)
+    assert r["torque_source"] == "/joint_states effort (applied)"
+    assert r["whole"]["mat_nm"] == [LIMIT_NM, 1.0]
+    assert r["whole"]["mart_nm_s"][0] == pytest.approx((LIMIT_NM - HOLD_NM) / 1e-3, rel=1e-9)
+    assert "torque from /joint_states effort (applied)" in format_segments(r)
+
+
 def test_without_effort_the_command_is_used_and_the_text_says_so(tmp_path):
     path = tmp_path / "noeffort"
     write_flooded_session(path, effort=False)

@@ -1,7 +1,8 @@
 """A recorded session's pan2013 indices per segment (``rehab segments BAG``).
 
 The streams come from :func:`rehab_bag.reader.load_session`
-(/joint_states, /rehab/reference, /rehab/command, paired on their stamps);
+(/joint_states, /rehab/reference, /rehab/command, paired on their stamps; the
+torque is what the plant applied, as in :mod:`rehab_analysis.bag_analysis`);
 the disturbance episodes from the plant's ``plant: disturbance episodes``
 status on /diagnostics (key/values ``episode<i>.kind``, ``.start_s``,
 ``.duration_s``, ``.size_nm``, ...), and the PSTIL from /rehab/pstil, both
@@ -14,7 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from rehab_analysis.bag_analysis import TORQUE_SOURCE
 from rehab_analysis.segments import session_segments
+from rehab_analysis.streams.pairing import applied_torque
 
 EPISODES_STATUS = "plant: disturbance episodes"
 PSTIL_TOPIC = "/rehab/pstil"
@@ -38,7 +41,8 @@ def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.nda
     steps, rho, level = [], [], []
     with AnyReader([Path(bag)], default_typestore=rehab_typestore()) as reader:
         conns = [c for c in reader.connections if c.topic in ("/diagnostics", PSTIL_TOPIC)]
-        for conn, _, raw in reader.messages(connections=conns):
+        # (no connections would mean every message to rosbags)
+        for conn, _, raw in reader.messages(connections=conns) if conns else ():
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == PSTIL_TOPIC:
                 steps.append(int(msg.step))
@@ -62,34 +66,45 @@ def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.nda
 
 def session_arrays(bag: Path | str) -> dict[str, Any]:
     """Per plant step (states with a reference and a command of the same stamp):
-    t [s], q, qd, e = q − qd, tau, method; plus episodes and the PSTIL."""
+    t [s], q, qd, e = q − qd, tau (the command), tau_applied (what the plant
+    applied in the step: the effort of the next state; NaN without one),
+    method; has_effort (the states carry effort); plus episodes and the PSTIL."""
     from rehab_bag.reader import load_session
 
     s = load_session(bag)
-    _, si = np.unique(s.state_ns, return_index=True)
+    state_ns, si = np.unique(s.state_ns, return_index=True)
     _, ri = np.unique(s.ref_ns, return_index=True)
     _, ci = np.unique(s.cmd_ns, return_index=True)
-    common = np.intersect1d(np.intersect1d(s.state_ns[si], s.ref_ns[ri]), s.cmd_ns[ci])
+    common = np.intersect1d(np.intersect1d(state_ns, s.ref_ns[ri]), s.cmd_ns[ci])
     if common.size == 0:
         raise ValueError(f"{bag}: no step has a joint state, a reference and a command")
+    keys, effort = applied_torque(state_ns, s.effort_applied[si])
+    tau_applied = np.full((common.size, len(s.joint_names)), np.nan)
+    _, ia, ib = np.intersect1d(common, keys, assume_unique=True, return_indices=True)
+    tau_applied[ia] = effort[ib]
     pick = lambda ns, idx: idx[np.searchsorted(ns[idx], common)]  # noqa: E731
     si, ri, ci = pick(s.state_ns, si), pick(s.ref_ns, ri), pick(s.cmd_ns, ci)
     episodes, pstil = read_extras(bag)
     return {"joint_names": s.joint_names, "t": common * 1e-9, "step_ns": common, "q": s.q[si],
-            "qd": s.qd[ri], "e": s.q[si] - s.qd[ri], "tau": s.tau[ci], "method": s.method[ri].astype(int),
+            "qd": s.qd[ri], "e": s.q[si] - s.qd[ri], "tau": s.tau[ci], "tau_applied": tau_applied,
+            "has_effort": bool(np.isfinite(s.effort_applied).any()), "method": s.method[ri].astype(int),
             "episodes": episodes, "pstil": pstil}
 
 
 def analyze_segments(bag: Path | str, tail_s: float = 0.5) -> dict[str, Any]:
+    """pan2013's indices per segment of a bag; the torque is what the plant applied
+    (``/rehab/command`` only when the states carry no effort: ``torque_source`` says which)."""
     a = session_arrays(bag)
-    out = session_segments(a["t"], a["e"], a["tau"], a["method"], a["episodes"], tail_s)
-    out.update(bag=str(bag), joints=a["joint_names"], samples=int(a["t"].size))
+    torque = "applied" if a["has_effort"] else "command"
+    out = session_segments(a["t"], a["e"], a["tau_applied"] if a["has_effort"] else a["tau"], a["method"],
+                           a["episodes"], tail_s)
+    out.update(bag=str(bag), joints=a["joint_names"], samples=int(a["t"].size), torque_source=TORQUE_SOURCE[torque])
     return out
 
 
 def format_segments(r: dict[str, Any]) -> str:
     lines = [f"{r['bag']}: {r['samples']} samples, {len(r['episodes'])} disturbance episode(s), "
-             f"tail {r['tail_s']:g} s"]
+             f"tail {r['tail_s']:g} s, torque from {r['torque_source']}"]
     for ep in r["episodes"]:
         lines.append(f"  {ep.get('kind')}: {ep.get('start_s'):g} s + {ep.get('duration_s'):g} s, "
                      f"size {ep.get('size_nm', 0):.3g} N m")

@@ -24,12 +24,29 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["PARTNERS", "FinalRows", "Partner", "StampJoin"]
+__all__ = ["PARTNERS", "FinalRows", "Partner", "StampJoin", "applied_torque"]
 
 #: partner streams matched to the states; "applied" is derived from the states themselves
 PARTNERS = ("ref", "cmd", "patient", "applied")
 #: partners whose match counts the analysis reports (``pairing``)
 COUNTED = ("ref", "cmd", "patient")
+
+
+def applied_torque(ns: NDArray[np.int64], effort: NDArray, prev_ns: int | None = None
+                   ) -> tuple[NDArray[np.int64], NDArray]:
+    """The applied torque the states carry, keyed by the stamp of the state each answers.
+
+    Args:
+        ns: state stamps [ns], increasing and unique; effort: their effort (n, J).
+        prev_ns: the stamp of the state before the first (None: there is none).
+
+    Returns:
+        (stamps, effort): each state's effort under the previous state's stamp.
+    """
+    keys = np.concatenate(([prev_ns or 0], ns[:-1]))
+    if prev_ns is None:  # the first state: no step before it
+        return keys[1:], effort[1:]
+    return keys, effort
 
 
 class _Pending:
@@ -142,9 +159,7 @@ class StampJoin:
         s, eff = s[keep], eff[keep]
         if s.size == 0:
             return
-        keys = np.concatenate(([self._prev_added_ns or 0], s[:-1]))
-        if self._prev_added_ns is None:  # the first state: no step before it
-            keys, eff = keys[1:], eff[1:]
+        keys, eff = applied_torque(s, eff, self._prev_added_ns)
         self._prev_added_ns = int(s[-1])
         self._pend["applied"].add({"ns": keys, "tau": eff})
 
