@@ -51,7 +51,8 @@ def write_flooded_session(path: Path, effort: bool = True) -> None:
                 header=_header(ns), step=i, name=NAMES, position=np.zeros(2), velocity=np.zeros(2),
                 acceleration=np.zeros(2), method=0, plan_id="", repetition=0))
             bag.write("/rehab/command", ns, T["rehab_msgs/msg/EffortCommand"](
-                header=_header(ns), step=i, name=NAMES, effort=COMMAND[i].copy(), law="flood"))
+                header=_header(ns), step=i, name=NAMES, effort=COMMAND[i].copy(), law="flood",
+                commander="controller", claim=1))
 
 
 @pytest.fixture(scope="module")
