@@ -63,6 +63,15 @@ def test_level_impedance_in_si_at_the_sensor_radius(rules):
     ("    sensor: calf\n", "    sensor: ankle\n", "movements.knee_flexion.sensor", "sensor must be"),
     ("  speed_deg_s: {knee_flexion: 20,", "  speed_deg_s: {knee_flexion: -20,", "defaults.speed_deg_s.knee_flexion",
      "below the allowed minimum"),
+    # the exercise engine's thresholds
+    ("  rep_band_deg: 3.0", "  rep_band_deg: -3.0", "session.rep_band_deg", "below the allowed minimum"),
+    ("  path_accel_deg_s2: 100", "  path_accel_deg_s2: 0", "session.path_accel_deg_s2", "must be > 0"),
+    ("    hold_leave_speed_ratio: 0.5", "    hold_leave_speed_ratio: 0.99", "exercises.isokinetic.hold_leave_speed_ratio",
+     "must not be above hold_enter_speed_ratio"),
+    ("    release_s: 0.5", "    release_s: 600", "exercises.isometric.release_s", "above the allowed maximum"),
+    ("  reinit_settle_s: 0.3", "  reinit_settle_s: 30", "safety.reinit_settle_s", "above the allowed maximum"),
+    ("  taught_speed_window_s: 0.02", "  taught_speed_window_s: 0", "robototherapy.taught_speed_window_s",
+     "must be > 0"),
 ])
 def test_bad_rule_files_are_refused_with_line_and_reason(old, new, line_has, reason):
     src = text()
@@ -77,6 +86,22 @@ def test_bad_rule_files_are_refused_with_line_and_reason(old, new, line_has, rea
     lines = bad.splitlines()
     key = line_has.split(".")[-1]
     assert any(key in lines[i] for i in range(max(0, e.line - 2), min(len(lines), e.line + 1))), (e.line, str(e))
+
+
+@pytest.mark.parametrize("line,path", [
+    ("    settle_s: 0.5 ", "exercises.passive.settle_s"),
+    ("    end_reached_deg: 1.0 ", "exercises.active_assistive.end_reached_deg"),
+    ("    resist_after_s: 0.1 ", "exercises.reactive.resist_after_s"),
+    ("  path_settle_s: 0.2 ", "session.path_settle_s"),
+    ("  stop_settle_s: 0.1 ", "safety.stop_settle_s"),
+])
+def test_a_missing_engine_threshold_is_refused(line, path):
+    src = text()
+    lines = [ln for ln in src.splitlines(keepends=True) if not ln.startswith(line)]
+    assert len(lines) == len(src.splitlines()) - 1
+    with pytest.raises(RuleError) as ei:
+        load_rules("bad.yaml", text="".join(lines))
+    assert ei.value.path == path and "missing" in ei.value.reason and ei.value.line is not None
 
 
 def test_not_yaml_and_duplicate_keys_are_refused():

@@ -104,6 +104,7 @@ exercises:
     law: pid_gravity
     description: "PID position control between the therapist's angles at a set speed (section 5.1)"
     pid: {kp_nm_rad: 2000, ki_nm_rad_s: 200, kd_nm_s_rad: 60}
+    settle_s: 0.5                  # hold at the end of the path this long before finishing (ours)
   active:
     law: limb_impedance
     description: "the patient moves alone; the robot is transparent and only watches ROM, speed and force"
@@ -119,6 +120,7 @@ exercises:
     assist_after_force_n: 2.0      # the patient must first push with this much ...
     assist_after_move_deg: 2.0     # ... and have moved the limb this far, before a drop counts
     force_filter_s: 0.0            # low-pass filter of the force the drop is judged on (0 = the raw force)
+    end_reached_deg: 1.0           # within this of the far end the patient has reached it: PID completes (ours)
     pid: {kp_nm_rad: 2000, ki_nm_rad_s: 200, kd_nm_s_rad: 60}
     assist_speed_deg_s: 20
   isometric:
@@ -132,6 +134,7 @@ exercises:
     still_deg_s: 2.0               # ... and slower than this
     load_kg_max: 20
     hold_s: 5.0                    # how long the load is held (Fig. 10 shows about 5 s; ours)
+    release_s: 0.5                 # after the release, wait this long before the next repetition (ours)
   isotonic:
     law: limb_impedance
     description: "constant resistance by the level's impedance (section 5.3 rules)"
@@ -147,6 +150,8 @@ exercises:
     hold_gain_nm_s_rad: 600        # resistance per rad/s above the set speed (ours)
     push_cancel: 0.5               # share of the sensed push cancelled above the set speed (ours; a full
                                    # cancel is unstable on the hip, whose limb inertia is 4x its Md)
+    hold_enter_speed_ratio: 0.98   # "holding" from this share of the set speed ... (ours)
+    hold_leave_speed_ratio: 0.5    # ... until the limb is slower than this share (ours)
   teach:
     law: limb_impedance
     description: "robototherapy teaching: the therapist moves the limb; histories and maxima are stored"
@@ -165,6 +170,7 @@ exercises:
     anchor_tau_s: 0.05
     assist_stiffness_nm_rad: 150   # pull toward the taught motion (ours)
     resist_force_n: 10             # a force against the motion above this is resistance
+    resist_after_s: 0.1            # ... once the assist has run this long (ours)
     pid: {kp_nm_rad: 2000, ki_nm_rad_s: 200, kd_nm_s_rad: 60}
 
 # Joints not moved by the exercise are held by a stiff joint impedance (ours).
@@ -178,6 +184,15 @@ robototherapy:
   teaching_weight_band_kg: 10      # a teaching of a patient within this weight may be used
   force_limit_margin: 1.5          # force limit = margin x the taught maximum force (and <= the safety limit)
   replay_start_tolerance_deg: 2.0
+  min_taught_force_n: 1.0          # the force limit's taught maximum is at least this (ours)
+  taught_speed_window_s: 0.02      # the taught speed: central difference over +- this (ours)
+
+# The exercise engine's own thresholds (rehab_hmi.core.exercises; the paper gives none: ours).
+session:
+  path_accel_deg_s2: 100           # LSPB blend acceleration of the HMI's position paths
+  rep_band_deg: 3.0                # a repetition: within this of the far end, then of the start
+  path_settle_s: 0.2               # after a position path has ended, wait this long before the next phase
+  moving_speed_fraction: 0.3       # results: the limb moves (peak forces per direction) above this share of the set speed
 
 # Defaults the therapist may override.
 defaults:
@@ -203,3 +218,5 @@ safety:
     taught_force_limit: 2
     sensor_fault: 1
   stop_ramp_s: 0.3                 # category 1 and 2: the controlled stop takes this long
+  stop_settle_s: 0.1               # ... and is complete this long after the ramp (ours)
+  reinit_settle_s: 0.3             # a re-initialisation is complete this long after its path has ended (ours)

@@ -4,10 +4,11 @@ The rules live in ``rules/akdogan2011.yaml`` (installed to the package share):
 muscle tone -> exercises (Table 1), the device's ROM (Table 2) and actuators
 (Tables 3-4), the movements and what each can do (section 4: isometric knee
 only, abduction passive only), the isotonic resistance levels (section 5.3
-rules), the robototherapy impedance (last columns of Tables 6-7), the laws
-and gains per exercise, and the safety supervisor's limits and stop
-categories. Everything is validated on load (schema, units in the key
-names, ranges); a bad file raises :class:`RuleError` naming the file, the
+rules), the robototherapy impedance (last columns of Tables 6-7), the laws,
+gains and thresholds per exercise, the exercise engine's own thresholds
+(``session``), and the safety supervisor's limits and stop categories.
+Everything is validated on load, one section at a time (schema, units in
+the key names, ranges); a bad file raises :class:`RuleError` naming the file, the
 line and the reason, and :class:`RuleStore` keeps the last valid rules.
 
 Units: the file speaks the paper's units at the edge (degrees, N/deg,
@@ -161,20 +162,71 @@ def _check_impedance(c: _Checker, path: tuple, movement: str, ranges: dict | Non
                                       f"(Tables 6-7) for {movement}")
 
 
+TOP_KEYS = ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "impedance_ranges",
+            "teach_impedance", "exercises", "hold", "rom_wall", "robototherapy", "session", "defaults", "safety")
+TOP_REQUIRED = ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "exercises", "safety",
+                "teach_impedance", "hold", "rom_wall", "robototherapy", "defaults", "impedance_ranges", "session")
+PID_KEYS = ("kp_nm_rad", "ki_nm_rad_s", "kd_nm_s_rad")
+ACTUATOR_KEYS = ("stall_torque_nm", "gear_ratio", "gearbox_nominal_nm", "gearbox_max_nm", "motor_rpm")
+# an exercise's optional numbers and their ranges
+EXERCISE_NUMBERS = {
+    "assist_after_force_n": (0, 1000), "assist_after_move_deg": (0, 90), "force_filter_s": (0, 1),
+    "assist_speed_deg_s": (0.1, 360), "end_reached_deg": (0, 30), "load_delay_s": (0, 60), "at_limit_deg": (0, 30),
+    "still_deg_s": (0, 100), "load_kg_max": (0, 100), "hold_s": (0.1, 600), "release_s": (0, 60),
+    "hold_gain_nm_s_rad": (0, 1e5), "push_cancel": (0, 1), "hold_enter_speed_ratio": (0, 1),
+    "hold_leave_speed_ratio": (0, 1), "assist_stiffness_nm_rad": (0, 1e5), "resist_force_n": (0, 1000),
+    "resist_after_s": (0, 60), "settle_s": (0, 60),
+}
+EXERCISE_KEYS = ("law", "description", "pid", "impedance", "limb_gravity", "anchor_tau_s", *EXERCISE_NUMBERS)
+# what each exercise's engine (rehab_hmi.core.exercises) needs besides its law's keys
+EXERCISE_NEEDS = {
+    "passive": ("settle_s",),
+    "active_assistive": ("pid", "assist_after_force_n", "assist_after_move_deg", "assist_speed_deg_s",
+                         "end_reached_deg"),
+    "isometric": ("load_delay_s", "at_limit_deg", "still_deg_s", "load_kg_max", "hold_s", "release_s"),
+    "isokinetic": ("hold_gain_nm_s_rad", "push_cancel", "hold_enter_speed_ratio", "hold_leave_speed_ratio"),
+    "reactive": ("assist_stiffness_nm_rad", "resist_force_n", "resist_after_s", "pid"),
+}
+# sections of plain numbers: key -> (min, max); None: must be > 0
+TABLES = {
+    "hold": {"stiffness_nm_rad": (0, 1e6), "damping_nm_s_rad": (0, 1e6), "inertia_kg_m2": None},
+    "rom_wall": {"stiffness_nm_rad": (0, 1e6), "damping_nm_s_rad": (0, 1e6)},
+    "robototherapy": {"teaching_weight_band_kg": (0, 1e6), "force_limit_margin": (1.0, 10.0),
+                      "replay_start_tolerance_deg": (0, 1e6), "min_taught_force_n": (0, 1e6),
+                      "taught_speed_window_s": None},
+    "session": {"path_accel_deg_s2": None, "rep_band_deg": (0, 45), "path_settle_s": (0, 10),
+                "moving_speed_fraction": (0, 1)},
+}
+SAFETY_LIMIT_KEYS = ("force_n", "speed_deg_s", "rom_margin_deg")
+
+
 def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
-    """Raise RuleError at the first problem (schema, units, ranges)."""
+    """Raise RuleError at the first problem (schema, units, ranges), section by section."""
     if not isinstance(data, dict):
         raise RuleError(source, 1, "", "the rule file must be a mapping")
     c = _Checker(data, lines, source)
-    c.keys((), ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "impedance_ranges",
-                "teach_impedance", "exercises", "hold", "rom_wall", "robototherapy", "defaults", "safety"),
-           ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "exercises", "safety",
-            "teach_impedance", "hold", "rom_wall", "robototherapy", "defaults", "impedance_ranges"))
+    c.keys((), TOP_KEYS, TOP_REQUIRED)
+    _check_header(c)
+    _check_muscle_tone(c)
+    _check_device(c)
+    moves = _check_movements(c)
+    levels, teach = _check_impedances(c)
+    exs = _check_exercises(c)
+    _check_tables(c)
+    _check_defaults(c, moves)
+    _check_safety(c, moves)
+    _check_coverage(c, moves, levels, teach, exs)
+
+
+def _check_header(c: _Checker) -> None:
     if c.get(("study",), str) != "akdogan2011":
         c.fail(("study",), "this rule engine reads akdogan2011 rules")
     if c.get(("version",), int) != 1:
         c.fail(("version",), "unsupported rule file version (this code reads version 1)")
-    # Table 1
+
+
+def _check_muscle_tone(c: _Checker) -> None:
+    """Table 1: every score 0..5, each with known exercises."""
     tones = c.get(("muscle_tone",))
     if sorted(tones) != list(range(6)):
         c.fail(("muscle_tone",), f"needs the scores 0..5 exactly, got {sorted(tones, key=str)}")
@@ -184,7 +236,10 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
         for i, e in enumerate(ex):
             if e not in EXERCISES:
                 c.fail(("muscle_tone", s, "exercises", i), f"unknown exercise {e!r}; exercises: {', '.join(EXERCISES)}")
-    # device
+
+
+def _check_device(c: _Checker) -> None:
+    """Table 2 (ROM), Tables 3-4 (actuators), the patient mass the device is rated for."""
     c.keys(("device",), ("max_patient_mass_kg", "rom_deg", "limb_rom_deg", "actuators",
                          "mechanism_friction_nm_s_rad"),
            ("max_patient_mass_kg", "rom_deg", "actuators", "mechanism_friction_nm_s_rad"))
@@ -197,17 +252,20 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
                 c.interval(("device", section, j), -180, 180)
     c.keys(("device", "actuators"), JOINTS, JOINTS)
     for j in JOINTS:
-        keys = ("stall_torque_nm", "gear_ratio", "gearbox_nominal_nm", "gearbox_max_nm", "motor_rpm")
-        c.keys(("device", "actuators", j), keys, keys)
-        for k in keys:
+        c.keys(("device", "actuators", j), ACTUATOR_KEYS, ACTUATOR_KEYS)
+        for k in ACTUATOR_KEYS:
             c.number(("device", "actuators", j, k), positive=True)
         a = c.get(("device", "actuators", j))
         if a["stall_torque_nm"] * a["gear_ratio"] > a["gearbox_max_nm"]:
             c.fail(("device", "actuators", j), "motor torque x gear ratio exceeds the gearbox's maximum torque")
-    # movements
+
+
+def _check_movements(c: _Checker) -> dict:
+    """The movements (section 4): the joint, its sensor, the held pose, what the device does there."""
     moves = c.keys(("movements",), JOINTS)
     if not moves:
         c.fail(("movements",), "no movement defined")
+    rom = c.get(("device", "rom_deg"))
     for m in moves:
         c.keys(("movements", m), ("joint", "sensor", "hold_deg", "exercises"), ("joint", "sensor", "hold_deg",
                                                                                 "exercises"))
@@ -216,7 +274,6 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
         if c.get(("movements", m, "sensor"), str) not in SENSORS:
             c.fail(("movements", m, "sensor"), f"sensor must be one of {SENSORS}")
         hold = c.keys(("movements", m, "hold_deg"), JOINTS)
-        rom = c.get(("device", "rom_deg"))
         for j in hold:
             if j == m:
                 c.fail(("movements", m, "hold_deg", j), "the moving joint cannot be held")
@@ -224,7 +281,11 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
         for i, e in enumerate(c.get(("movements", m, "exercises"), list)):
             if e not in EXERCISES:
                 c.fail(("movements", m, "exercises", i), f"unknown exercise {e!r}")
-    # impedance
+    return moves
+
+
+def _check_impedances(c: _Checker) -> tuple[dict, dict]:
+    """Tables 6-7's ranges, the section 5.3 levels and the teaching impedance inside them."""
     ranges = c.keys(("impedance_ranges",), ("knee_flexion", "hip_flexion"))
     for m in ranges:
         c.keys(("impedance_ranges", m), IMP_KEYS, IMP_KEYS)
@@ -239,54 +300,64 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
     teach = c.keys(("teach_impedance",), ("knee_flexion", "hip_flexion"))
     for m in teach:
         _check_impedance(c, ("teach_impedance", m), m, rng.get(m))
-    # exercises
+    return levels, teach
+
+
+def _check_exercises(c: _Checker) -> dict:
+    """Every exercise's law and what its law and its engine need."""
     exs = c.keys(("exercises",), EXERCISES, EXERCISES)
     for e in exs:
-        d = c.keys(("exercises", e), ("law", "description", "pid", "impedance", "limb_gravity", "anchor_tau_s",
-                                      "assist_after_force_n", "assist_after_move_deg", "force_filter_s", "assist_speed_deg_s", "load_delay_s", "at_limit_deg",
-                                      "still_deg_s", "load_kg_max", "hold_s", "hold_gain_nm_s_rad", "push_cancel", "assist_stiffness_nm_rad",
-                                      "resist_force_n"), ("law",))
-        law = c.get(("exercises", e, "law"), str)
-        if law not in LAWS:
-            c.fail(("exercises", e, "law"), f"unknown law {law!r}; the rules may use {', '.join(LAWS)}")
-        if law == "pid_gravity" and "pid" not in d:
-            c.fail(("exercises", e), "a pid_gravity exercise needs pid gains")
-        if law == "limb_impedance":
-            for k in ("impedance", "limb_gravity", "anchor_tau_s"):
-                if k not in d:
-                    c.fail(("exercises", e, k), "missing (limb_impedance exercises need it)")
-            if d["impedance"] not in ("teach", "level"):
-                c.fail(("exercises", e, "impedance"), "must be 'teach' or 'level'")
-            c.number(("exercises", e, "limb_gravity"), 0, 1)
-            c.number(("exercises", e, "anchor_tau_s"), 1e-3, 10)
-        if "pid" in d:
-            keys = ("kp_nm_rad", "ki_nm_rad_s", "kd_nm_s_rad")
-            c.keys(("exercises", e, "pid"), keys, keys)
-            for k in keys:
-                c.number(("exercises", e, "pid", k), 0, 1e6)
-        for k, lo, hi in (("assist_after_force_n", 0, 1000), ("assist_after_move_deg", 0, 90), ("force_filter_s", 0, 1), ("assist_speed_deg_s", 0.1, 360),
-                          ("load_delay_s", 0, 60), ("at_limit_deg", 0, 30), ("still_deg_s", 0, 100),
-                          ("load_kg_max", 0, 100), ("hold_s", 0.1, 600), ("hold_gain_nm_s_rad", 0, 1e5), ("push_cancel", 0, 1),
-                          ("assist_stiffness_nm_rad", 0, 1e5), ("resist_force_n", 0, 1000)):
-            if k in d:
-                c.number(("exercises", e, k), lo, hi)
-    for e, needs in (("active_assistive", ("pid", "assist_after_force_n", "assist_after_move_deg", "assist_speed_deg_s")),
-                     ("isometric", ("load_delay_s", "at_limit_deg", "still_deg_s", "load_kg_max", "hold_s")),
-                     ("isokinetic", ("hold_gain_nm_s_rad", "push_cancel")), ("reactive", ("assist_stiffness_nm_rad",
-                                                                            "resist_force_n", "pid"))):
+        _check_exercise(c, e)
+    for e, needs in EXERCISE_NEEDS.items():
         for k in needs:
             if k not in exs[e]:
                 c.fail(("exercises", e, k), f"missing ({e} needs it)")
-    for sec, keys in (("hold", ("stiffness_nm_rad", "damping_nm_s_rad", "inertia_kg_m2")),
-                      ("rom_wall", ("stiffness_nm_rad", "damping_nm_s_rad")),
-                      ("robototherapy", ("teaching_weight_band_kg", "force_limit_margin",
-                                         "replay_start_tolerance_deg"))):
-        c.keys((sec,), keys, keys)
-        for k in keys:
+    iso = exs["isokinetic"]
+    if iso["hold_leave_speed_ratio"] > iso["hold_enter_speed_ratio"]:
+        c.fail(("exercises", "isokinetic", "hold_leave_speed_ratio"),
+               "must not be above hold_enter_speed_ratio (the holding phase would flicker)")
+    return exs
+
+
+def _check_exercise(c: _Checker, e: str) -> None:
+    d = c.keys(("exercises", e), EXERCISE_KEYS, ("law",))
+    law = c.get(("exercises", e, "law"), str)
+    if law not in LAWS:
+        c.fail(("exercises", e, "law"), f"unknown law {law!r}; the rules may use {', '.join(LAWS)}")
+    if law == "pid_gravity" and "pid" not in d:
+        c.fail(("exercises", e), "a pid_gravity exercise needs pid gains")
+    if law == "limb_impedance":
+        for k in ("impedance", "limb_gravity", "anchor_tau_s"):
+            if k not in d:
+                c.fail(("exercises", e, k), "missing (limb_impedance exercises need it)")
+        if d["impedance"] not in ("teach", "level"):
+            c.fail(("exercises", e, "impedance"), "must be 'teach' or 'level'")
+        c.number(("exercises", e, "limb_gravity"), 0, 1)
+        c.number(("exercises", e, "anchor_tau_s"), 1e-3, 10)
+    if "pid" in d:
+        c.keys(("exercises", e, "pid"), PID_KEYS, PID_KEYS)
+        for k in PID_KEYS:
+            c.number(("exercises", e, "pid", k), 0, 1e6)
+    for k, (lo, hi) in EXERCISE_NUMBERS.items():
+        if k in d:
+            c.number(("exercises", e, k), lo, hi)
+
+
+def _check_tables(c: _Checker) -> None:
+    """The sections of plain numbers: hold, rom_wall, robototherapy, session."""
+    for sec, table in TABLES.items():
+        c.keys((sec,), tuple(table), tuple(table))
+        for k in table:
             c.number((sec, k), 0, 1e6)
-    c.number(("hold", "inertia_kg_m2"), positive=True)
-    c.number(("robototherapy", "force_limit_margin"), 1.0, 10.0)
-    # defaults
+    for sec, table in TABLES.items():
+        for k, bounds in table.items():
+            if bounds is None:
+                c.number((sec, k), positive=True)
+            elif bounds != (0, 1e6):
+                c.number((sec, k), *bounds)
+
+
+def _check_defaults(c: _Checker, moves: dict) -> None:
     c.keys(("defaults",), ("speed_deg_s", "repetitions", "rom_deg"), ("speed_deg_s", "repetitions", "rom_deg"))
     rom = c.get(("device", "rom_deg"))
     for m in moves:
@@ -295,12 +366,16 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
         if a == b:
             c.fail(("defaults", "rom_deg", m), "the ROM's two angles must differ")
     c.number(("defaults", "repetitions"), 1, 1000)
-    # safety
-    c.keys(("safety",), ("limits", "events", "stop_ramp_s"), ("limits", "events", "stop_ramp_s"))
-    c.number(("safety", "stop_ramp_s"), 0.0, 5.0)
+
+
+def _check_safety(c: _Checker, moves: dict) -> None:
+    """The supervisor's limits per movement and the stop category of every event."""
+    keys = ("limits", "events", "stop_ramp_s", "stop_settle_s", "reinit_settle_s")
+    c.keys(("safety",), keys, keys)
+    for k in ("stop_ramp_s", "stop_settle_s", "reinit_settle_s"):
+        c.number(("safety", k), 0.0, 5.0)
     for m in moves:
-        keys = ("force_n", "speed_deg_s", "rom_margin_deg")
-        c.keys(("safety", "limits", m), keys, keys)
+        c.keys(("safety", "limits", m), SAFETY_LIMIT_KEYS, SAFETY_LIMIT_KEYS)
         c.number(("safety", "limits", m, "force_n"), positive=True, hi=2000)
         c.number(("safety", "limits", m, "speed_deg_s"), positive=True, hi=360)
         c.number(("safety", "limits", m, "rom_margin_deg"), 0, 45)
@@ -309,7 +384,10 @@ def validate(data: Any, lines: dict[tuple, int], source: str) -> None:
         v = c.get(("safety", "events", ev), int)
         if v not in (0, 1, 2):
             c.fail(("safety", "events", ev), f"stop category must be 0, 1 or 2, got {v}")
-    # the exercises every movement and tone name must have rules
+
+
+def _check_coverage(c: _Checker, moves: dict, levels: dict, teach: dict, exs: dict) -> None:
+    """The exercises every movement names must have rules."""
     for m in moves:
         for e in c.get(("movements", m, "exercises"), list):
             if e == "isotonic" and m not in levels:
