@@ -16,9 +16,9 @@ from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.exercises import EXERCISES, Phase
 from rehab_hmi.core.rules import EXERCISES as RULE_EXERCISES
 from rehab_hmi.core.rules import RuleBook
-from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
+from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
 
-MODEL = RobotModel.from_urdf_string(physiotherobot_split_urdf(80, 1.8, None, 0.55))
+MODEL = RobotModel.from_urdf_string(physiotherobot_urdf(80, 1.8, None, 0.55, split=True))
 KNEE = "knee_flexion"
 NO_FORCE = {"thigh": np.zeros(3), "calf": np.zeros(3)}
 

@@ -27,11 +27,11 @@ from rehab_contracts.topics import (
 )
 from rehab_hmi.core.rules import JOINTS
 from rehab_hmi.hmi_node import HMI_ESTOP_SERVICE, HMI_RESET_SERVICE, HmiNode
-from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
+from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
 from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StopReset
 
-URDF = physiotherobot_split_urdf(80, 1.8, None, 0.55)
+URDF = physiotherobot_urdf(80, 1.8, None, 0.55, split=True)
 D = math.pi / 180
 PATIENT = dict(patient_id="S2", mass_kg=80.0, height_m=1.8, age_years=23.0, calf_length_m=0.55)
 

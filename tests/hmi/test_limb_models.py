@@ -17,9 +17,8 @@ from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
 from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
-from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
 
-SPLIT = RobotModel.from_urdf_string(physiotherobot_split_urdf(80, 1.8, None, 0.55))
+SPLIT = RobotModel.from_urdf_string(physiotherobot_urdf(80, 1.8, None, 0.55, split=True))
 D = math.pi / 180
 
 

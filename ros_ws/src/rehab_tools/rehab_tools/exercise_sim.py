@@ -25,7 +25,7 @@ from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.core.rules import RuleBook
 from rehab_hw_sim.core.limb_interaction import LimbInteraction, attach
-from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
+from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 
@@ -75,8 +75,8 @@ def simulate(rules: RuleBook, profile: Profile, request: ExerciseRequest, scenar
              max_duration_s: float = 60.0, seed: int = 0, teaching: dict | None = None,
              taught_max_force_n: float | None = None, dt: float = 0.001, linger_s: float = 0.2) -> SimResult:
     spec = plan_exercise(rules, profile, request)
-    urdf = physiotherobot_split_urdf(profile.mass_kg, profile.height_m, profile.thigh_length_m or None,
-                                     profile.calf_length_m or profile.calf_m)
+    urdf = physiotherobot_urdf(profile.mass_kg, profile.height_m, profile.thigh_length_m or None,
+                               profile.calf_length_m or profile.calf_m, split=True)
     model = RobotModel.from_urdf_string(urdf)
     q0 = spec.start_pose()
     plant = PhysiotherobotPlant(model, scenario, q0, rules.data["device"]["mechanism_friction_nm_s_rad"], seed, dt)

@@ -43,7 +43,7 @@ def format_sessions(rows) -> str:
 def cmd_start(args) -> int:
     from rehab_hmi.core.exercise_plan import ExerciseRequest, Refusal, plan_exercise
     from rehab_hmi.core.rules import RuleError, load_rules
-    from rehab_hw_sim.core.physiotherobot_limb import physiotherobot_split_urdf
+    from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
     from rehab_tools.nodeset import NodeSetError, load_nodeset
     from rehab_tools.runner import run_nodeset
     from rehab_tools.scenarios import default_scenario, expected_duration_s
@@ -90,8 +90,8 @@ def cmd_start(args) -> int:
         work = bag.parent / (bag.name + ".session")
         work.mkdir(parents=True, exist_ok=True)
         urdf = work / "physiotherobot.urdf"
-        urdf.write_text(physiotherobot_split_urdf(prof.mass_kg, prof.height_m, prof.thigh_length_m or None,
-                                                  prof.calf_length_m or prof.calf_m))
+        urdf.write_text(physiotherobot_urdf(prof.mass_kg, prof.height_m, prof.thigh_length_m or None,
+                                            prof.calf_length_m or prof.calf_m, split=True))
         scen = yaml.safe_load(Path(args.scenario).read_text()) if args.scenario else default_scenario(spec)
         scen_file = work / "scenario.yaml"
         scen_file.write_text(yaml.safe_dump(scen, sort_keys=False))
