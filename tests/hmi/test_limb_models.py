@@ -14,9 +14,11 @@ from rehab_contracts.motion_profile import Path
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput
 from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw
+from rehab_hw_sim.core.limb_motion import THERAPIST_HAND, MotionConfig
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
 from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
+from rehab_hw_sim.core.therapist import TherapistHand, therapist_config
 
 SPLIT = RobotModel.from_urdf_string(physiotherobot_urdf(80, 1.8, None, 0.55, split=True))
 D = math.pi / 180
@@ -87,6 +89,27 @@ def test_patient_behaviours():
     assert resist.torque(0.5, q, np.zeros(3))[2] == 0.0
     resist.torque(1.0, q, np.zeros(3))
     assert resist.torque(1.6, q + np.array([0, 0, 0.1]), np.zeros(3))[2] < -20.0   # it resists the motion
+
+
+def test_patient_and_therapist_share_one_motion_config():
+    """The same fields, parsing and checks; the therapist's hand has its own defaults and no behaviour."""
+    th = therapist_config({"rom_deg": [20, 60], "speed_deg_s": 25})
+    assert type(th) is MotionConfig and isinstance(PatientConfig(), MotionConfig)
+    assert th.rom_deg == (20, 60) and th.repetitions == THERAPIST_HAND["repetitions"] == 2
+    assert {f: getattr(th, f) for f in THERAPIST_HAND if f != "rom_deg"} == \
+        {f: v for f, v in THERAPIST_HAND.items() if f != "rom_deg"}
+    with pytest.raises(ValueError, match="unknown therapist field"):
+        therapist_config({"behaviour": "move"})
+    with pytest.raises(ValueError, match="therapist speed_deg_s must be positive"):
+        therapist_config({"speed_deg_s": 0})
+    with pytest.raises(ValueError, match="patient rom_deg needs two different angles"):
+        PatientConfig.from_dict({"behaviour": "move", "rom_deg": [30, 30]})
+    # one intended motion: a patient who moves and the therapist's hand follow the same path
+    cfg = {"rom_deg": [20, 60], "speed_deg_s": 25, "repetitions": 1}
+    hand = TherapistHand(SPLIT, therapist_config(cfg))
+    mover = PatientMotion(SPLIT, PatientConfig.from_dict({"behaviour": "move", **cfg}, defaults=THERAPIST_HAND))
+    for t in (0.0, 0.7, 1.3, 2.9):
+        assert hand.path.sample(t) == mover.intent(t)
 
 
 def law(**kw) -> LimbImpedanceLaw:

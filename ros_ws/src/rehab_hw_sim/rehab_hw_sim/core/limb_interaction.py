@@ -24,7 +24,7 @@ import yaml
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
-from rehab_hw_sim.core.therapist import TherapistConfig, TherapistHand
+from rehab_hw_sim.core.therapist import TherapistHand, therapist_config
 
 
 @dataclass
@@ -55,7 +55,7 @@ class LimbInteraction:
         s = dict(d.get("sensors") or {})
         sensors = LimbForceSensors(model, float(s.get("noise_std_n", 0.2)), s.get("bias_n"), int(s.get("seed", 0)))
         patient = PatientMotion(model, PatientConfig.from_dict(d["patient"])) if d.get("patient") else None
-        therapist = TherapistHand(model, TherapistConfig.from_dict(d["therapist"])) if d.get("therapist") else None
+        therapist = TherapistHand(model, therapist_config(d["therapist"])) if d.get("therapist") else None
         return cls(model, patient, therapist, sensors)
 
     @classmethod

@@ -2,7 +2,8 @@
 muscles put on their own limb, from what they intend to do.
 
 A patient intends a motion of one joint (an LSPB through the ROM at a speed,
-with dwells and repetitions) and drives the limb toward it like a muscle
+with dwells and repetitions: the :class:`~rehab_hw_sim.core.limb_motion.MotionConfig`
+the therapist's hand has too) and drives the limb toward it like a muscle
 servo: a PD (and, holding still, an integral: an isometric contraction adapts
 to the load) plus the share ``gravity_support`` of the limb's own weight they
 carry (1 for a healthy subject moving against gravity; 0 when the robot
@@ -30,32 +31,24 @@ they are defaults of ours, each a field.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from rehab_contracts.limb_split import split_model
-from rehab_contracts.motion_profile import Path
 from rehab_contracts.robot_model import RobotModel
+from rehab_hw_sim.core.limb_motion import DEG, MotionConfig
 
 BEHAVIOURS = ("move", "push", "hold", "reach", "resist", "relaxed")
-DEG = math.pi / 180.0
 
 
 @dataclass
-class PatientConfig:
+class PatientConfig(MotionConfig):
+    """The patient's intended motion and muscle servo (:class:`MotionConfig`) and their behaviour."""
+
+    who = "patient"
     behaviour: str = "relaxed"
-    joint: str = "knee_flexion"
-    rom_deg: tuple[float, float] = (20.0, 80.0)
-    speed_deg_s: float = 20.0
-    accel_deg_s2: float = 300.0
-    repetitions: int = 1
-    dwell_s: float = 0.3
-    start_s: float = 0.5
-    kp_nm_rad: float = 600.0
-    kd_nm_s_rad: float = 30.0
     ki_nm_rad_s: float = 0.0          # hold: 3000 (an isometric contraction removes its error)
-    max_torque_nm: float = 150.0
     gravity_support: float = 1.0
     reach_deg: float | None = None
     release_nm: float = 1.0
@@ -67,28 +60,13 @@ class PatientConfig:
                                       # position in that direction (resists being driven further)
     push_nm: float = 20.0
 
-    @classmethod
-    def from_dict(cls, d: dict) -> "PatientConfig":
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown patient field(s) {sorted(unknown)}; fields: {sorted(names)}")
-        cfg = cls(**{k: (tuple(v) if k == "rom_deg" else v) for k, v in d.items()})
-        cfg.validate()
-        return cfg
-
-    def validate(self) -> None:
+    def validate(self, who: str | None = None) -> None:
+        who = who or self.who
         if self.behaviour not in BEHAVIOURS:
-            raise ValueError(f"patient behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
-        if len(self.rom_deg) != 2 or self.rom_deg[0] == self.rom_deg[1]:
-            raise ValueError(f"patient rom_deg needs two different angles, got {self.rom_deg}")
-        for k in ("speed_deg_s", "accel_deg_s2", "max_torque_nm"):
-            if not getattr(self, k) > 0:
-                raise ValueError(f"patient {k} must be positive")
-        if self.repetitions < 1:
-            raise ValueError("patient repetitions must be >= 1")
+            raise ValueError(f"{who} behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
+        super().validate(who)
         if not 0.0 <= self.gravity_support <= 1.5:
-            raise ValueError("patient gravity_support must be in [0, 1.5]")
+            raise ValueError(f"{who} gravity_support must be in [0, 1.5]")
 
 
 @dataclass
@@ -105,9 +83,9 @@ class PatientMotion:
             raise ValueError(f"patient joint {c.joint!r} is not one of {self.model.joint_names}")
         self.j = self.model.joint_names.index(c.joint)
         self.robot, self.limb, self.has_limb = split_model(self.model)
-        a, b = (x * DEG for x in c.rom_deg)
+        a, b = c.rom_rad
         if c.behaviour == "move":
-            pts = [a] + [b, a] * c.repetitions
+            pts = c.there_and_back()
         elif c.behaviour == "hold":
             pts = [a, b]
         elif c.behaviour == "reach":
@@ -115,7 +93,7 @@ class PatientMotion:
             pts = [a, r]
         else:
             pts = [a, a]
-        self.path = Path(pts, c.speed_deg_s * DEG, c.accel_deg_s2 * DEG, c.dwell_s, t0=c.start_s)
+        self.path = c.path(pts)
         self.integral = 0.0
         self.push_leg = 0                 # push: 0 toward the far end, 1 back, ...
         self.anchor: float | None = None
@@ -149,7 +127,7 @@ class PatientMotion:
             if t < c.start_s or self.push_leg >= 2 * c.repetitions:
                 tau[j] = c.gravity_support * g[j]
                 return tau
-            a, b = (x * DEG for x in c.rom_deg)
+            a, b = c.rom_rad
             target = b if self.push_leg % 2 == 0 else a
             sgn = math.copysign(1.0, target - (a if self.push_leg % 2 == 0 else b))
             if (target - q[j]) * sgn <= 1.0 * DEG:
