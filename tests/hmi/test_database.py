@@ -3,6 +3,7 @@ migrations, transactions, a writer killed mid-write, the teaching choice by
 weight."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import sqlite3
@@ -157,3 +158,39 @@ def test_a_writer_killed_mid_write_loses_nothing_committed(tmp_path):
             assert s["outcome"] == "completed" and s["rom_min_deg"] is not None and s["n_stops"] == 1
         # at most the one in flight is partial (started, not finished)
         assert sum(1 for s in rows.values() if s["outcome"] == "running") <= 1
+
+
+def _open_at_once(path: str, barrier, patient_id: str, results) -> None:
+    """A process that opens (creates, migrates) the database the moment all the others do."""
+    try:
+        barrier.wait(timeout=60)
+        with Database(path) as db:
+            db.add_patient(subject(4, patient_id))
+        results.put((patient_id, "ok"))
+    except Exception as exc:  # noqa: BLE001 - reported to the test
+        results.put((patient_id, f"{type(exc).__name__}: {exc}"))
+
+
+def test_concurrent_first_opens_create_and_migrate_the_schema_once(tmp_path):
+    """Issue 11: processes opening a new database at once (released together by a barrier) all get
+    it, created and migrated once (the schema check, creation and migration in one write transaction)."""
+    ctx = multiprocessing.get_context("spawn")
+    n, trials = 6, 6
+    failures, counts = [], []
+    for trial in range(trials):
+        path = tmp_path / f"race{trial}.db"
+        barrier, results = ctx.Barrier(n), ctx.Queue()
+        procs = [ctx.Process(target=_open_at_once, args=(str(path), barrier, f"C{trial}-{i}", results))
+                 for i in range(n)]
+        for p in procs:
+            p.start()
+        got = [results.get(timeout=120) for _ in procs]
+        for p in procs:
+            p.join(timeout=60)
+        failures += [f"trial {trial}: {pid}: {r}" for pid, r in got if r != "ok"]
+        with Database(path) as db:
+            assert db.schema_version == SCHEMA_VERSION and db.integrity() == "ok"
+            counts.append(len(db.patients()))
+    assert not failures, "\n".join(failures)
+    assert counts == [n] * trials
+

@@ -6,7 +6,11 @@ SQLite (stdlib) in one file, by default ``$XDG_DATA_HOME/rehab/rehab.db``
 (``~/.local/share/rehab/rehab.db``), or ``REHAB_DB``, or a path given; the
 file is created readable and writable by its owner only (0600, directory
 0700). The schema is versioned (``PRAGMA user_version``) and migrated by
-:data:`MIGRATIONS` on open, each migration in its own transaction. Every
+:data:`MIGRATIONS` on open: the version check, the creation and the
+migrations are one write transaction (``BEGIN IMMEDIATE``; a connection
+waits up to :data:`BUSY_TIMEOUT_S` for another's), so processes opening a new
+database at once create it once, and a failed migration leaves the file as
+it was. Every
 write is one transaction (``with self.conn``), journal in WAL mode with
 ``synchronous=FULL``: a process killed mid-write loses only the transaction
 it was in, never one already committed (tested by killing a writer).
@@ -24,6 +28,7 @@ import json
 import os
 import sqlite3
 import stat
+import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -92,6 +97,7 @@ MIGRATIONS: list[tuple[str, str]] = [
     """),
 ]
 SCHEMA_VERSION = len(MIGRATIONS)
+BUSY_TIMEOUT_S = 30.0    # how long a connection waits for another's write (a migration, a session's results)
 
 
 def default_db_path() -> Path:
@@ -128,13 +134,29 @@ class Database:
                 fd = os.open(self.path, os.O_CREAT | os.O_WRONLY, 0o600)
                 os.close(fd)
             os.chmod(self.path, stat.S_IRUSR | stat.S_IWUSR)
-        self.conn = sqlite3.connect(str(self.path), timeout=10.0, isolation_level=None)
+        self.conn = sqlite3.connect(str(self.path), timeout=BUSY_TIMEOUT_S, isolation_level=None)
         self.conn.row_factory = sqlite3.Row
         self.conn.execute("PRAGMA foreign_keys = ON")
         if str(self.path) != ":memory:":
-            self.conn.execute("PRAGMA journal_mode = WAL")
+            self._set_wal()
         self.conn.execute("PRAGMA synchronous = FULL")
         self.migrate()
+
+    def _set_wal(self) -> None:
+        """Journal in WAL mode. SQLite answers a journal-mode change that meets another connection's
+        lock with "database is locked" at once, without its busy handler: retried here for up to
+        BUSY_TIMEOUT_S (a new file opened by several processes at once)."""
+        deadline = time.monotonic() + BUSY_TIMEOUT_S
+        delay = 0.005
+        while True:
+            try:
+                self.conn.execute("PRAGMA journal_mode = WAL")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) or time.monotonic() >= deadline:
+                    raise
+            time.sleep(delay)
+            delay = min(2 * delay, 0.1)
 
     # ------------------------------------------------------------------ schema
     @property
@@ -142,25 +164,21 @@ class Database:
         return int(self.conn.execute("PRAGMA user_version").fetchone()[0])
 
     def migrate(self) -> list[str]:
-        """Apply the migrations this file lacks, each in its own transaction."""
+        """Apply the migrations this file lacks. The version is read inside the write transaction
+        that applies them: another process that was first waits, then finds the schema current."""
         done = []
-        version = self.schema_version
-        if version > SCHEMA_VERSION:
-            raise RuntimeError(f"database {self.path} has schema version {version}, newer than this code's "
-                               f"{SCHEMA_VERSION}: upgrade rehab")
-        for i in range(version, SCHEMA_VERSION):
-            name, sql = MIGRATIONS[i]
-            self.conn.execute("BEGIN IMMEDIATE")
-            try:
+        with self._tx():
+            version = self.schema_version
+            if version > SCHEMA_VERSION:
+                raise RuntimeError(f"database {self.path} has schema version {version}, newer than this code's "
+                                   f"{SCHEMA_VERSION}: upgrade rehab")
+            for i in range(version, SCHEMA_VERSION):
+                name, sql = MIGRATIONS[i]
                 for stmt in (s.strip() for s in sql.split(";")):
                     if stmt:
                         self.conn.execute(stmt)
                 self.conn.execute(f"PRAGMA user_version = {i + 1}")
-                self.conn.execute("COMMIT")
-            except Exception:
-                self.conn.execute("ROLLBACK")
-                raise
-            done.append(name)
+                done.append(name)
         return done
 
     def close(self) -> None:
