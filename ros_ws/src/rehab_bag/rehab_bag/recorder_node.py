@@ -23,7 +23,9 @@ from datetime import datetime
 from pathlib import Path
 
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 
+from rehab_bag.cdr_canonical import canonical_function
 from rehab_bag.writer import CHUNK_S, SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
 from rehab_contracts.diagnostics import Diagnostics
 from rehab_contracts.messages import message_class
@@ -97,6 +99,7 @@ class RecorderNode(RehabNode):
         self.last_stamp_ns = 0
         self.last_message = time.monotonic()
         self.received = 0
+        self.canon: dict[str, object] = {}
         self.pending: list[str] = []
         for topic in self.p["topics"]:
             if topic in SESSION_TOPICS:
@@ -123,8 +126,15 @@ class RecorderNode(RehabNode):
         # Only a leading Header/Time is a stamp: the first bytes of e.g. a
         # std_msgs/String are its length and text.
         stamped = has_leading_stamp(msgtype, self.writer.typestore)
-        self.create_subscription(cls, topic, lambda data, t=topic, s=stamped: self.on_message(t, data, s),
-                                 qos, raw=True)
+        # Composed with the loop (a container), a topic published in this
+        # process comes from the direct bus as a message object: serialized
+        # here (~7 µs), no DDS hop, never lost; the others come from DDS raw.
+        # Every message is written in canonical CDR (cdr_canonical): a
+        # lockstep session gives the same bytes composed or distributed.
+        self.canon[topic] = canonical_function(self.writer.typestore, msgtype)
+        self.loop_subscription(cls, topic, lambda data, t=topic, s=stamped: self.on_message(t, data, s), qos,
+                               raw=True, local_callback=lambda msg, t=topic, s=stamped:
+                               self.on_message(t, serialize_message(msg), s))
 
     def discover(self) -> None:
         if not self.pending:
@@ -145,7 +155,7 @@ class RecorderNode(RehabNode):
             stamp = self.last_stamp_ns
         else:
             self.last_stamp_ns = max(self.last_stamp_ns, stamp)
-        self.writer.write_raw(topic, stamp, bytes(data))
+        self.writer.write_raw(topic, stamp, self.canon[topic](data))
         self.received += 1
         self.last_message = time.monotonic()
 
