@@ -184,7 +184,7 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
                     header=h, source="plant", state=state, state_name=["OK", "SAFE_HOLD"][state], stop_category=0,
                     reason="watchdog" if state else "", latched=bool(state), step=i,
                     deadline_misses=(i * 7) // (N - 100), lockstep_timeouts=0, rejected_commands=0,
-                    rejected_invalid=0, rejected_wrong_step=0, rejected_foreign=0, commander_faults=0,
+                    late_periods=0, rejected_invalid=0, rejected_wrong_step=0, rejected_foreign=0, commander_faults=0,
                     commander="controller",
                     saturations=3 if i >= 1000 else 0, saturated_joints=["hip"] if i >= 1000 else []))
         # the plant's report of its disturbance episodes (plant time: from stamp 0)

@@ -23,7 +23,6 @@ from datetime import datetime
 from pathlib import Path
 
 from rclpy.qos import QoSProfile
-from rclpy.serialization import serialize_message
 
 from rehab_bag.cdr_canonical import canonical_function
 from rehab_bag.writer import CHUNK_S, SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
@@ -127,14 +126,14 @@ class RecorderNode(RehabNode):
         # std_msgs/String are its length and text.
         stamped = has_leading_stamp(msgtype, self.writer.typestore)
         # Composed with the loop (a container), a topic published in this
-        # process comes from the direct bus as a message object: serialized
-        # here (~7 µs), no DDS hop, never lost; the others come from DDS raw.
+        # process comes from the direct bus (serialized at publish time, after
+        # the loop's own deliveries: no DDS hop, never lost, never delaying a
+        # step); the others come from DDS, raw.
         # Every message is written in canonical CDR (cdr_canonical): a
         # lockstep session gives the same bytes composed or distributed.
         self.canon[topic] = canonical_function(self.writer.typestore, msgtype)
         self.loop_subscription(cls, topic, lambda data, t=topic, s=stamped: self.on_message(t, data, s), qos,
-                               raw=True, local_callback=lambda msg, t=topic, s=stamped:
-                               self.on_message(t, serialize_message(msg), s))
+                               observer=True)
 
     def discover(self) -> None:
         if not self.pending:

@@ -28,6 +28,8 @@ from collections import defaultdict, deque
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.serialization import serialize_message
+
 _ACTIVE: DirectBus | None = None
 
 
@@ -39,12 +41,26 @@ def active_bus() -> DirectBus | None:
 class DirectPublisher:
     """A DDS publisher that also delivers to the composed subscribers."""
 
+    #: how often a publisher looks again whether DDS has readers for it [s]
+    RECHECK_S = 0.1
+
     def __init__(self, bus: DirectBus, pub: Any, topic: str) -> None:
         self.bus, self.dds, self.topic = bus, pub, topic
         bus.local_publishers[topic] += 1
+        self._dds_readers = True
+        self._checked = 0.0
 
     def publish(self, msg: Any) -> None:
-        self.dds.publish(msg)
+        """Deliver in-process, and on DDS whenever it has readers (a node or
+        tool outside the container; checked every RECHECK_S, so a late
+        joiner is served within that). Publishing to no reader costs ~30 µs
+        a message here, a third of a composed step."""
+        now = time.monotonic()
+        if now - self._checked >= self.RECHECK_S:
+            self._checked = now
+            self._dds_readers = self.dds.get_subscription_count() > self.bus.kept_dds.get(self.topic, 0)
+        if self._dds_readers:
+            self.dds.publish(msg)
         self.bus.deliver(self.topic, msg)
 
     def get_subscription_count(self) -> int:
@@ -52,7 +68,8 @@ class DirectPublisher:
         composed DDS subscriptions kept for foreign traffic are not readers
         of this publisher's messages: they drop them)."""
         kept = self.bus.kept_dds.get(self.topic, 0)
-        return len(self.bus.handlers[self.topic]) + max(0, self.dds.get_subscription_count() - kept)
+        local = len(self.bus.handlers[self.topic]) + len(self.bus.observers[self.topic])
+        return local + max(0, self.dds.get_subscription_count() - kept)
 
     @property
     def topic_name(self) -> str:
@@ -65,9 +82,10 @@ class DirectSubscription:
     published locally (or kept, with its own callback, for foreign traffic)."""
 
     def __init__(self, bus: DirectBus, node: Any, sub: Any, topic: str,
-                 dds_callback: Callable[[Any], None] | None) -> None:
+                 dds_callback: Callable[[Any], None] | None, background: bool = False) -> None:
         self.bus, self.node, self.dds, self.topic = bus, node, sub, topic
         self.dds_callback = dds_callback
+        self.background = background
 
     def get_publisher_count(self) -> int:
         dds = self.dds.get_publisher_count() if self.dds is not None else 0
@@ -83,6 +101,9 @@ class DirectBus:
 
     def __init__(self) -> None:
         self.handlers: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
+        #: observers (the recorder): a snapshot at publish time, delivered after the loop's own messages
+        self.observers: dict[str, list[Callable[[bytes], None]]] = defaultdict(list)
+        self.background: deque[tuple[Callable[[bytes], None], bytes]] = deque()
         self.local_publishers: dict[str, int] = defaultdict(int)
         self.kept_dds: dict[str, int] = {}
         self.subscriptions: list[DirectSubscription] = []
@@ -104,9 +125,14 @@ class DirectBus:
         return DirectPublisher(self, pub, topic)
 
     def subscription(self, node: Any, sub: Any, topic: str, callback: Callable[[Any], None],
-                     dds_callback: Callable[[Any], None] | None = None) -> DirectSubscription:
-        self.handlers[topic].append(callback)
-        s = DirectSubscription(self, node, sub, topic, dds_callback)
+                     dds_callback: Callable[[Any], None] | None = None,
+                     background: bool = False) -> DirectSubscription:
+        """`background`: an observer, not part of the loop: it gets the
+        message serialized at publish time (a snapshot: publishers reuse
+        their message objects) and only once the loop's own deliveries are
+        done, so it never delays a step."""
+        (self.observers if background else self.handlers)[topic].append(callback)
+        s = DirectSubscription(self, node, sub, topic, dds_callback, background)
         self.subscriptions.append(s)
         return s
 
@@ -131,14 +157,29 @@ class DirectBus:
     def deliver(self, topic: str, msg: Any) -> None:
         for h in self.handlers.get(topic, ()):
             self.queue.append((h, msg))
+        observers = self.observers.get(topic)
+        if observers:
+            data = serialize_message(msg)
+            for h in observers:
+                self.background.append((h, data))
 
     def pending(self) -> bool:
+        return bool(self.queue) or bool(self.background)
+
+    def critical(self) -> bool:
         return bool(self.queue)
 
-    def pump(self, budget_s: float = 0.002) -> int:
+    def pump(self, budget_s: float = 0.002, background: bool = True) -> int:
         """Deliver queued messages for up to `budget_s` of wall time (then
-        the container serves its executor: services, parameters, timers)."""
-        q, n = self.queue, 0
+        the container serves its executor: services, parameters, timers):
+        the loop's own first, then (`background`) the observers'."""
+        n = self._drain(self.queue, budget_s)
+        if background and not self.queue:
+            n += self._drain(self.background, budget_s)
+        return n
+
+    def _drain(self, q: deque, budget_s: float) -> int:
+        n = 0
         end = time.perf_counter() + budget_s
         while q:
             h, msg = q.popleft()

@@ -103,8 +103,15 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             else:
                 executor.spin_once(timeout_sec=timeout)
 
-        while rclpy.ok() and not stop["flag"] and not is_done():
+        periodic = [p for p in (_hook(n, "take_periodic", None) for n in nodes) if p is not None]
+        if periodic:
+            _realtime_loop(nodes, executor, bus, periodic[0], lambda: not stop["flag"] and not is_done())
+        n = 0
+        while not stop["flag"] and not is_done():
             spin(0.1 if bus is None else 0.01)
+            n += 1
+            if not n % 64 and not rclpy.ok():   # rclpy.ok() costs tens of µs: not every spin
+                break
         lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
         if not stop["flag"] and lingering > 0:
             end = time.monotonic() + lingering
@@ -141,6 +148,37 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 n.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tuple[int, Callable[[int], None]],
+                   running: Callable[[], bool]) -> None:
+    """A periodic node's period kept by this loop (rehab_contracts.realtime):
+    tick, deliver the loop's messages, serve the executor with what is left."""
+    from rehab_contracts.realtime import Ticker, prepare_process
+
+    period_ns, tick = periodic
+    notes = prepare_process()
+    nodes[0].get_logger().info(f"realtime loop at {1e9 / period_ns:g} Hz: {', '.join(notes)}")
+    ticker = Ticker(period_ns)
+    spin_stats: list[int] = []
+    ticker.start()
+    margin_s = ticker.spin_s + 0.0003   # an idle spin_once costs ~0.1 ms here
+    while running():
+        tick(ticker.wait())
+        if bus is not None:
+            while bus.critical():                      # the step itself: state -> command, never cut short
+                bus.pump(budget_s=1.0, background=False)
+            while bus.pending() and ticker.remaining_s() > margin_s:   # observers with what is left
+                bus.pump(budget_s=max(0.0, ticker.remaining_s() - margin_s))
+        if ticker.remaining_s() > margin_s:
+            t_spin = time.monotonic_ns()
+            executor.spin_once(timeout_sec=0.0)
+            spin_stats.append(time.monotonic_ns() - t_spin)
+    nodes[0].get_logger().info(
+        f"realtime loop: {ticker.periods} periods, {ticker.late} late (> {ticker.late_tolerance_ns / 1e3:.0f} us), "
+        f"{ticker.skipped} skipped, worst {ticker.worst_late_ns / 1e3:.0f} us late; "
+        f"executor spins {len(spin_stats)}, median {sorted(spin_stats)[len(spin_stats) // 2] / 1e3 if spin_stats else 0:.0f} us, "
+        f"max {max(spin_stats, default=0) / 1e3:.0f} us")
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, **kwargs: Any) -> int:

@@ -45,17 +45,17 @@ class RehabNode(Node):
         return pub if self._bus is None else self._bus.publisher(pub, topic)
 
     def loop_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any = LOOP_QOS,
-                          *, dds_callback: Callable[[Any], None] | None = None, raw: bool = False,
-                          local_callback: Callable[[Any], None] | None = None) -> Any:
+                          *, dds_callback: Callable[[Any], None] | None = None, observer: bool = False) -> Any:
         """`dds_callback`: when composed and the topic is published in this
         process, what DDS deliveries go to instead (they are then foreign
         traffic or copies of direct ones); None = no DDS subscription then.
-        `raw`: DDS delivers serialized bytes to `callback`; the bus delivers
-        message objects, to `local_callback` (default `callback`)."""
-        sub = self.create_subscription(msg_type, topic, callback, qos, raw=raw)
+        `observer`: the node only watches the loop (the recorder): `callback`
+        takes serialized bytes, from DDS or, composed, from the bus after
+        the loop's own deliveries (a snapshot taken at publish time)."""
+        sub = self.create_subscription(msg_type, topic, callback, qos, raw=observer)
         if self._bus is None:
             return sub
-        return self._bus.subscription(self, sub, topic, local_callback or callback, dds_callback)
+        return self._bus.subscription(self, sub, topic, callback, dds_callback, background=observer)
 
     # ------------------------------------------------------------ start gate
     def open_when_matched(self, publisher: Any, count: int, on_open: Callable[[], None]) -> None:

@@ -56,6 +56,7 @@ from rehab_contracts.topics import (
     WRENCH_PREFIX,
 )
 from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate
+from rehab_hw_sim.core.latency import LatencyStats
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
@@ -133,7 +134,9 @@ class PlantNode(RehabNode):
         self.last_command = np.zeros(n)              # realtime: held on a deadline miss
         self.references: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.last_reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.counters = {"deadline_misses": 0, "lockstep_timeouts": 0, "commander_faults": 0}
+        self.counters = {"deadline_misses": 0, "lockstep_timeouts": 0, "commander_faults": 0, "late_periods": 0}
+        self.latency = LatencyStats()            # state published -> its command accepted
+        self.late_tolerance_ns = self.period_ns // 5
         self.started = False
         self.answered = False                       # realtime: the commander answered step 0
         self.finished = False
@@ -145,20 +148,30 @@ class PlantNode(RehabNode):
         self.last_safety = (-1, "")
         self.wall_start = 0.0
         self._graph_check = 0.0
+        self.published_ns = time.perf_counter_ns()
         try:
             signal.signal(PEER_DIED_SIGNAL, self._on_peer_died_signal)
         except ValueError:  # not the main thread (tests): the runner's signal is not needed there
             pass
 
         self.create_timer(0.005, self.supervise, clock=WALL_CLOCK)
-        if not self.lockstep:
-            self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=WALL_CLOCK)
+        self.tick_timer = (None if self.lockstep else
+                           self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=WALL_CLOCK))
         self.get_logger().info(
             f"plant '{p['robot']}' ({n} joints: {', '.join(self.names)}), {p['mode']} at {self.rate_hz:g} Hz")
 
     # ------------------------------------------------------------------ hooks
     def session_done(self) -> bool:
         return self.finished and self.p["exit_when_finished"]
+
+    def take_periodic(self):
+        """Realtime: hand the period to the process's own loop (run_nodes'
+        Ticker: a dedicated, precise period) instead of an executor timer."""
+        if self.tick_timer is None:
+            return None
+        self.destroy_timer(self.tick_timer)
+        self.tick_timer = None
+        return self.period_ns, self.realtime_tick
 
     def on_peer_fault(self, reason: str) -> None:
         """A node of the session failed: safe hold now, recorded."""
@@ -198,6 +211,7 @@ class PlantNode(RehabNode):
                 self.command, self.command_resolved = None, True
                 self.try_advance()
             return
+        self.latency.add(time.perf_counter_ns() - self.published_ns)
         if self.lockstep:
             self.command, self.command_resolved = verdict.tau, True
             self.try_advance()
@@ -399,9 +413,11 @@ class PlantNode(RehabNode):
         self.command, self.command_resolved = None, False
         self.after_step()
 
-    def realtime_tick(self) -> None:
+    def realtime_tick(self, late_ns: int | None = None) -> None:
         if self.finished or not self.started or not self.answered:
             return
+        if late_ns is not None and late_ns > self.late_tolerance_ns:
+            self.counters["late_periods"] += 1
         cmd, fresh = self.command, self.command is not None
         if cmd is None:
             # Deadline miss: hold the previous command for this period; it
@@ -430,7 +446,8 @@ class PlantNode(RehabNode):
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
         self.publish_safety(force=True, finished=True)
-        counts = {**self.counters, **{f"rejected_{k}": v for k, v in self.gate.rejected.items()}}
+        counts = {**self.counters, **{f"rejected_{k}": v for k, v in self.gate.rejected.items()},
+                  **self.latency.summary()}
         self.diag.report(OK, "finished", f"{self.sim.step_index} steps in {wall:.3f} s wall", stamp=self.stamp(),
                          values={"steps": self.sim.step_index, "sim_s": f"{self.sim.t:.6f}", "wall_s": f"{wall:.6f}",
                                  "real_time_factor": f"{rtf:.4f}", **counts}, log=False)
@@ -455,6 +472,7 @@ class PlantNode(RehabNode):
         js.position = m.q.tolist()
         js.velocity = m.v.tolist()
         js.effort = m.effort.tolist()
+        self.published_ns = time.perf_counter_ns()
         self.pub_state.publish(js)
         if self.pub_wrench is not None:
             w = self.msg_wrench
@@ -492,6 +510,7 @@ class PlantNode(RehabNode):
         msg.latched = s.state != SafetyState.OK
         msg.step = self.sim.step_index
         msg.deadline_misses = self.counters["deadline_misses"]
+        msg.late_periods = self.counters["late_periods"]
         msg.lockstep_timeouts = self.counters["lockstep_timeouts"]
         msg.commander_faults = self.counters["commander_faults"]
         msg.rejected_commands = self.gate.rejected_total

@@ -14,6 +14,7 @@ string reason
 bool latched                # needs an explicit reset
 uint64 step
 uint64 deadline_misses      # realtime: late commands
+uint64 late_periods         # realtime: periods that started later than a fifth of the period
 uint64 lockstep_timeouts    # lockstep: steps taken with the hold torque after a timeout
 uint64 rejected_commands    # every command not applied, of every kind below
 uint64 rejected_invalid     # NaN/inf, wrong length, unknown or repeated joint
