@@ -18,6 +18,9 @@ for pkg in ("rehab_contracts", "rehab_control", "rehab_hw_sim", "rehab_hmi", "re
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 if "ROS_DOMAIN_ID" not in os.environ:
-    # A domain id per run (0..101 are valid with the default port mapping on
-    # localhost); the pid spreads concurrent runs.
-    os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 90)
+    # A domain id of this run's own, leased like a session's (rehab_tools.isolation):
+    # no `rehab up` or other test run on this machine uses it while we hold it.
+    from rehab_tools.isolation import DomainLease
+
+    _LEASE = DomainLease().__enter__()
+    os.environ["ROS_DOMAIN_ID"] = str(_LEASE.domain_id)

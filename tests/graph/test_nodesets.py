@@ -40,7 +40,7 @@ def two_runs(tmp_path_factory):
     for i in range(2):
         bag = base / f"run{i}"
         res = run_nodeset(load_nodeset("zhang2011"), duration_s=DURATION, bag=bag, log=lambda m: None,
-                          domain_id=_domain(i), wall_timeout_s=120)
+                          wall_timeout_s=120)
         results.append(res)
     return results
 
@@ -90,7 +90,7 @@ def test_unknown_override_is_refused_before_anything_starts():
 
 
 def _rehab(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(_domain(50)))
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}  # rehab up leases a free one
     return subprocess.run([sys.executable, "-m", "rehab_tools.cli", *args], capture_output=True, text=True,
                           timeout=timeout, env=env, cwd=ROOT)
 
@@ -199,7 +199,7 @@ def test_inprocess_run_agrees_with_the_graph(tmp_path, nodeset, overrides):
     from rehab_tools.inprocess import run_inprocess
 
     res = run_nodeset(load_nodeset(nodeset), duration_s=DURATION, bag=tmp_path / "g", overrides=list(overrides),
-                      log=lambda m: None, domain_id=_domain(90), wall_timeout_s=120)
+                      log=lambda m: None, wall_timeout_s=120)
     assert res.ok, res.problems
     s = load_session(tmp_path / "g")
     run = run_inprocess(load_nodeset(nodeset), DURATION, overrides)
@@ -211,3 +211,33 @@ def test_inprocess_run_agrees_with_the_graph(tmp_path, nodeset, overrides):
     assert np.max(np.abs(tau - run.tau)) <= 1e-9
     # and the run is not trivially still: the limb moved along its reference
     assert np.ptp(run.q[:, 0]) > 0.05
+
+
+def _all_payloads(bag: Path) -> dict[str, list[bytes]]:
+    from rehab_bag.reader import BagStream
+
+    out: dict[str, list[bytes]] = {}
+    with BagStream(bag) as r:
+        for topic, _, raw in r.messages():
+            out.setdefault(topic, []).append(bytes(raw))
+    return out
+
+
+def test_composed_and_distributed_lockstep_give_the_same_bag(tmp_path, two_runs):
+    """The default set composed (one container, direct loop, recorder inside)
+    and distributed (one process per node) record byte-identical payloads on
+    every topic but /diagnostics (the plant's report holds wall-clock times)."""
+    ns = load_nodeset("zhang2011")
+    assert ns.processes, "the default set composes its loop"
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=DURATION, bag=tmp_path / "dist", log=lambda m: None,
+                      wall_timeout_s=120, distributed=True)
+    assert res.ok, res.problems
+    assert len(res.nodes) == len(ns.nodes)           # one process per node
+    assert len(two_runs[0].nodes) < len(ns.nodes)    # the composed runs had fewer
+    composed, distributed = _all_payloads(two_runs[0].bag), _all_payloads(res.bag)
+    assert set(composed) == set(distributed)
+    for topic in sorted(composed):
+        if topic == "/diagnostics":
+            continue
+        assert composed[topic] == distributed[topic], topic
+    assert len(composed["/joint_states"]) == int(DURATION * 1000) + 1

@@ -3,7 +3,6 @@ recorded) agrees with the in-process runner to round-off, with the dynamic
 strategy switching on the PSTIL; and `rehab repro` lists the study."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
@@ -24,7 +23,7 @@ OVERRIDES = ["interpolator.method=dynamic", "plant.disturbances=twitch 0.3 0.6 4
 def graph_bag(tmp_path_factory):
     bag = tmp_path_factory.mktemp("pan2013") / "dyn"
     res = run_nodeset(load_nodeset("pan2013"), duration_s=DURATION, bag=bag, overrides=list(OVERRIDES),
-                      log=lambda m: None, domain_id=1 + (os.getpid() + 37) % 100, wall_timeout_s=180)
+                      log=lambda m: None, wall_timeout_s=180)
     assert res.ok, res.problems
     return bag
 

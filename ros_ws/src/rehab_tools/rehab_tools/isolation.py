@@ -2,8 +2,9 @@
 
 - :class:`DomainLease` holds an exclusive lock on a domain id for the
   session's lifetime (``<tmp>/rehab-domains/<id>.lock``, flock): two
-  sessions on one machine never share a domain (a requested or exported
-  ``ROS_DOMAIN_ID`` that another session holds is refused, not shared).
+  sessions on one machine never share a domain. A requested id
+  (``rehab up --domain-id``) that another session holds is refused; an
+  exported ``ROS_DOMAIN_ID`` is used when free, else a free one is taken.
 - :func:`isolated_env` sets localhost-only discovery and a Fast DDS profile
   (``FASTRTPS_DEFAULT_PROFILES_FILE``, the only variable Fast DDS 2.14 reads)
   whose transports are shared memory plus UDP bound to 127.0.0.1, so no node
@@ -68,7 +69,8 @@ class DomainLease:
     """An exclusive domain id for one session (a context manager)."""
 
     def __init__(self, domain_id: int | None = None) -> None:
-        if domain_id is None and os.environ.get("ROS_DOMAIN_ID", "").strip():
+        self.from_env = domain_id is None and bool(os.environ.get("ROS_DOMAIN_ID", "").strip())
+        if self.from_env:
             try:
                 domain_id = int(os.environ["ROS_DOMAIN_ID"])
             except ValueError as exc:
@@ -77,6 +79,7 @@ class DomainLease:
             raise NodeSetError(f"domain id {domain_id} is outside {DOMAIN_IDS.start}-{DOMAIN_IDS.stop - 1}")
         self.requested = domain_id
         self.domain_id: int | None = None
+        self.note = ""
         self._fd: int | None = None
 
     def _try(self, d: int) -> bool:
@@ -95,9 +98,16 @@ class DomainLease:
         if self.requested is not None:
             if not self._try(self.requested):
                 holder = (_lock_dir() / f"{self.requested}.lock").read_text().strip() or "?"
+                if self.from_env:
+                    # an exported ROS_DOMAIN_ID another session holds is not shared: a free one instead
+                    self.note = f"ROS_DOMAIN_ID={self.requested} is held by pid {holder}: using another"
+                    return self._any()
                 raise NodeSetError(f"ROS domain {self.requested} is in use by another rehab session (pid {holder}); "
                                    "unset ROS_DOMAIN_ID to get a free one")
             return self
+        return self._any()
+
+    def _any(self) -> DomainLease:
         start = os.getpid() % len(DOMAIN_IDS)
         for i in range(len(DOMAIN_IDS)):
             if self._try(DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]):

@@ -147,6 +147,8 @@ def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep"
         bag.parent.mkdir(parents=True, exist_ok=True)
     plans = plan_processes(ns, logs, distributed=distributed)
     with DomainLease(domain_id) as lease:
+        if lease.note:
+            log(f"[rehab up] {lease.note}")
         env = isolated_env(lease.domain_id)
         result = RunResult(ns.name, bag, logs, 0.0, domain_id=lease.domain_id)
         _run(plans, env, result, log=log, mode=mode, duration=duration, stop_timeout_s=stop_timeout_s,

@@ -1,16 +1,24 @@
-"""rehab bench --loop: the loop's figures, measured in one run.
+"""rehab bench: the loop's figures on this machine, measured in one run.
 
-1. Transport: the round trip of a sensor_msgs/JointState between two rclpy
-   processes with the graph's loop QoS (this process and the `loop_echo`
-   executable), for the EventsExecutor the graph uses and for the
-   SingleThreadedExecutor: median and p99 round trip, the rate it allows
-   (1 / median) and this process's CPU per round trip.
-2. Lockstep: the default node set (plant, controller, interpolator and the
-   recorder) for `duration_s` of simulated time; steps per second as a
-   real-time factor at 1 kHz and as a fraction of the transport's rate.
+1. transport: the round trip of a sensor_msgs/JointState between two rclpy
+   processes with the loop QoS (this process and `loop_echo`), EventsExecutor
+   (and the SingleThreadedExecutor, for the CPU ratio): rtt p50/p99/p99.9,
+   the rate 1/p50 allows.
+2. lockstep: the default node set (zhang2011, recorder included) composed as
+   the set says (one container, direct loop) and distributed (one process
+   per node): steps/s, real-time factor, fraction of the transport's rate.
+3. realtime: the composed default set at 1 kHz for `realtime_s` (60 s) with
+   the recorder: share of late periods, latency from a state published to
+   its command accepted (p50/p99/p99.9), deadline misses, faults, tracking
+   after 9 s (zhang2011's claim).
+4. batch: the in-process runner (`rehab sim`) on the default set: real-time factor.
+5. recorder: messages/s and bytes/min of the realtime bag, and messages lost
+   (loop messages the plant's step count implies minus those in the bag).
 
-Goals (printed, never asserted: the machines are shared and noisy): at
-least 1.0x real time, and at least half the transport's rate.
+Goals are printed beside each figure; nothing here is asserted (shared,
+noisy machines): realtime late ≤ 0.1 %, no fault, tracking < 0.005 rad after
+9 s; lockstep composed ≥ 2× real time and ≥ 0.5 of the transport's rate;
+batch ≥ 20× real time; recorder lost = 0.
 """
 from __future__ import annotations
 
@@ -22,11 +30,18 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+#: topics the plant's N steps give N+1 messages of (state 0..N), in the bag
+LOOP_TOPICS = ("/joint_states", "/rehab/command", "/rehab/patient/effort", "/rehab/wrench/pedal",
+               "/rehab/interaction")
+GOALS = {"realtime.late_share": 0.001, "lockstep.rtf": 2.0, "lockstep.fraction_of_transport": 0.5,
+         "batch.rtf": 20.0, "tracking_after_9s_rad": 0.005}
 
-def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict:
+
+def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict[str, Any]:
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -38,6 +53,7 @@ def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), REHAB_EXECUTOR=executor_kind)
     exe = NodeSpec("loop_echo", "rehab_tools", "loop_echo").executable_path()
     echo = subprocess.Popen([str(exe)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    saved = os.environ.get("ROS_DOMAIN_ID")
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
@@ -62,20 +78,18 @@ def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict
             raise RuntimeError("loop_echo did not come up within 30 s")
         js = JointState(name=["hip_flexion", "knee_flexion"], position=[0.1, 0.2], velocity=[0.0, 0.0],
                         effort=[0.0, 0.0])
-        for _ in range(200):  # warm-up
-            k = len(got)
-            pub.publish(js)
-            while len(got) == k:
-                executor.spin_once(timeout_sec=1.0)
-        rtt = []
+        rtt: list[float] = []
         ru0 = resource.getrusage(resource.RUSAGE_SELF)
-        for _ in range(steps):
+        for i in range(steps + 200):  # the first 200 warm up
             k = len(got)
             t = time.perf_counter()
             pub.publish(js)
             while len(got) == k:
                 executor.spin_once(timeout_sec=1.0)
-            rtt.append(got[-1] - t)
+            if i == 199:
+                ru0 = resource.getrusage(resource.RUSAGE_SELF)
+            if i >= 200:
+                rtt.append(got[-1] - t)
         ru1 = resource.getrusage(resource.RUSAGE_SELF)
         executor.shutdown()
         node.destroy_node()
@@ -83,66 +97,160 @@ def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict
         rclpy.try_shutdown(context=ctx)
         echo.terminate()
         echo.wait(timeout=10)
+        if saved is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = saved
     r = np.asarray(rtt) * 1e6
     cpu = (ru1.ru_utime + ru1.ru_stime - ru0.ru_utime - ru0.ru_stime) / steps * 1e6
-    return {"executor": executor_kind, "round_trips": steps, "median_us": float(np.median(r)),
-            "p99_us": float(np.percentile(r, 99)), "rate_hz": float(1e6 / np.median(r)),
-            "cpu_us_per_round_trip": float(cpu)}
+    p50, p99, p999 = np.percentile(r, [50, 99, 99.9])
+    return {"executor": executor_kind, "round_trips": steps, "rtt_us": {"p50": p50, "p99": p99, "p999": p999},
+            "rate_hz": 1e6 / p50, "cpu_us_per_round_trip": cpu}
 
 
-def lockstep_rate(duration_s: float, domain_id: int) -> dict:
+def _finished_values(bag: Path) -> dict[str, str]:
     from rehab_bag.reader import BagStream
+
+    values: dict[str, str] = {}
+    with BagStream(bag) as r:
+        for _, _, msg in r.decoded(["/diagnostics"]):
+            for st in msg.status:
+                if st.name.endswith(": finished"):
+                    values = {kv.key: kv.value for kv in st.values}
+    return values
+
+
+def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = False,
+            keep: Path | None = None) -> dict[str, Any]:
+    """One recorded run of the default set; the plant's timing and the bag's figures."""
+    from rehab_analysis.bag_analysis import analyze_bag
     from rehab_tools.nodeset import load_nodeset
     from rehab_tools.runner import run_nodeset
 
     with tempfile.TemporaryDirectory() as tmp:
-        bag = Path(tmp) / "bench"
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, bag=bag, log=lambda m: None,
-                          domain_id=domain_id)
-        values = {}
-        with BagStream(bag) as r:
-            for _, _, msg in r.decoded(["/diagnostics"]):
-                for st in msg.status:
-                    if st.name.endswith(": finished"):
-                        values = {kv.key: kv.value for kv in st.values}
-    if not values:
-        raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
+        bag = (keep or Path(tmp)) / f"bench_{mode}_{'distributed' if distributed else 'composed'}"
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, mode=mode, bag=bag, log=lambda m: None,
+                          distributed=distributed, wall_timeout_s=max(120.0, 20 * duration_s))
+        values = _finished_values(bag)
+        if not values:
+            raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
+        summary = analyze_bag(bag, after_s=9.0)
+        size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
     steps, wall = int(values["steps"]), float(values["wall_s"])
-    return {"nodeset": "zhang2011", "recorder": True, "steps": steps, "wall_s": wall,
-            "steps_per_s": steps / wall, "real_time_factor": float(values["real_time_factor"]),
-            "lockstep_timeouts": int(values.get("lockstep_timeouts", 0)), "ok": res.ok, "problems": res.problems}
+    counts = dict(summary.get("topics", {}))
+    lost = {t: steps + 1 - int(counts.get(t, 0)) for t in LOOP_TOPICS if t in counts}
+    messages = sum(int(v) for v in counts.values())
+    after = [summary["per_joint"][j].get("mae_after_rad") for j in summary["joints"]]
+    return {"mode": mode, "distributed": distributed, "steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
+            "rtf": float(values["real_time_factor"]), "values": values, "faults": summary.get("faults", 0),
+            "mae_after_9s_rad": max((a for a in after if a is not None), default=None),
+            "recorder": {"messages": messages, "msgs_per_s": messages / wall, "bytes": size,
+                         "bytes_per_min": size / (steps / 1000.0) * 60.0, "lost": sum(max(0, v) for v in lost.values()),
+                         "lost_by_topic": lost},
+            "ok": res.ok, "problems": res.problems}
 
 
-def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, json_out: bool = False) -> dict:
-    base = 1 + os.getpid() % 90
-    transport = {k: transport_round_trip(steps, k, base + i) for i, k in enumerate(("events", "single"))}
-    loop = lockstep_rate(duration_s, base + 5)
-    rate = transport["events"]["rate_hz"]
-    report = {
-        "transport": transport,
-        "lockstep": loop,
-        "fraction_of_transport_rate": loop["steps_per_s"] / rate,
-        "executor_cpu_ratio_single_over_events": transport["single"]["cpu_us_per_round_trip"]
-        / transport["events"]["cpu_us_per_round_trip"],
-        "goals": {"real_time_factor>=1.0": loop["real_time_factor"] >= 1.0,
-                  "fraction_of_transport>=0.5": loop["steps_per_s"] / rate >= 0.5},
-        "ok": loop["ok"],
-    }
+def batch_rtf(duration_s: float) -> dict[str, Any]:
+    from rehab_tools.inprocess import run_inprocess
+    from rehab_tools.nodeset import load_nodeset
+
+    ns = load_nodeset("zhang2011")
+    t = time.perf_counter()
+    run_inprocess(ns, duration_s=duration_s)
+    wall = time.perf_counter() - t
+    return {"nodeset": "zhang2011", "sim_s": duration_s, "wall_s": wall, "rtf": duration_s / wall}
+
+
+def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: float = 60.0,
+                   json_out: bool = False, parts: tuple[str, ...] = ("transport", "lockstep", "realtime", "batch"),
+                   keep: Path | None = None) -> dict[str, Any]:
+    from rehab_tools.isolation import DomainLease
+
+    report: dict[str, Any] = {"goals": GOALS}
+    if "transport" in parts:
+        with DomainLease() as lease:
+            tr = {k: transport_round_trip(steps, k, lease.domain_id) for k in ("events", "single")}
+        report["transport"] = {**tr["events"], "single": tr["single"],
+                               "cpu_ratio_single_over_events": tr["single"]["cpu_us_per_round_trip"]
+                               / tr["events"]["cpu_us_per_round_trip"]}
+    if "lockstep" in parts:
+        composed = session(duration_s)
+        distributed = session(duration_s, distributed=True)
+        report["lockstep"] = {"steps_per_s": composed["steps_per_s"], "rtf": composed["rtf"],
+                              "distributed_rtf": distributed["rtf"],
+                              "distributed_steps_per_s": distributed["steps_per_s"],
+                              "composed_over_distributed": composed["steps_per_s"] / distributed["steps_per_s"],
+                              "ok": composed["ok"] and distributed["ok"],
+                              "problems": composed["problems"] + distributed["problems"]}
+        if "transport" in report:
+            report["lockstep"]["fraction_of_transport"] = composed["steps_per_s"] / report["transport"]["rate_hz"]
+    if "realtime" in parts:
+        rt = session(realtime_s, mode="realtime", keep=keep)
+        v = rt["values"]
+        periods = max(1, rt["steps"])
+        report["realtime"] = {
+            "seconds": realtime_s, "periods": rt["steps"], "late_periods": int(v.get("late_periods", 0)),
+            "late_share": int(v.get("late_periods", 0)) / periods,
+            "deadline_misses": int(v.get("deadline_misses", 0)), "wall_s": rt["wall_s"], "faults": rt["faults"],
+            "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
+            "mae_after_9s_rad": rt["mae_after_9s_rad"], "ok": rt["ok"], "problems": rt["problems"]}
+        report["recorder"] = rt["recorder"]
+    if "batch" in parts:
+        report["batch"] = batch_rtf(15.0)
+    report["ok"] = all(report[k].get("ok", True) for k in ("lockstep", "realtime") if k in report)
     if json_out:
-        print(json.dumps(report))
-        return report
-    print("transport round trip, JointState between two rclpy processes (loop QoS):")
-    print(f"  {'executor':<8} {'median us':>10} {'p99 us':>9} {'rate Hz':>9} {'CPU us/rt':>10}")
-    for k, t in transport.items():
-        print(f"  {k:<8} {t['median_us']:>10.1f} {t['p99_us']:>9.1f} {t['rate_hz']:>9.0f} "
-              f"{t['cpu_us_per_round_trip']:>10.1f}")
-    print(f"  CPU per round trip, single/events: {report['executor_cpu_ratio_single_over_events']:.2f}x")
-    print(f"lockstep, node set zhang2011 with the recorder, {loop['steps']} steps:")
-    print(f"  {loop['steps_per_s']:.0f} steps/s = {loop['real_time_factor']:.2f}x real time at 1 kHz "
-          f"(goal >= 1.0: {'met' if report['goals']['real_time_factor>=1.0'] else 'NOT met'})")
-    print(f"  {report['fraction_of_transport_rate']:.2f} of the transport's rate "
-          f"(goal >= 0.5: {'met' if report['goals']['fraction_of_transport>=0.5'] else 'NOT met'})")
-    if loop["problems"]:
-        print("  problems: " + "; ".join(loop["problems"]))
-    sys.stdout.flush()
+        print(json.dumps(report, default=float))
+    else:
+        print_report(report)
     return report
+
+
+def _goal(value: float | None, goal: float, smaller: bool = False) -> str:
+    if value is None:
+        return "not measured"
+    met = value <= goal if smaller else value >= goal
+    return f"goal {'<=' if smaller else '>='} {goal:g}: {'met' if met else 'NOT met'}"
+
+
+def print_report(r: dict[str, Any]) -> None:
+    if "transport" in r:
+        t = r["transport"]
+        print("transport: JointState round trip between two rclpy processes (loop QoS, EventsExecutor)")
+        print(f"  rtt p50 {t['rtt_us']['p50']:.0f} us, p99 {t['rtt_us']['p99']:.0f} us, "
+              f"p99.9 {t['rtt_us']['p999']:.0f} us; rate {t['rate_hz']:.0f} Hz; CPU single/events "
+              f"{t['cpu_ratio_single_over_events']:.2f}x")
+    if "lockstep" in r:
+        s = r["lockstep"]
+        print("lockstep: default set (zhang2011) with the recorder")
+        print(f"  composed    {s['steps_per_s']:7.0f} steps/s = {s['rtf']:.2f}x real time "
+              f"({_goal(s['rtf'], GOALS['lockstep.rtf'])})")
+        print(f"  distributed {s['distributed_steps_per_s']:7.0f} steps/s = {s['distributed_rtf']:.2f}x real time; "
+              f"composed/distributed {s['composed_over_distributed']:.2f}x")
+        if "fraction_of_transport" in s:
+            print(f"  composed = {s['fraction_of_transport']:.2f} of the transport's rate "
+                  f"({_goal(s['fraction_of_transport'], GOALS['lockstep.fraction_of_transport'])})")
+    if "realtime" in r:
+        s = r["realtime"]
+        lat = s["latency_us"]
+        print(f"realtime: composed default set at 1 kHz for {s['seconds']:g} s with the recorder")
+        met = s["late_share"] <= GOALS["realtime.late_share"]
+        print(f"  late periods {s['late_periods']} of {s['periods']} = {100 * s['late_share']:.3f} % "
+              f"(goal <= {100 * GOALS['realtime.late_share']:g} %: {'met' if met else 'NOT met'}); deadline misses "
+              f"{s['deadline_misses']}; faults {s['faults']}; {s['wall_s']:.2f} s wall")
+        if lat:
+            print(f"  latency state -> command accepted: p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, "
+                  f"p99.9 {lat['p999']:.0f} us")
+        print(f"  max |e| after 9 s {s['mae_after_9s_rad']:.5f} rad "
+              f"({_goal(s['mae_after_9s_rad'], GOALS['tracking_after_9s_rad'], smaller=True)})")
+    if "recorder" in r:
+        s = r["recorder"]
+        print(f"recorder: {s['msgs_per_s']:.0f} msgs/s, {s['bytes_per_min'] / 2**20:.1f} MiB/min, lost {s['lost']} "
+              f"(goal 0: {'met' if s['lost'] == 0 else 'NOT met'})")
+    if "batch" in r:
+        s = r["batch"]
+        print(f"batch: rehab sim zhang2011, {s['sim_s']:g} s in {s['wall_s']:.2f} s = {s['rtf']:.1f}x real time "
+              f"({_goal(s['rtf'], GOALS['batch.rtf'])})")
+    for k in ("lockstep", "realtime"):
+        for p in r.get(k, {}).get("problems", []):
+            print(f"  {k} problem: {p}")
+    sys.stdout.flush()

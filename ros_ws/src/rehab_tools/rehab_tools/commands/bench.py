@@ -1,5 +1,6 @@
-"""rehab bench: benchmarks that print figures (--loop: the graph's loop; --laws: control laws;
---analysis: bag analysis)."""
+"""rehab bench: benchmarks that print figures (no flag: the loop suite in one
+run, rehab_tools.bench.loop; --loop: transport and lockstep only; --laws:
+control laws; --analysis: bag analysis)."""
 from __future__ import annotations
 
 import argparse
@@ -7,10 +8,17 @@ import sys
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if not (args.loop or args.analysis or args.laws):
-        print("rehab bench: choose a benchmark (--loop, --laws, --analysis)", file=sys.stderr)
+    if args.realtime_s <= 0 or args.duration <= 0 or args.steps <= 0:
+        print("rehab bench: --realtime-s, --duration and --steps must be positive", file=sys.stderr)
         return 2
     ok = True
+    if not (args.loop or args.analysis or args.laws):
+        # the whole loop suite, one run: transport, lockstep composed and distributed, realtime, batch
+        from rehab_tools.bench.loop import run_loop_bench
+
+        report = run_loop_bench(steps=args.steps, duration_s=args.duration, realtime_s=args.realtime_s,
+                                json_out=args.json)
+        return 0 if report.get("ok") else 1
     if args.laws:
         from rehab_tools.bench.laws import run_laws_bench
 
@@ -18,7 +26,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.loop:
         from rehab_tools.bench.loop import run_loop_bench
 
-        report = run_loop_bench(steps=args.steps, duration_s=args.duration, json_out=args.json)
+        report = run_loop_bench(steps=args.steps, duration_s=args.duration, json_out=args.json,
+                                parts=("transport", "lockstep"))
         ok = ok and report.get("ok", False)
     if args.analysis:
         from rehab_tools.bench.analysis import run_analysis_bench
@@ -33,7 +42,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     s = sub.add_parser("bench", help="benchmarks that print figures")
-    s.add_argument("--loop", action="store_true", help="transport round trip and lockstep steps per second")
+    s.add_argument("--loop", action="store_true", help="only the transport round trip and lockstep steps per second "
+                   "(no flag: the whole loop suite, realtime and batch included)")
+    s.add_argument("--realtime-s", type=float, default=60.0, help="length of the realtime run [s]")
     s.add_argument("--laws", action="store_true", help="compute time per control step of every law, in-process")
     s.add_argument("--steps", type=int, default=3000, help="round trips (--loop) or control steps (--laws)")
     s.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the lockstep run")

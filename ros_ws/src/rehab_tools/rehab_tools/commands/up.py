@@ -25,7 +25,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         ns = load_nodeset(args.nodeset)
         bag = Path(args.bag) if args.bag else default_bag_path(_root(), ns.name)
         result = run_nodeset(ns, duration_s=args.duration, mode=args.mode, bag=bag, overrides=args.set, log=log,
-                             wall_timeout_s=args.wall_timeout, distributed=args.distributed)
+                             wall_timeout_s=args.wall_timeout, distributed=args.distributed,
+                             domain_id=args.domain_id)
     except NodeSetError as exc:
         print(f"rehab up: {exc}", file=sys.stderr)
         return 2
@@ -61,6 +62,8 @@ def register(sub) -> None:
                    help="override a node parameter (NODE.NAME=VALUE for one node); repeatable")
     s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
     s.add_argument("--wall-timeout", type=float, default=None, help="give up after this many wall seconds")
+    s.add_argument("--domain-id", type=int, default=None,
+                   help="ROS domain id for the session (refused if another session holds it; default: a free one)")
     s.add_argument("--distributed", action="store_true",
                    help="one process per node, ignoring the set's composed processes (for comparison)")
     s.add_argument("--json", action="store_true", help="one JSON object on stdout")
