@@ -74,6 +74,95 @@ def _finite(name: str, a: np.ndarray) -> None:
         raise PlanError(f"{name} contains NaN or inf")
 
 
+def _column_order(joint_names: Sequence[str], model_joint_names: Sequence[str]) -> tuple[list[str], list[int]]:
+    names = list(joint_names) or list(model_joint_names)
+    if sorted(names) != sorted(model_joint_names) or len(set(names)) != len(names):
+        raise PlanError(f"plan joints {names} do not match the robot's {list(model_joint_names)}")
+    return names, [names.index(j) for j in model_joint_names]
+
+
+def _via_points(positions: Sequence[Sequence[float]], n: int, order: list[int]) -> np.ndarray:
+    pos = np.asarray(positions, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] != n:
+        raise PlanError(f"each via point needs {n} positions, got shape {pos.shape}")
+    if pos.shape[0] < 2:
+        raise PlanError(f"a plan needs at least two via points, got {pos.shape[0]}")
+    _finite("via point positions", pos)
+    return pos[:, order]
+
+
+def _per_point(values: Sequence[Sequence[float]] | None, what: str, k: int, n: int,
+               order: list[int]) -> np.ndarray | None:
+    """Waypoint velocities or accelerations, reordered; None when not given."""
+    if values is None:
+        return None
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return None
+    if a.shape != (k, n):
+        raise PlanError(f"{what} need shape {(k, n)}, got {a.shape}")
+    _finite(what, a)
+    return a[:, order]
+
+
+def _times(times: Sequence[float] | None, pos: np.ndarray, speed: float) -> np.ndarray:
+    """Each via point's time from start; from `speed` when none are given."""
+    t = np.zeros(pos.shape[0]) if times is None or len(times) == 0 else np.asarray(times, dtype=float)
+    if t.shape != (pos.shape[0],):
+        raise PlanError(f"{pos.shape[0]} via points but {t.size} times")
+    _finite("times", t)
+    if not math.isfinite(speed) or speed < 0:
+        raise PlanError(f"speed must be finite and >= 0, got {speed}")
+    if np.all(t == 0.0):
+        if speed <= 0:
+            raise PlanError("the plan has neither waypoint times nor a speed")
+        durations = np.max(np.abs(np.diff(pos, axis=0)), axis=1) / speed
+        t = np.concatenate(([0.0], np.cumsum(durations)))
+    if t[0] < 0:
+        raise PlanError(f"the first waypoint time {t[0]} is negative")
+    return t
+
+
+def _prepend_start(t: np.ndarray, pos: np.ndarray, vel: np.ndarray | None, acc: np.ndarray | None,
+                   start_position: Sequence[float] | None):
+    """A first waypoint after time 0 is reached from the current position."""
+    if t[0] <= 0:
+        return t, pos, vel, acc
+    if start_position is None:
+        raise PlanError("the first waypoint is after time 0 and there is no current position to start from")
+    start = np.asarray(start_position, dtype=float).reshape(1, -1)
+    if start.shape[1] != pos.shape[1]:
+        raise PlanError(f"start position needs {pos.shape[1]} values, got {start.shape[1]}")
+    z = np.zeros_like(start)
+    return (np.concatenate(([0.0], t)), np.concatenate((start, pos)),
+            None if vel is None else np.concatenate((z, vel)), None if acc is None else np.concatenate((z, acc)))
+
+
+def _repeat(t: np.ndarray, pos: np.ndarray, vel: np.ndarray | None, acc: np.ndarray | None, reps: int):
+    """The via points of `reps` repetitions of one (which must end where it starts)."""
+    if reps <= 1:
+        return t, pos, vel, acc
+    if not np.allclose(pos[0], pos[-1], atol=1e-9, rtol=0):
+        raise PlanError("a repeated plan must end where it starts")
+    rep_duration = float(t[-1])
+
+    def rep(a: np.ndarray | None) -> np.ndarray | None:
+        return None if a is None else np.concatenate([a] + [a[1:]] * (reps - 1))
+
+    t = np.concatenate([t] + [t[1:] + r * rep_duration for r in range(1, reps)])
+    return t, rep(pos), rep(vel), rep(acc)
+
+
+def _rom(values: Sequence[float], what: str, n: int, order: list[int]) -> np.ndarray | None:
+    a = np.asarray(list(values), dtype=float)
+    if a.size == 0:
+        return None
+    if a.shape != (n,):
+        raise PlanError(f"{what} needs {n} values, got {a.size}")
+    _finite(what, a)
+    return a[order]
+
+
 def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], positions: Sequence[Sequence[float]],
               times: Sequence[float] | None = None, *, method: str = "lspb", speed: float = 0.0,
               velocities: Sequence[Sequence[float]] | None = None,
@@ -92,56 +181,12 @@ def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], posi
     """
     if method not in METHODS:
         raise PlanError(f"unknown method '{method}'; methods are {list(METHODS)}")
-    names = list(joint_names) or list(model_joint_names)
-    if sorted(names) != sorted(model_joint_names) or len(set(names)) != len(names):
-        raise PlanError(f"plan joints {names} do not match the robot's {list(model_joint_names)}")
-    order = [names.index(j) for j in model_joint_names]
-    pos = np.asarray(positions, dtype=float)
-    if pos.ndim != 2 or pos.shape[1] != len(names):
-        raise PlanError(f"each via point needs {len(names)} positions, got shape {pos.shape}")
-    if pos.shape[0] < 2:
-        raise PlanError(f"a plan needs at least two via points, got {pos.shape[0]}")
-    _finite("via point positions", pos)
-    pos = pos[:, order]
-
-    def per_point(values, what):
-        if values is None:
-            return None
-        a = np.asarray(values, dtype=float)
-        if a.size == 0:
-            return None
-        if a.shape != (pos.shape[0], len(names)):
-            raise PlanError(f"{what} need shape {(pos.shape[0], len(names))}, got {a.shape}")
-        _finite(what, a)
-        return a[:, order]
-
-    vel = per_point(velocities, "waypoint velocities")
-    acc = per_point(accelerations, "waypoint accelerations")
-    t = np.zeros(pos.shape[0]) if times is None or len(times) == 0 else np.asarray(times, dtype=float)
-    if t.shape != (pos.shape[0],):
-        raise PlanError(f"{pos.shape[0]} via points but {t.size} times")
-    _finite("times", t)
-    if not math.isfinite(speed) or speed < 0:
-        raise PlanError(f"speed must be finite and >= 0, got {speed}")
-    if np.all(t == 0.0):
-        if speed <= 0:
-            raise PlanError("the plan has neither waypoint times nor a speed")
-        durations = np.max(np.abs(np.diff(pos, axis=0)), axis=1) / speed
-        t = np.concatenate(([0.0], np.cumsum(durations)))
-    if t[0] < 0:
-        raise PlanError(f"the first waypoint time {t[0]} is negative")
-    if t[0] > 0:
-        if start_position is None:
-            raise PlanError("the first waypoint is after time 0 and there is no current position to start from")
-        start = np.asarray(start_position, dtype=float).reshape(1, -1)
-        if start.shape[1] != pos.shape[1]:
-            raise PlanError(f"start position needs {pos.shape[1]} values, got {start.shape[1]}")
-        pos = np.concatenate((start, pos))
-        t = np.concatenate(([0.0], t))
-        if vel is not None:
-            vel = np.concatenate((np.zeros_like(start), vel))
-        if acc is not None:
-            acc = np.concatenate((np.zeros_like(start), acc))
+    names, order = _column_order(joint_names, model_joint_names)
+    n = len(names)
+    pos = _via_points(positions, n, order)
+    vel = _per_point(velocities, "waypoint velocities", pos.shape[0], n, order)
+    acc = _per_point(accelerations, "waypoint accelerations", pos.shape[0], n, order)
+    t, pos, vel, acc = _prepend_start(_times(times, pos, speed), pos, vel, acc, start_position)
     d = np.diff(t)
     if np.any(d <= 0):
         bad = int(np.flatnonzero(d <= 0)[0])
@@ -150,27 +195,9 @@ def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], posi
         raise PlanError(f"blend time must be finite and >= 0, got {blend_time_s}")
     reps = max(1, int(repetitions))
     rep_duration = float(t[-1])
-    if reps > 1:
-        if not np.allclose(pos[0], pos[-1], atol=1e-9, rtol=0):
-            raise PlanError("a repeated plan must end where it starts")
-        pos = np.concatenate([pos] + [pos[1:]] * (reps - 1))
-        t = np.concatenate([t] + [t[1:] + r * rep_duration for r in range(1, reps)])
-        if vel is not None:
-            vel = np.concatenate([vel] + [vel[1:]] * (reps - 1))
-        if acc is not None:
-            acc = np.concatenate([acc] + [acc[1:]] * (reps - 1))
-
-    def rom(values, what):
-        a = np.asarray(list(values), dtype=float)
-        if a.size == 0:
-            return None
-        if a.shape != (len(names),):
-            raise PlanError(f"{what} needs {len(names)} values, got {a.size}")
-        _finite(what, a)
-        return a[order]
-
+    t, pos, vel, acc = _repeat(t, pos, vel, acc, reps)
     return Plan(list(model_joint_names), t, pos, method, vel, acc, float(blend_time_s), reps, rep_duration,
-                plan_id, rom(rom_min, "rom_min"), rom(rom_max, "rom_max"))
+                plan_id, _rom(rom_min, "rom_min", n, order), _rom(rom_max, "rom_max", n, order))
 
 
 def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray, dt: float,
