@@ -7,14 +7,14 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 2001000000
-    message_count: 12232
+    message_count: 12234
     path: sample.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 12232
+  message_count: 12234
   relative_file_paths:
   - sample.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
@@ -64,7 +64,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: rehab_msgs/msg/EffortCommand
       type_description_hash: 
-        RIHS01_57eb1cc0fe1c77c9738350b07bb3de7fdc552dc7a7c8ac6af6514bf628e725cd
+        RIHS01_53052bfef7d97de5e6098582bbac2bbc54dac6196e5630d8f4b52effb36a4a8c
   - message_count: 2002
     topic_metadata:
       name: /rehab/reference
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
       type: rehab_msgs/msg/ExercisePlan
       type_description_hash: 
         RIHS01_122642d3234dc6f194a5914be1abfe917c6845f2356cc9b48dc3b15419838509
-  - message_count: 22
+  - message_count: 23
     topic_metadata:
       name: /rehab/safety
       offered_qos_profiles:
@@ -248,8 +248,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: rehab_msgs/msg/SafetyStatus
       type_description_hash: 
-        RIHS01_ad8a40984621071e4b3464ce8fd4f3ef598373fbd61f649b759c5b19ce16dcbe
-  - message_count: 1
+        RIHS01_5162466f3e5fc10d84d2d9337df8f1e8e44dd697aa45b196beeaa3c84d073b67
+  - message_count: 2
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:

@@ -116,9 +116,11 @@ def test_cli_up_json_and_analyze(tmp_path):
 
 def test_cli_up_fails_when_a_node_reports_a_fault(tmp_path):
     # Gains of the wrong length: the controller refuses its law (an ERROR on
-    # /diagnostics), the plant holds the leg on its own, and `rehab up` fails.
+    # /diagnostics) and does not claim the plant; the plant starts without a
+    # commander after start_timeout_s, holds the leg on its own (safe hold),
+    # and `rehab up` fails.
     r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "bad"),
-               "--set", "controller.kp=[1, 2, 3]", "--set", "plant.lockstep_timeout_s=0.01")
+               "--set", "controller.kp=[1, 2, 3]", "--set", "plant.start_timeout_s=2")
     assert r.returncode != 0
     assert "fault" in r.stdout
 
@@ -152,7 +154,7 @@ def test_cli_up_fails_when_a_node_dies(tmp_path):
     r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "dead"),
                "--set", "plant.initial_positions=[5.0, 5.0]")
     assert r.returncode != 0
-    assert "node 'plant' exited early with code 2" in r.stdout
+    assert "exited early with code 2" in r.stdout and "node 'plant'" in r.stdout, r.stdout
 
 
 def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):

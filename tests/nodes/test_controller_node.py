@@ -106,7 +106,7 @@ class Rig:
         if urdf:
             self.send_urdf()
         if command_sub:
-            assert harness.spin_until(lambda: self.node.gate_open and self.node.claim)
+            assert harness.spin_until(lambda: self.node.gate_open and (self.node.claim or not urdf))
 
     def subscribe_commands(self) -> None:
         self.io.create_subscription(EffortCommand, COMMAND, self.commands.append, LOOP_QOS)

@@ -130,17 +130,19 @@ def test_bad_command_is_rejected_and_plant_holds(harness, bad, expect):
     assert plant.sim.safety.state == 0
 
 
-def test_missing_commands_trip_the_watchdog_and_leg_is_held(harness):
-    # Answer the first 10 steps, then go silent.
+def test_a_silent_commander_is_a_fault_and_the_leg_is_held(harness):
+    # Answer the first 10 steps, then go silent (alive, but no command).
     def answer(s):
         return gravity_hold(s) if step_of(s.header.stamp, 1000.0) < 10 else None
 
     probe = Probe(harness, answer)
-    plant = make_plant(harness, lockstep_timeout_s=0.01, watchdog_s=0.005)
+    plant = make_plant(harness, lockstep_timeout_s=0.05, watchdog_s=0.005)
+    # After one silent timeout: safe hold, then the hold torque at the wall clock's pace.
     assert harness.spin_until(lambda: plant.sim.step_index >= 40, timeout=20)
-    assert plant.counters["lockstep_timeouts"] >= 20
+    assert plant.counters["lockstep_timeouts"] == 1
+    assert plant.counters["commander_faults"] == 1
     assert plant.sim.safety.state == 1  # SAFE_HOLD
-    assert "watchdog" in plant.sim.safety.reason
+    assert "silent" in plant.sim.safety.reason and "'probe'" in plant.sim.safety.reason
     assert harness.spin_until(lambda: any(s.state == SafetyStatus.STATE_SAFE_HOLD for s in probe.safety))
     assert probe.diag_messages("safety")
     # Safe hold keeps the leg where it was: never dropped.

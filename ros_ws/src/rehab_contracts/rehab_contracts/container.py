@@ -70,7 +70,10 @@ def main(argv: list[str] | None = None) -> int:
 
     def factory(name: str, cls: type) -> Callable[[], Any]:
         def make() -> Any:
-            node = cls(node_name=name)
+            try:
+                node = cls(node_name=name)
+            except ValueError as exc:
+                raise ValueError(f"node '{name}': {exc}") from exc
             made.append(node)
             return node
         return make

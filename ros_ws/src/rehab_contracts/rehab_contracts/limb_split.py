@@ -1,5 +1,5 @@
 """Robot-only and limb-only models from one URDF whose patient limb is in
-links named ``*_limb`` (rehab_hw_sim.core.physiotherobot_limb).
+links named ``*_limb`` (rehab_hw_sim.core.physiotherobot, ``split=True``).
 
 The controller knows its own mechanism (braces, links): the robot-only
 model. The patient's limb rests in the braces and its load reaches the robot

@@ -127,7 +127,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         while rclpy.ok() and is_draining() and time.monotonic() < end:
             spin(0.05)
     except (ValueError, FileExistsError) as exc:  # invalid configuration: refuse to start
-        print(f"{nodes[-1].get_name() if nodes else 'node'}: {exc}", flush=True)
+        print(f"{exc}" if len(factories) > 1 else f"{getattr(factories[0], '__name__', 'node')}: {exc}", flush=True)
         code = 2
     finally:
         if profile is not None and nodes:

@@ -261,8 +261,8 @@ class ControllerNode(RehabNode):
     # ------------------------------------------------------------ the command claim
     def request_claim(self) -> None:
         """Claim the plant's command interface (exactly one commander)."""
-        if self.claim or self.claim_pending or not self.claim_client.service_is_ready():
-            return
+        if self.claim or self.claim_pending or self.core is None or not self.claim_client.service_is_ready():
+            return  # a controller without a working law (no model yet, or refused gains) does not claim
         self.claim_pending = True
         future = self.claim_client.call_async(ClaimCommand.Request(commander=self.get_name()))
         future.add_done_callback(self.on_claim_answer)
@@ -278,7 +278,8 @@ class ControllerNode(RehabNode):
         self.msg_cmd.claim = self.claim
         self.destroy_timer(self.claim_timer)
         self.get_logger().info(f"command claim {self.claim} granted")
-        self.answer_newest()
+        for k in sorted(self.states):  # inputs that came before the claim, in step order
+            self.try_compute(k)
 
     # ------------------------------------------------------------ lifecycle on safety events
     def on_safety(self, msg: SafetyStatus) -> None:

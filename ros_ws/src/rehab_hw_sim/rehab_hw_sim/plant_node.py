@@ -335,7 +335,9 @@ class PlantNode(RehabNode):
             reason, self.peer_fault = self.peer_fault, None
             self.commander_lost(reason)
         elif self.free_running_since is None and not self.commander_present(now):
-            self.commander_lost(f"commander '{self.gate.claim.holder or '?'}' left the graph")
+            holder = self.gate.claim.holder
+            self.commander_lost(f"commander '{holder}' left the graph" if holder
+                                else "no commander holds the command claim")
         if not self.lockstep:
             return
         if self.free_running_since is not None:
@@ -350,11 +352,10 @@ class PlantNode(RehabNode):
             missing = "command" if not self.command_resolved else "reference"
             self.counters["lockstep_timeouts"] += 1
             self.diag.report(WARN, "lockstep timeout",
-                             f"no {missing} for step {self.sim.step_index} within {limit} s from a live "
-                             "commander: stepping with the hold torque", stamp=self.stamp())
-            if not self.command_resolved:
-                self.command, self.command_resolved = None, True
-            self.advance(force=True)
+                             f"no {missing} for step {self.sim.step_index} within {limit} s", stamp=self.stamp())
+            # A silent input is a lost one: safe hold, then the hold torque at the wall clock's pace.
+            who = f"commander '{self.gate.claim.holder}'" if missing == "command" else "the reference"
+            self.commander_lost(f"{who} silent for {limit} s (no {missing} for step {self.sim.step_index})")
 
     def wait_for_graph(self, now: float) -> None:
         """Start once the graph is there (both modes): matched endpoints, not

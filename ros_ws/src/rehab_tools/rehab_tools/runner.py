@@ -187,7 +187,10 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
             if bad:
                 for name, rc in bad.items():
                     early.add(name)
-                    result.problems.append(f"process '{name}' exited early with code {rc} "
+                    members = next(p.nodes for p in plans if p.name == name)
+                    what = f"node '{name}'" if [n.name for n in members] == [name] else \
+                        f"process '{name}' ({', '.join(n.name for n in members)})"
+                    result.problems.append(f"{what} exited early with code {rc}{_last_line(result.logs, name)} "
                                            f"(see {result.logs / (name + '.log')})")
                 _fault_to_plant(procs, plant_procs, bad, fault_grace_s, log)
                 break
@@ -220,6 +223,16 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
                                    f"(see {result.logs / (plan.name + '.log')})")
     if interrupted:
         result.problems.append(f"interrupted ({interrupted})")
+
+
+def _last_line(logs: Path, name: str) -> str:
+    """The last line of a process's log, as ': <line>' (why it exited)."""
+    try:
+        lines = [ln for ln in (logs / f"{name}.log").read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    telling = [ln for ln in lines if not ln.startswith("[INFO]")] or lines   # the error, not the exit report
+    return f": {telling[-1].strip()[:200]}" if telling else ""
 
 
 def _fault_to_plant(procs: dict[str, subprocess.Popen], plant_procs: list[str], dead: dict[str, int],

@@ -44,7 +44,8 @@ def _templates(store):
             header=hdr, step=0, name=list(JOINTS), position=z2, velocity=z2, acceleration=z2, method=5,
             plan_id="synthetic", repetition=0)),
         "/rehab/command": ("rehab_msgs/msg/EffortCommand", T["rehab_msgs/msg/EffortCommand"](
-            header=hdr, step=0, name=list(JOINTS), effort=z2, law="computed_torque")),
+            header=hdr, step=0, name=list(JOINTS), effort=z2, law="computed_torque", commander="controller",
+            claim=1)),
         "/rehab/wrench/pedal": ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](
             header=hdr, wrench=T["geometry_msgs/msg/Wrench"](force=v3(x=0.0, y=0.0, z=0.0),
                                                              torque=v3(x=0.0, y=0.0, z=0.0)))),
@@ -181,5 +182,6 @@ def _safety(T, ns: int, step: int):
         header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
                                                                                nanosec=ns % 10**9), frame_id=""),
         source="plant", state=0, state_name="OK", stop_category=0, reason="", latched=False, step=step,
-        deadline_misses=step // 50000, lockstep_timeouts=0, rejected_commands=0, saturations=0,
-        saturated_joints=[])
+        deadline_misses=step // 50000, late_periods=0, lockstep_timeouts=0, rejected_commands=0,
+        rejected_invalid=0, rejected_wrong_step=0, rejected_foreign=0, commander_faults=0, commander="controller",
+        saturations=0, saturated_joints=[])

@@ -10,15 +10,7 @@ from __future__ import annotations
 
 import sys
 
-
-def add_db_argument(p) -> None:
-    p.add_argument("--db", default=None, help="database file (default: REHAB_DB or $XDG_DATA_HOME/rehab/rehab.db)")
-
-
-def open_db(args):
-    from rehab_hmi.core.database import Database
-
-    return Database(args.db)
+from rehab_tools.hmi_db import add_db_argument, open_db
 
 
 def cmd_add(args) -> int:
@@ -79,7 +71,7 @@ def cmd_show(args) -> int:
     print(f"  muscle tone {p.muscle_tone}: {rules.data['muscle_tone'][p.muscle_tone]['description']} -> "
           f"{', '.join(rules.exercises_for_tone(p.muscle_tone))}")
     print(f"  sessions: {len(sessions)}")
-    from rehab_tools.commands.session import format_sessions
+    from rehab_tools.hmi_db import format_sessions
 
     if sessions:
         print(format_sessions(sessions))

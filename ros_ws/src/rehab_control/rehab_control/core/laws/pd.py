@@ -14,7 +14,7 @@ from rehab_control.core.laws.base import LawInput, gain_vector
 class PDLaw:
     name = "pd"
 
-    def __init__(self, model: RobotModel, kp=10.0, kv=1.0) -> None:
+    def __init__(self, model: RobotModel, kp, kv) -> None:  # defaults: laws/parameters.py, once
         self.kp = gain_vector(kp, model.nq, "kp")
         self.kv = gain_vector(kv, model.nq, "kv")
 

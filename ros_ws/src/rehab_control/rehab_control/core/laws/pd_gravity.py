@@ -16,7 +16,7 @@ from rehab_control.core.laws.base import LawInput, gain_vector
 class PDGravityLaw:
     name = "pd_gravity"
 
-    def __init__(self, model: RobotModel, kp=300.0, kv=30.0) -> None:
+    def __init__(self, model: RobotModel, kp, kv) -> None:  # defaults: laws/parameters.py, once
         self.model = model
         self.kp = gain_vector(kp, model.nq, "kp")
         self.kv = gain_vector(kv, model.nq, "kv")
