@@ -91,6 +91,10 @@ nodes:
       topics: [/joint_states, /rehab/command, /rehab/reference, /rehab/wrench/handle, /rehab/patient/effort,
                /rehab/pstil, /rehab/mode, /rehab/plan, /rehab/safety, /diagnostics, /robot_description, /clock]
 
+# The loop in one process (direct in-process delivery; rehab up --distributed: one per node).
+processes:
+  loop: [recorder, plant, controller, interpolator, pstil_evaluator]
+
 # Read by `rehab repro pan2013` (the node-set loader ignores it).
 pan2013:
   methods: [linear, pulse_linear, lspb, dynamic]

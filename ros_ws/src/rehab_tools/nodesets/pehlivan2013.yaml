@@ -57,3 +57,6 @@ nodes:
     package: rehab_bag
     executable: recorder
     parameters: {}
+# The loop in one process (direct in-process delivery; rehab up --distributed: one per node).
+processes:
+  loop: [recorder, plant, controller, interpolator]
