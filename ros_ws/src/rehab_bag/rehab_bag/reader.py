@@ -1,5 +1,8 @@
 """Read a recorded session (any rosbag2 bag, MCAP or SQLite) into numpy arrays.
 
+(Over 400 lines on purpose: the one streaming reader every tool uses, with its
+fixed-layout column decoder; the layout code and the stream share their state.)
+
 :func:`load_session` opens the bag with :class:`rosbags.highlevel.AnyReader`
 (the bag's own message definitions first, the project's typestore for
 bags without them), reads only the topics the analysis needs and returns a

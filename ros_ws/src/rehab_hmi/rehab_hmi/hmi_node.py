@@ -1,5 +1,6 @@
 """hmi: the therapist's rule engine (akdogan2011 section 3.2, "Human-Machine
-Interface"): from the patient profile and the chosen exercise it decides and
+Interface"). (Over 400 lines: the node's services, topics and supervision of
+one session; the engine itself is plain Python in core/.) From the patient profile and the chosen exercise it decides and
 publishes the controller mode (/rehab/mode: law, gains, impedance) and the
 exercise plan (/rehab/plan: ROM, speed, repetitions, load), watches the
 session (joint states, the thigh and calf force sensors, the plant's safety)

@@ -1,5 +1,9 @@
 """plant: the simulated robot + patient, and its hardware safety layer.
 
+(Over 400 lines: one hardware driver's wiring — inputs, services, the
+commander's supervision, stepping in two modes, outputs; everything it
+computes is in core/, its parameter table in plant_parameters.py.)
+
 A driver for real hardware would replace only this node. It publishes the
 joint states (effort = the torque the motors applied), the force sensors'
 wrenches, the patient's torque (ground truth of the simulation), the URDF

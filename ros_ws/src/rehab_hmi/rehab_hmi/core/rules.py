@@ -1,5 +1,8 @@
 """The akdogan2011 rule base as data: loading, validation and look-ups.
 
+(Over 400 lines on purpose: the schema of one file, section by section, with
+every check's message; splitting it would scatter one schema over modules.)
+
 The rules live in ``rules/akdogan2011.yaml`` (installed to the package share):
 muscle tone -> exercises (Table 1), the device's ROM (Table 2) and actuators
 (Tables 3-4), the movements and what each can do (section 4: isometric knee

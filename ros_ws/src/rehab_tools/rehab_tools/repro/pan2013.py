@@ -1,5 +1,7 @@
 """rehab repro pan2013: dynamic interpolation driven by the limb's physical state.
 
+(Over 400 lines: one study — its runs, the paper's tables and the verdicts.)
+
 The pan2013 node set (Barrett WAM joint 3, horizontal shoulder
 flexion/extension between −0.45 and 0.45 rad, 18.1 s, PID of eq. 5 with the
 paper's gains fed by position-based impedance, eq. 4) is run for each of
