@@ -2,9 +2,9 @@
 
 One :class:`RobotModel` holds one ``pinocchio.Model`` and one ``pinocchio.Data``
 (these functions are called at 1 kHz from Python, so no Data is created per
-call). Every method takes and returns float ``np.ndarray``; results are copied
-out of the Data buffers so that a later call never changes an array the caller
-holds.
+call). Every method takes and returns float ``np.ndarray``; every result is a
+fresh array (Pinocchio's bindings return the Data buffers by value), so a later
+call never changes an array the caller holds, and no second copy is made.
 
 Conventions: SI units, radians; gravity 9.81 m/s^2 along -z of the world.
 For the zhang2011 leg (``rehab_hw_sim/urdf/zhang2011_leg.urdf``) the model
@@ -105,7 +105,7 @@ class RobotModel:
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (CRBA, symmetrised); zhang2011 M0."""
-        m = pin.crba(self.model, self.data, self._vec(q)).copy()
+        m = pin.crba(self.model, self.data, self._vec(q))
         # CRBA fills the upper triangle; mirror it (cached indices: np.triu
         # twice cost 20x the CRBA itself at 1 kHz).
         low = self._tril
@@ -114,29 +114,29 @@ class RobotModel:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque g(q) (the torque that holds the robot still); zhang2011 G0."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q)).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q))
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + g(q) (RNEA with zero acceleration); zhang2011 V0 q̇ + G0."""
-        return pin.nonLinearEffects(self.model, self.data, self._vec(q), self._vec(v)).copy()
+        return pin.nonLinearEffects(self.model, self.data, self._vec(q), self._vec(v))
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis/centrifugal torque C(q, v) v only (= nle - g); zhang2011 V0 q̇."""
         q = self._vec(q)
-        nle = pin.nonLinearEffects(self.model, self.data, q, self._vec(v)).copy()
+        nle = pin.nonLinearEffects(self.model, self.data, q, self._vec(v))
         return nle - pin.computeGeneralizedGravity(self.model, self.data, q)
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, v) with Ṁ - 2C skew-symmetric (for Slotine-Li laws)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, self._vec(q), self._vec(v)).copy()
+        return pin.computeCoriolisMatrix(self.model, self.data, self._vec(q), self._vec(v))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ = M(q) a + C(q, v) v + g(q) (RNEA)."""
-        return pin.rnea(self.model, self.data, self._vec(q), self._vec(v), self._vec(a)).copy()
+        return pin.rnea(self.model, self.data, self._vec(q), self._vec(v), self._vec(a))
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ = M(q)^-1 (τ - C(q, v) v - g(q)) (ABA)."""
-        return pin.aba(self.model, self.data, self._vec(q), self._vec(v), self._vec(tau)).copy()
+        return pin.aba(self.model, self.data, self._vec(q), self._vec(v), self._vec(tau))
 
     # ------------------------------------------------------------------ kinematics
     def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
@@ -149,7 +149,7 @@ class RobotModel:
         """Frame Jacobian (6, nq), rows [linear; angular], in LOCAL_WORLD_ALIGNED."""
         fid = self.frame_id(frame)
         jac = pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA)
-        return np.array(jac, dtype=float).reshape(6, self.nq)  # (6,) for a 1-joint robot otherwise
+        return jac.reshape(6, self.nq)  # (6,) for a 1-joint robot otherwise
 
     def frame_jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
         """Acceleration drift J̇(q, v) v (6,), [linear; angular], LOCAL_WORLD_ALIGNED.
@@ -167,7 +167,7 @@ class RobotModel:
         """Rows x and z of the linear frame Jacobian (2, nq), for planar (x-z) robots."""
         fid = self.frame_id(frame)
         jac = pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA)
-        return jac[[0, 2], :]
+        return jac[0:3:2]
 
     def link_lengths(self, end_frame: str = "foot") -> list[float]:
         """Distances [m] between consecutive joint origins, then last joint → ``end_frame``.

@@ -113,6 +113,17 @@ def planar_jacobian(q: np.ndarray, a1: float, a2: float) -> np.ndarray:
     return np.array([[-a1 * s1 - a2 * s12, -a2 * s12], [a1 * c1 + a2 * c12, a2 * c12]])
 
 
+def solve_2x2(m00: float, m01: float, m10: float, m11: float, y0: float, y1: float) -> tuple[float, float]:
+    """x solving [[m00, m01], [m10, m11]] x = y, by Cramer's rule.
+
+    The 2-link leg's systems (its Jacobian J or Jᵀ) in plain floats: a
+    LAPACK call costs ten times the arithmetic at 1 kHz. The caller handles
+    the singular case (det = 0 gives inf/nan here).
+    """
+    det = m00 * m11 - m01 * m10
+    return (m11 * y0 - m01 * y1) / det, (m00 * y1 - m10 * y0) / det
+
+
 def planar_jacobian_dot_times_qdot(
     q: np.ndarray, qdot: np.ndarray, a1: float, a2: float
 ) -> np.ndarray:

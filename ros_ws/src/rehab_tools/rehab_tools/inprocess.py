@@ -106,6 +106,10 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
     level = np.zeros(steps + 2, dtype=int)
     pstil: dict[int, Any] = {}
     refs: dict[int, Any] = {}
+    needs_force = uses_force and (core.compensate_voluntary or getattr(core.law, "uses_force", False))
+    q_out, v_out, patient_out = out["q"], out["v"], out["patient"]
+    qd_out, qd_dot_out, qd_ddot_out = out["qd"], out["qd_dot"], out["qd_ddot"]
+    tau_out, tau_voluntary_out = out["tau"], out["tau_voluntary"]
     for k in range(steps + 1):
         m = sim.measure()
         if k == 0:
@@ -113,12 +117,12 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
         refs[k + 1] = stream.sample(k + 1, m.q, pstil.pop(k, None)) if needs_pstil and k >= 1 \
             else stream.sample(k + 1, m.q)
         r = refs.pop(k)
-        needs_force = uses_force and (core.compensate_voluntary or getattr(core.law, "uses_force", False))
-        force = np.array([float(f) for f in m.pedal_force]) if needs_force else None
-        c = core.step((k * period_ns) * 1e-9, ctrl_dt, m.q, m.v, r.q, r.qd, r.qdd, force)
-        out["q"][k], out["v"][k], out["patient"][k] = m.q, m.v, m.patient_torque
-        out["qd"][k], out["qd_dot"][k], out["qd_ddot"][k] = r.q, r.qd, r.qdd
-        out["tau"][k], out["tau_voluntary"][k] = c.tau, c.tau_voluntary
+        # (the graph's wrench message carries the same float64 values)
+        c = core.step((k * period_ns) * 1e-9, ctrl_dt, m.q, m.v, r.q, r.qd, r.qdd,
+                      m.pedal_force.copy() if needs_force else None)
+        q_out[k], v_out[k], patient_out[k] = m.q, m.v, m.patient_torque
+        qd_out[k], qd_dot_out[k], qd_ddot_out[k] = r.q, r.qd, r.qdd
+        tau_out[k], tau_voluntary_out[k] = c.tau, c.tau_voluntary
         method[k] = r.method
         if evaluator is not None:
             s = evaluator.update(k, m.q - r.q, m.v - r.qd)
@@ -126,7 +130,7 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
             if needs_pstil:
                 pstil[k + 1] = s
         if k < steps:
-            sim.step(c.tau if np.all(np.isfinite(c.tau)) else None, (r.q, r.qd, r.qdd))
+            sim.step(c.tau if np.isfinite(c.tau).all() else None, (r.q, r.qd, r.qdd))
     extras: dict[str, Any] = {"safety_events": list(sim.safety.events),
                               "disturbance_episodes": sim.disturbance.describe()}
     if evaluator is not None:

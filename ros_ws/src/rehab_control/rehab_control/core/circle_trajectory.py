@@ -16,6 +16,7 @@ from rehab_contracts.zhang2011_model import (
     inverse_kinematics,
     planar_jacobian,
     planar_jacobian_dot_times_qdot,
+    solve_2x2,
 )
 
 
@@ -43,13 +44,14 @@ class FootCircle:
 
     def foot(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cartesian foot position, velocity, acceleration (each (2,), [x, y]) at time t [s]."""
+        return tuple(np.array(p) for p in self._foot(t))
+
+    def _foot(self, t: float) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
         w = 2.0 * math.pi / self.period_s
         c, s = math.cos(w * t), math.sin(w * t)
         r = self.radius
-        pos = np.array([self.center_x + r * c, self.center_y + r * s])
-        vel = np.array([-r * w * s, r * w * c])
-        acc = np.array([-r * w * w * c, -r * w * w * s])
-        return pos, vel, acc
+        return ((self.center_x + r * c, self.center_y + r * s), (-r * w * s, r * w * c),
+                (-r * w * w * c, -r * w * w * s))
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint reference (q, q̇, q̈), each (2,), at time t [s].
@@ -60,9 +62,10 @@ class FootCircle:
         Raises:
             ValueError: if the circle leaves the workspace (IK out of reach).
         """
-        pos, vel, acc = self.foot(t)
-        q = inverse_kinematics(float(pos[0]), float(pos[1]), self.a1, self.a2)
-        jac = planar_jacobian(q, self.a1, self.a2)
-        qdot = np.linalg.solve(jac, vel)
-        qddot = np.linalg.solve(jac, acc - planar_jacobian_dot_times_qdot(q, qdot, self.a1, self.a2))
+        (x, y), (vx, vy), (ax, ay) = self._foot(t)
+        q = inverse_kinematics(x, y, self.a1, self.a2)
+        (j00, j01), (j10, j11) = planar_jacobian(q, self.a1, self.a2).tolist()
+        qdot = np.array(solve_2x2(j00, j01, j10, j11, vx, vy))
+        dx, dy = planar_jacobian_dot_times_qdot(q, qdot, self.a1, self.a2).tolist()
+        qddot = np.array(solve_2x2(j00, j01, j10, j11, ax - dx, ay - dy))
         return q, qdot, qddot

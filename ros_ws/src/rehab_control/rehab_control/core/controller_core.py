@@ -83,7 +83,7 @@ class ControllerCore:
     def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, qd: np.ndarray, vd: np.ndarray,
              ad: np.ndarray, force: np.ndarray | None = None) -> ControlOutput:
         tau_ext = None
-        if force is not None and self.sensor_frame:
+        if force is not None and self.sensor_frame and getattr(self.law, "uses_force", False):
             jac = self.model.frame_jacobian(q, self.sensor_frame)[:3]
             tau_ext = jac.T @ force
         tau_law = self.law.compute(LawInput(t=t, q=q, v=v, qd=qd, vd=vd, ad=ad, dt=dt, tau_ext=tau_ext))

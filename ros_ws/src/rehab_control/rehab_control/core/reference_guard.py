@@ -40,21 +40,24 @@ class ReferenceGuard:
 
     def apply(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """Clamp one sample; returns (q, qd, qdd, clamped). A clamped joint gets
-        zero desired acceleration and the velocity implied by the clamp."""
-        q = np.asarray(q, dtype=float).copy()
-        qd = np.asarray(qd, dtype=float).copy()
-        qdd = np.asarray(qdd, dtype=float).copy()
-        target = np.clip(q, self.lower, self.upper)
+        zero desired acceleration and the velocity implied by the clamp.
+        The arrays returned are the guard's own (copies of the inputs)."""
+        q = np.array(q, dtype=float)
+        qd = np.array(qd, dtype=float)
+        qdd = np.array(qdd, dtype=float)
+        # np.clip twice, as minimum(maximum()) without its per-call overhead
+        target = np.minimum(np.maximum(q, self.lower), self.upper)
         if self.last is not None:
-            target = np.clip(target, self.last - self.max_step, self.last + self.max_step)
+            target = np.minimum(np.maximum(target, self.last - self.max_step), self.last + self.max_step)
         hit = target != q
-        if np.any(hit):
+        clamped = bool(hit.any())
+        if clamped:
             self.clamps += 1
             qd[hit] = 0.0
             qdd[hit] = 0.0
             q = target
         self.last = q
-        return q, qd, qdd, bool(np.any(hit))
+        return q, qd, qdd, clamped
 
     def reset(self) -> None:
         self.last = None

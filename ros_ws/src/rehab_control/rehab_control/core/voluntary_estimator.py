@@ -51,10 +51,10 @@ def estimate_voluntary_torque(
     """
     a1, a2 = model.link_lengths(frame)
     fs = static_pedal_force(q, a1, a2, m_thigh, m_crus, model.g)
-    f = np.asarray(force_xyz, dtype=float)
-    f_vol = np.array([f[0], f[2] + fs])
+    fx, _, fz = np.asarray(force_xyz, dtype=float).tolist()
+    f_vol = np.array([fx, fz + fs])
     tau_h = model.planar_jacobian(q, frame).T @ f_vol
-    return tau_h, f_vol, float(fs), float(-f[2])
+    return tau_h, f_vol, float(fs), -fz
 
 
 def interaction_mode(pressing_force: float, static_force: float) -> InteractionMode:

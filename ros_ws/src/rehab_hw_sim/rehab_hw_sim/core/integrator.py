@@ -26,21 +26,33 @@ AccelFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 def rk4_step(
     accel_fn: AccelFn, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt."""
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
+    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt.
+
+    The stage arithmetic runs on Python floats, joint by joint (for the few
+    joints of these robots a numpy operation costs ten times the arithmetic);
+    each operation is the one the array form q + (h/2) k1q, ... would do, in
+    the same order, so the result is the same to the last bit. ``accel_fn``
+    gets and returns arrays.
+    """
     tau = np.asarray(tau, dtype=float)
+    q0 = np.asarray(q, dtype=float).tolist()
+    v1 = np.asarray(v, dtype=float).tolist()
     h = float(dt)
-    k1q, k1v = v, accel_fn(q, v, tau)
-    v2 = v + 0.5 * h * k1v
-    k2q, k2v = v2, accel_fn(q + 0.5 * h * k1q, v2, tau)
-    v3 = v + 0.5 * h * k2v
-    k3q, k3v = v3, accel_fn(q + 0.5 * h * k2q, v3, tau)
-    v4 = v + h * k3v
-    k4q, k4v = v4, accel_fn(q + h * k3q, v4, tau)
-    q_next = q + (h / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-    v_next = v + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-    return q_next, v_next
+    half, sixth = 0.5 * h, h / 6.0
+    # k_iq = v_i (q̇ = v), k_iv = accel_fn at stage i
+    a1 = accel_fn(np.array(q0), np.array(v1), tau).tolist()
+    v2 = [v + half * a for v, a in zip(v1, a1, strict=True)]
+    q2 = [q + half * v for q, v in zip(q0, v1, strict=True)]
+    a2 = accel_fn(np.array(q2), np.array(v2), tau).tolist()
+    v3 = [v + half * a for v, a in zip(v1, a2, strict=True)]
+    q3 = [q + half * v for q, v in zip(q0, v2, strict=True)]
+    a3 = accel_fn(np.array(q3), np.array(v3), tau).tolist()
+    v4 = [v + h * a for v, a in zip(v1, a3, strict=True)]
+    q4 = [q + h * v for q, v in zip(q0, v3, strict=True)]
+    a4 = accel_fn(np.array(q4), np.array(v4), tau).tolist()
+    q_next = [q + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4) for q, k1, k2, k3, k4 in zip(q0, v1, v2, v3, v4, strict=True)]
+    v_next = [v + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4) for v, k1, k2, k3, k4 in zip(v1, a1, a2, a3, a4, strict=True)]
+    return np.array(q_next), np.array(v_next)
 
 
 def semi_implicit_euler_step(

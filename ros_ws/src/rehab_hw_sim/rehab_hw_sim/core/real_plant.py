@@ -73,8 +73,12 @@ class RealPlant:
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if self.mass_scale == self.coriolis_scale == self.gravity_scale:
-            tau_eff = (np.asarray(tau, dtype=float) - self.viscous_friction * v) / self.mass_scale
-            return self.model.forward_dynamics(q, v, tau_eff)
+            # (τ − k_r q̇)/s joint by joint in floats (the same operations as the
+            # array expression, for a fraction of numpy's per-call cost)
+            s = self.mass_scale
+            tau_eff = [(t - k * w) / s for t, k, w in zip(np.asarray(tau, dtype=float).tolist(),
+                                                         self.viscous_friction.tolist(), v.tolist(), strict=True)]
+            return self.model.forward_dynamics(q, v, np.array(tau_eff))
         m = self.model.mass_matrix(q)
         grav = self.model.gravity(q)
         cor = self.model.nonlinear_effects(q, v) - grav

@@ -104,12 +104,15 @@ class SafetyLayer:
             fresh = command is not None
         lim = self.limits
         self.saturated_joints = []
-        # Limit switches and overspeed are checked on the true state.
-        out = np.flatnonzero((q < lim.lower) | (q > lim.upper))
-        if out.size and self.state != SafetyState.ESTOP:
+        # Limit switches and overspeed are checked on the true state (in
+        # Python floats: for a few joints, numpy's per-call cost is the cost).
+        qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
+        out = [i for i, (x, lo, hi) in enumerate(zip(qs, lim.lower.tolist(), lim.upper.tolist(), strict=True))
+               if x < lo or x > hi]
+        if out and self.state != SafetyState.ESTOP:
             self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
-        fast = np.flatnonzero(np.abs(v) > lim.velocity)
-        if fast.size and self.state == SafetyState.OK:
+        fast = [i for i, (x, top) in enumerate(zip(vs, lim.velocity.tolist(), strict=True)) if abs(x) > top]
+        if fast and self.state == SafetyState.OK:
             self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
         if fresh:
             self.last_valid_t = t
@@ -124,9 +127,11 @@ class SafetyLayer:
         if command is None:
             # A single missing or rejected command: hold where we are.
             return self.hold_torque(q, v, q), False
-        clipped = np.clip(command, -lim.effort, lim.effort)
-        sat = np.flatnonzero(clipped != command)
-        if sat.size:
+        # saturation: np.clip(command, -effort, effort) joint by joint (a NaN stays NaN, as there)
+        command = np.asarray(command, dtype=float).tolist()
+        clipped = [min(max(c, -e), e) for c, e in zip(command, lim.effort.tolist(), strict=True)]
+        sat = [i for i, (c, x) in enumerate(zip(clipped, command, strict=True)) if c != x]
+        if sat:
             self.saturations += 1
-            self.saturated_joints = [int(i) for i in sat]
-        return clipped, False
+            self.saturated_joints = sat
+        return np.array(clipped), False

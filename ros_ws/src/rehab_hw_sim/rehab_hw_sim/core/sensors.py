@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_contracts.zhang2011_model import static_pedal_force
+from rehab_contracts.zhang2011_model import solve_2x2, static_pedal_force
 
 
 class Encoder:
@@ -29,12 +29,58 @@ class Encoder:
     def read(self, q: np.ndarray) -> np.ndarray:
         """round(q / res) · res [rad]; a copy of q when the resolution is 0."""
         q = np.asarray(q, dtype=float)
-        if self.resolution_rad == 0.0:
+        res = self.resolution_rad
+        if res == 0.0:
             return q.copy()
-        return np.round(q / self.resolution_rad) * self.resolution_rad
+        # joint by joint in floats; round() rounds half to even, as np.round
+        return np.array([round(x / res) * res for x in q.tolist()])
 
 
-class PedalForceSensor:
+class _ForceSensor:
+    """What both force sensors share: the reading of a true force (world axes,
+    the force the limb applies ON the sensor) with bias, tare and seeded noise:
+
+        read(q, τ_h) = true_force(q, τ_h) + bias − tare offset + N(0, σ² I₃)
+    """
+
+    noise_std_n: float
+    bias_n: np.ndarray
+    _offset: np.ndarray
+    _rng: np.random.Generator
+
+    def _init_reading(self, noise_std_n: float, bias_n, seed: int) -> None:
+        noise = float(noise_std_n)
+        if not math.isfinite(noise) or noise < 0.0:
+            raise ValueError(f"noise_std_n must be finite and >= 0, got {noise}")
+        bias = np.asarray(bias_n, dtype=float)
+        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
+            raise ValueError(f"bias_n must be 3 finite values, got {bias_n!r}")
+        self.noise_std_n = noise
+        self.bias_n = bias
+        self._offset = np.zeros(3)
+        self._rng = np.random.default_rng(seed)
+
+    def _true_xyz(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float, float]:
+        raise NotImplementedError
+
+    def true_force(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        """Noise- and bias-free force on the sensor (3,) [N]."""
+        return np.array(self._true_xyz(q, tau_h))
+
+    def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+        """Measured force (3,) [N]: true force + bias − tare offset + seeded Gaussian noise."""
+        f = self._true_xyz(q, tau_h)
+        force = np.array([t + b - o for t, b, o in zip(f, self.bias_n.tolist(), self._offset.tolist(), strict=True)])
+        if self.noise_std_n > 0.0:
+            force += self._rng.normal(0.0, self.noise_std_n, 3)
+        return force
+
+    def tare(self) -> None:
+        """Zero the sensor offset; in simulation this removes the bias."""
+        self._offset = self.bias_n.copy()
+
+
+class PedalForceSensor(_ForceSensor):
     """Force sensor under the foot pedal of the zhang2011 leg (eqs. 6-7).
 
     Convention: the reported force is the force the limb applies ON the pedal,
@@ -75,49 +121,40 @@ class PedalForceSensor:
         lengths = model.link_lengths(frame)
         if len(lengths) != 2:
             raise ValueError(f"PedalForceSensor needs a 2-link leg, got link lengths {lengths}")
-        noise = float(noise_std_n)
-        if not math.isfinite(noise) or noise < 0.0:
-            raise ValueError(f"noise_std_n must be finite and >= 0, got {noise}")
-        bias = np.asarray(bias_n, dtype=float)
-        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
-            raise ValueError(f"bias_n must be 3 finite values, got {bias_n!r}")
+        self._init_reading(noise_std_n, bias_n, seed)
         self.model = model
         self.frame = frame
         self.a1, self.a2 = lengths
         self.m_thigh = float(m_thigh)
         self.m_crus = float(m_crus)
-        self.noise_std_n = noise
-        self.bias_n = bias
-        self._offset = np.zeros(3)
-        self._rng = np.random.default_rng(seed)
 
     def static_force(self, q: np.ndarray) -> np.ndarray:
         """F_static = (0, 0, −Fs(q)) [N], zhang2011 eq. 6."""
-        fs = static_pedal_force(q, self.a1, self.a2, self.m_thigh, self.m_crus, self.model.g)
-        return np.array([0.0, 0.0, -fs])
+        return np.array([0.0, 0.0, -self._fs(q)])
 
-    def true_force(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
-        """Noise- and bias-free force on the pedal [N]: F_static + (F_h,x, 0, F_h,z)."""
+    def _fs(self, q: np.ndarray) -> float:
+        return static_pedal_force(q, self.a1, self.a2, self.m_thigh, self.m_crus, self.model.g)
+
+    def _true_xyz(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float, float]:
+        """F_static + (F_h,x, 0, F_h,z) [N]."""
+        f_x, f_z = self.voluntary_force(q, tau_h)
+        return f_x, 0.0, -self._fs(q) + f_z
+
+    def voluntary_force(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float]:
+        """F_h = (F_h,x, F_h,z) [N] solving Jᵀ F_h = τ_h, J the planar foot Jacobian.
+
+        Jᵀ is 2×2: solved in closed form; least squares where it is singular
+        to round-off (the straight leg), as ``lstsq`` does."""
         jac = self.model.planar_jacobian(q, self.frame)
-        f_h = np.linalg.lstsq(jac.T, np.asarray(tau_h, dtype=float), rcond=None)[0]
-        force = self.static_force(q)
-        force[0] += f_h[0]
-        force[2] += f_h[1]
-        return force
-
-    def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
-        """Measured force (3,) [N]: true force + bias − tare offset + seeded Gaussian noise."""
-        force = self.true_force(q, tau_h) + self.bias_n - self._offset
-        if self.noise_std_n > 0.0:
-            force += self._rng.normal(0.0, self.noise_std_n, 3)
-        return force
-
-    def tare(self) -> None:
-        """Zero the sensor offset; in simulation this removes the bias (see class docstring)."""
-        self._offset = self.bias_n.copy()
+        (a, b), (c, d) = jac.tolist()           # J = [[a, b], [c, d]]
+        t0, t1 = np.asarray(tau_h, dtype=float).tolist()
+        if abs(a * d - b * c) > 1e-12 * (a * a + b * b + c * c + d * d):
+            return solve_2x2(a, c, b, d, t0, t1)  # Jᵀ = [[a, c], [b, d]]
+        f_h = np.linalg.lstsq(jac.T, np.array([t0, t1]), rcond=None)[0]
+        return float(f_h[0]), float(f_h[1])
 
 
-class ContactForceSensor:
+class ContactForceSensor(_ForceSensor):
     """Force sensor at the limb's contact point of any robot (pan2013: the 3-D
     force sensor on the WAM's end effector under the arm support).
 
@@ -140,37 +177,28 @@ class ContactForceSensor:
                  bias_n: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0), seed: int = 0,
                  static_mass_kg: float = 0.0) -> None:
         model.frame_id(frame)  # raises for an unknown frame
-        noise = float(noise_std_n)
-        if not math.isfinite(noise) or noise < 0.0:
-            raise ValueError(f"noise_std_n must be finite and >= 0, got {noise}")
-        bias = np.asarray(bias_n, dtype=float)
-        if bias.shape != (3,) or not np.all(np.isfinite(bias)):
-            raise ValueError(f"bias_n must be 3 finite values, got {bias_n!r}")
+        self._init_reading(noise_std_n, bias_n, seed)
         if not math.isfinite(static_mass_kg) or static_mass_kg < 0:
             raise ValueError(f"static_mass_kg must be finite and >= 0, got {static_mass_kg}")
         self.model = model
         self.frame = frame
-        self.noise_std_n = noise
-        self.bias_n = bias
         self.static_mass_kg = float(static_mass_kg)
-        self._offset = np.zeros(3)
-        self._rng = np.random.default_rng(seed)
 
-    def true_force(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
+    def _true_xyz(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float, float]:
+        """F_h + F_static [N]."""
         # (Pinocchio hands a 1-joint robot's 6x1 Jacobian back as a vector: keep it a matrix.)
         jac = np.reshape(self.model.frame_jacobian(q, self.frame), (6, self.model.nq))[:3]
         tau_h = np.asarray(tau_h, dtype=float)
-        try:  # minimum-norm solution J (JᵀJ)⁻¹ τ; least squares where JᵀJ is singular
-            f_h = jac @ np.linalg.solve(jac.T @ jac, tau_h)
-        except np.linalg.LinAlgError:
-            f_h = np.linalg.lstsq(jac.T, tau_h, rcond=None)[0]
-        return f_h + np.array([0.0, 0.0, -self.static_mass_kg * self.model.g])
-
-    def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
-        force = self.true_force(q, tau_h) + self.bias_n - self._offset
-        if self.noise_std_n > 0.0:
-            force += self._rng.normal(0.0, self.noise_std_n, 3)
-        return force
-
-    def tare(self) -> None:
-        self._offset = self.bias_n.copy()
+        jtj = jac.T @ jac
+        if self.model.nq == 1 and jtj[0, 0] != 0.0:
+            # One joint: JᵀJ is a number, LAPACK's 1×1 solve is this division (to the bit),
+            # and J x has one product per row.
+            x = float(tau_h[0]) / float(jtj[0, 0])
+            f_h = [j * x for j in jac[:, 0].tolist()]
+        else:
+            try:  # minimum-norm solution J (JᵀJ)⁻¹ τ; least squares where JᵀJ is singular
+                f_h = (jac @ np.linalg.solve(jtj, tau_h)).tolist()
+            except np.linalg.LinAlgError:
+                f_h = np.linalg.lstsq(jac.T, tau_h, rcond=None)[0].tolist()
+        fx, fy, fz = f_h
+        return fx + 0.0, fy + 0.0, fz + -self.static_mass_kg * self.model.g

@@ -115,6 +115,9 @@ class BumplessOffset:
         self.coef: np.ndarray | None = None   # (6, n), lowest order first
         self.t0 = 0.0
         self.n = n
+        z = np.zeros(n)
+        z.flags.writeable = False
+        self._zero = (z, z, z)
 
     @property
     def active(self) -> bool:
@@ -133,13 +136,13 @@ class BumplessOffset:
         self.coef, self.t0 = c, t0
 
     def value(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        z = np.zeros(self.n)
+        """(d, ḋ, d̈) at time t; zeros (read-only, shared) when no switch is decaying."""
         if self.coef is None:
-            return z, z, z
+            return self._zero
         s = t - self.t0
         if s >= self.duration_s:
             self.coef = None
-            return z, z, z
+            return self._zero
         c = self.coef
         p = np.array([1.0, s, s ** 2, s ** 3, s ** 4, s ** 5])
         dp = np.array([0.0, 1.0, 2 * s, 3 * s ** 2, 4 * s ** 3, 5 * s ** 4])

@@ -21,6 +21,7 @@ guard (joint limits and maximum step per period, pehlivan2013 eq. 11).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,7 +146,7 @@ class PlanStream:
 
         i = k - self.start_step
         t = i * self.dt
-        end = int(np.floor(self.plan.duration_s / self.dt + 1e-9))
+        end = math.floor(self.plan.duration_s / self.dt + 1e-9)
         if i < 0 or i > end:
             q = self.plan.positions[0] if i < 0 else self.plan.positions[-1]
             zero = np.zeros(self.plan.n)

@@ -20,7 +20,8 @@ class LawInput:
     dt: float = 0.001
     # Interaction torque: the force the limb applies on the sensor, mapped to
     # the joints with the sensor frame's Jacobian transpose (tau_ext = J^T F).
-    # None when the law has no force input this step.
+    # None when the law has no force input this step; computed only for laws
+    # that declare ``uses_force = True``.
     tau_ext: np.ndarray | None = None
 
 

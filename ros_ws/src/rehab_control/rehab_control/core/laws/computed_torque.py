@@ -29,7 +29,7 @@ class ComputedTorqueLaw:
         e = x.q - x.qd
         de = x.v - x.vd
         a = x.ad - self.kv * de - self.kp * e
-        return self.model.mass_matrix(x.q) @ a + self.model.nonlinear_effects(x.q, x.v)
+        return self.model.inverse_dynamics(x.q, x.v, a)   # M0 a + V0 q̇ + G0: one RNEA
 
     def reset(self) -> None:
         pass

@@ -34,12 +34,17 @@ class PIDGravityLaw:
     def compute(self, x: LawInput) -> np.ndarray:
         e = x.q - x.qd
         pd = -self.kp * e - self.kv * (x.v - x.vd) + self.model.gravity(x.q)
-        trial = np.clip(self.integral + e * x.dt, -self.integral_limit, self.integral_limit)
+        # clamp to ±integral_limit (np.clip as minimum(maximum()), without its per-call overhead)
+        trial = np.minimum(np.maximum(self.integral + e * x.dt, -self.integral_limit), self.integral_limit)
         tau = pd - self.ki * trial
         limit = self.model.effort_limit
-        # Integrate only where the output is not pushed further into saturation.
-        winding = (np.abs(tau) > limit) & (np.sign(tau) == np.sign(-self.ki * trial))
-        self.integral = np.where(winding, self.integral, trial)
+        saturated = np.abs(tau) > limit
+        if saturated.any():
+            # Integrate only where the output is not pushed further into saturation.
+            winding = saturated & (np.sign(tau) == np.sign(-self.ki * trial))
+            self.integral = np.where(winding, self.integral, trial)
+        else:
+            self.integral = trial
         return pd - self.ki * self.integral
 
     def reset(self) -> None:

@@ -22,6 +22,8 @@ the control period.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
@@ -64,6 +66,7 @@ class RBFComputedTorqueLaw:
         self.P = lyapunov_p(self.kp, self.kv, float(q))
         self.PB = self.P[:, n:]                      # P B with B = [0; I]
         self.W = np.zeros((c.size, n))
+        self._two_b2 = 2.0 * self.width ** 2
         self.f_hat = np.zeros(n)
 
     @classmethod
@@ -73,19 +76,20 @@ class RBFComputedTorqueLaw:
 
     def features(self, x: np.ndarray) -> np.ndarray:
         d = x[None, :] - self.centers
-        return np.exp(-np.einsum("ij,ij->i", d, d) / (2.0 * self.width ** 2))
+        return np.exp(-np.einsum("ij,ij->i", d, d) / self._two_b2)
 
     def compute(self, x: LawInput) -> np.ndarray:
         e = x.q - x.qd
         de = x.v - x.vd
-        xe = np.concatenate([e, de])
+        xe = np.concatenate((e, de))
         phi = self.features(xe)
         self.f_hat = self.W.T @ phi
         a = x.ad - self.kv * de - self.kp * e - self.f_hat
-        tau = self.model.mass_matrix(x.q) @ a + self.model.nonlinear_effects(x.q, x.v)
-        # Adaptation (eq. 20), explicit Euler over the period, then the bound.
-        dW = self.gamma * np.outer(phi, xe @ self.PB) - self.k1 * self.gamma * np.linalg.norm(xe) * self.W
-        self.W = np.clip(self.W + dW * x.dt, -self.weight_bound, self.weight_bound)
+        # M0 a + V0 q̇ + G0 of eq. 16 is the nominal model's inverse dynamics of a: one RNEA
+        tau = self.model.inverse_dynamics(x.q, x.v, a)
+        # Adaptation (eq. 20), explicit Euler over the period, then the bound (‖x‖ as np.linalg.norm).
+        dW = self.gamma * np.multiply.outer(phi, xe @ self.PB) - self.k1 * self.gamma * math.sqrt(xe.dot(xe)) * self.W
+        self.W = np.minimum(np.maximum(self.W + dW * x.dt, -self.weight_bound), self.weight_bound)
         return tau
 
     def reset(self) -> None:

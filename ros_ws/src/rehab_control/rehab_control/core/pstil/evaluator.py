@@ -82,8 +82,10 @@ class PstilEvaluator:
 
     def chi(self, f_ep: np.ndarray, f_ev: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = self.s
-        chi_p = np.clip(s.chi_p_domain[0] + s.chi_p_scale * (f_ep + s.k_p * rng), *s.chi_p_domain)
-        chi_v = np.clip(s.chi_v_domain[0] + s.chi_v_scale * (f_ev + s.k_v * rng), *s.chi_v_domain)
+        (p_lo, p_hi), (v_lo, v_hi) = s.chi_p_domain, s.chi_v_domain
+        # clipped to the domains (np.clip as minimum(maximum()), without its per-call overhead)
+        chi_p = np.minimum(np.maximum(p_lo + s.chi_p_scale * (f_ep + s.k_p * rng), p_lo), p_hi)
+        chi_v = np.minimum(np.maximum(v_lo + s.chi_v_scale * (f_ev + s.k_v * rng), v_lo), v_hi)
         return chi_p, chi_v
 
     def update(self, step: int, e_position: np.ndarray, e_velocity: np.ndarray) -> PstilSample:
@@ -92,8 +94,8 @@ class PstilEvaluator:
         f_ep, f_ev, rng = self.features.features()
         chi_p, chi_v = self.chi(f_ep, f_ev, rng)
         if self.features.full:
-            rho = np.array([self.fuzzy.rho(chi_p[j], chi_v[j]) for j in range(self.n)])
-            rho_max = float(np.max(rho))
+            rho = np.array([self.fuzzy.rho(p, v) for p, v in zip(chi_p.tolist(), chi_v.tolist(), strict=True)])
+            rho_max = float(rho.max())
         else:
             rho = np.full(self.n, self.s.rho_domain[0])
             rho_max = float(self.s.rho_domain[0])

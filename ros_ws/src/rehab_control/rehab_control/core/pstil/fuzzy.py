@@ -94,12 +94,19 @@ class FuzzyPstil:
         return np.array(out)
 
     def rho(self, chi_p: float, chi_v: float) -> float:
-        s = self.strengths(chi_p, chi_v)
-        agg = np.max(np.minimum(s[:, None], self.out_mu), axis=0)
+        s = self.strengths(chi_p, chi_v).tolist()
+        # max over the sets of min(strength, set); a set of strength 0 adds nothing (memberships >= 0)
+        agg = None
+        for strength, mu in zip(s, self.out_mu, strict=True):
+            if strength > 0.0:
+                clipped = np.minimum(mu, strength)
+                agg = clipped if agg is None else np.maximum(agg, clipped, out=agg)
+        if agg is None:
+            agg = np.zeros_like(self.y)
         total = agg.sum()
         if total <= 0.0:
             return float(0.5 * (self.rho_domain[0] + self.rho_domain[1]))
-        return float(np.dot(agg, self.y) / total)
+        return float(agg.dot(self.y) / total)
 
     def surface(self, chi_p: np.ndarray, chi_v: np.ndarray) -> np.ndarray:
         """ρ over a grid (pan2013 Fig. 2), shape (len(chi_v), len(chi_p))."""

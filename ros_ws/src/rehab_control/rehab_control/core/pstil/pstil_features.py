@@ -15,14 +15,18 @@ import numpy as np
 
 
 class SlidingFeatures:
-    """Ring buffers of the last n position and velocity errors per joint."""
+    """Ring buffers of the last n position and velocity errors per joint.
+
+    One buffer holds both, side by side (row = sample, columns = e_p of each
+    joint, then e_v of each joint); ``ep`` and ``ev`` are views of its halves."""
 
     def __init__(self, n_joints: int, window: int = 10) -> None:
         if window < 2:
             raise ValueError("the eq. 1 window needs n >= 2 samples")
         self.window = int(window)
-        self.ep = np.zeros((self.window, n_joints))
-        self.ev = np.zeros((self.window, n_joints))
+        self.errors = np.zeros((self.window, 2 * n_joints))
+        self.ep = self.errors[:, :n_joints]
+        self.ev = self.errors[:, n_joints:]
         self.count = 0
 
     def push(self, e_position: np.ndarray, e_velocity: np.ndarray) -> None:
@@ -41,9 +45,13 @@ class SlidingFeatures:
         if not self.full:
             z = np.zeros(self.ep.shape[1])
             return z, z.copy(), z.copy()
-        both = np.std(np.hstack((self.ep, self.ev)), axis=0, ddof=1)
+        # np.std(errors, axis=0, ddof=1) spelled out (the same reductions in
+        # the same order, so the same bits, without its per-call overhead)
+        both = self.errors
+        dev = both - np.add.reduce(both, axis=0, keepdims=True) / self.window
+        std = np.sqrt(np.add.reduce(dev * dev, axis=0) / (self.window - 1))
         n = self.ep.shape[1]
-        return both[:n], both[n:], np.ptp(self.ep, axis=0)
+        return std[:n], std[n:], self.ep.max(axis=0) - self.ep.min(axis=0)
 
 
 def sliding_std(x: np.ndarray, n: int = 10) -> np.ndarray:
