@@ -89,6 +89,11 @@ def inverse_kinematics(x: float, y: float, a1: float, a2: float) -> np.ndarray:
     Raises:
         ValueError: if (x, y) is outside the annulus |a1 - a2| ≤ r ≤ a1 + a2.
     """
+    return np.array(inverse_kinematics_floats(x, y, a1, a2))
+
+
+def inverse_kinematics_floats(x: float, y: float, a1: float, a2: float) -> tuple[float, float]:
+    """:func:`inverse_kinematics` as a pair of floats (the reference stream's per-step path)."""
     r2 = x * x + y * y
     c2 = (r2 - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
     tol = 1e-12
@@ -100,7 +105,7 @@ def inverse_kinematics(x: float, y: float, a1: float, a2: float) -> np.ndarray:
     q2 = -math.acos(min(1.0, max(-1.0, c2)))
     q1 = math.atan2(y, x) - math.atan2(a2 * math.sin(q2), a1 + a2 * math.cos(q2))
     q1 = math.atan2(math.sin(q1), math.cos(q1))
-    return np.array([q1, q2])
+    return q1, q2
 
 
 def planar_jacobian(q: np.ndarray, a1: float, a2: float) -> np.ndarray:
@@ -108,9 +113,15 @@ def planar_jacobian(q: np.ndarray, a1: float, a2: float) -> np.ndarray:
 
     J = [[-a1 s1 - a2 s12, -a2 s12], [a1 c1 + a2 c12, a2 c12]].
     """
-    q1, q12 = float(q[0]), float(q[0]) + float(q[1])
+    j00, j01, j10, j11 = planar_jacobian_floats(float(q[0]), float(q[1]), a1, a2)
+    return np.array([[j00, j01], [j10, j11]])
+
+
+def planar_jacobian_floats(q1: float, q2: float, a1: float, a2: float) -> tuple[float, float, float, float]:
+    """:func:`planar_jacobian` as (J00, J01, J10, J11) floats."""
+    q12 = q1 + q2
     s1, c1, s12, c12 = math.sin(q1), math.cos(q1), math.sin(q12), math.cos(q12)
-    return np.array([[-a1 * s1 - a2 * s12, -a2 * s12], [a1 * c1 + a2 * c12, a2 * c12]])
+    return -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
 
 
 def solve_2x2(m00: float, m01: float, m10: float, m11: float, y0: float, y1: float) -> tuple[float, float]:
@@ -131,14 +142,16 @@ def planar_jacobian_dot_times_qdot(
 
     J̇ q̇ = [-a1 c1 q̇1² - a2 c12 (q̇1+q̇2)², -a1 s1 q̇1² - a2 s12 (q̇1+q̇2)²].
     """
-    q1, q12 = float(q[0]), float(q[0]) + float(q[1])
-    w1, w12 = float(qdot[0]), float(qdot[0]) + float(qdot[1])
-    return np.array(
-        [
-            -a1 * math.cos(q1) * w1 * w1 - a2 * math.cos(q12) * w12 * w12,
-            -a1 * math.sin(q1) * w1 * w1 - a2 * math.sin(q12) * w12 * w12,
-        ]
-    )
+    return np.array(planar_jacobian_dot_times_qdot_floats(float(q[0]), float(q[1]), float(qdot[0]), float(qdot[1]),
+                                                          a1, a2))
+
+
+def planar_jacobian_dot_times_qdot_floats(q1: float, q2: float, w1: float, w2: float, a1: float,
+                                          a2: float) -> tuple[float, float]:
+    """:func:`planar_jacobian_dot_times_qdot` as a pair of floats."""
+    q12, w12 = q1 + q2, w1 + w2
+    return (-a1 * math.cos(q1) * w1 * w1 - a2 * math.cos(q12) * w12 * w12,
+            -a1 * math.sin(q1) * w1 * w1 - a2 * math.sin(q12) * w12 * w12)
 
 
 def static_pedal_force(

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rehab_contracts.zhang2011_model import (
-    inverse_kinematics,
-    planar_jacobian,
-    planar_jacobian_dot_times_qdot,
+    inverse_kinematics_floats,
+    planar_jacobian_dot_times_qdot_floats,
+    planar_jacobian_floats,
     solve_2x2,
 )
 
@@ -63,9 +63,9 @@ class FootCircle:
             ValueError: if the circle leaves the workspace (IK out of reach).
         """
         (x, y), (vx, vy), (ax, ay) = self._foot(t)
-        q = inverse_kinematics(x, y, self.a1, self.a2)
-        (j00, j01), (j10, j11) = planar_jacobian(q, self.a1, self.a2).tolist()
-        qdot = np.array(solve_2x2(j00, j01, j10, j11, vx, vy))
-        dx, dy = planar_jacobian_dot_times_qdot(q, qdot, self.a1, self.a2).tolist()
-        qddot = np.array(solve_2x2(j00, j01, j10, j11, ax - dx, ay - dy))
-        return q, qdot, qddot
+        a1, a2 = self.a1, self.a2
+        q1, q2 = inverse_kinematics_floats(x, y, a1, a2)
+        jac = planar_jacobian_floats(q1, q2, a1, a2)
+        w1, w2 = solve_2x2(*jac, vx, vy)
+        dx, dy = planar_jacobian_dot_times_qdot_floats(q1, q2, w1, w2, a1, a2)
+        return np.array([q1, q2]), np.array([w1, w2]), np.array(solve_2x2(*jac, ax - dx, ay - dy))

@@ -41,21 +41,25 @@ class ReferenceGuard:
     def apply(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """Clamp one sample; returns (q, qd, qdd, clamped). A clamped joint gets
         zero desired acceleration and the velocity implied by the clamp.
-        The arrays returned are the guard's own (copies of the inputs)."""
-        q = np.array(q, dtype=float)
+        The arrays returned are new (the inputs are not changed)."""
+        # joint by joint in floats: np.clip to the limits, then to last ± max_step (a NaN stays NaN)
+        qs = np.asarray(q, dtype=float).tolist()
+        joints = range(len(qs))
+        lo, hi = self.lower.tolist(), self.upper.tolist()
+        target = [lo[j] if qs[j] < lo[j] else hi[j] if qs[j] > hi[j] else qs[j] for j in joints]
+        if self.last is not None:
+            last, step = self.last.tolist(), self.max_step.tolist()
+            low, high = [last[j] - step[j] for j in joints], [last[j] + step[j] for j in joints]
+            target = [low[j] if target[j] < low[j] else high[j] if target[j] > high[j] else target[j] for j in joints]
+        hit = [target[j] != qs[j] for j in joints]
+        q = np.array(target if any(hit) else qs)
         qd = np.array(qd, dtype=float)
         qdd = np.array(qdd, dtype=float)
-        # np.clip twice, as minimum(maximum()) without its per-call overhead
-        target = np.minimum(np.maximum(q, self.lower), self.upper)
-        if self.last is not None:
-            target = np.minimum(np.maximum(target, self.last - self.max_step), self.last + self.max_step)
-        hit = target != q
-        clamped = bool(hit.any())
+        clamped = any(hit)
         if clamped:
             self.clamps += 1
             qd[hit] = 0.0
             qdd[hit] = 0.0
-            q = target
         self.last = q
         return q, qd, qdd, clamped
 

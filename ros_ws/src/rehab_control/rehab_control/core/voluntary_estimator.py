@@ -52,9 +52,10 @@ def estimate_voluntary_torque(
     a1, a2 = model.link_lengths(frame)
     fs = static_pedal_force(q, a1, a2, m_thigh, m_crus, model.g)
     fx, _, fz = np.asarray(force_xyz, dtype=float).tolist()
-    f_vol = np.array([fx, fz + fs])
-    tau_h = model.planar_jacobian(q, frame).T @ f_vol
-    return tau_h, f_vol, float(fs), -fz
+    f_vol = (fx, fz + fs)
+    (j00, j01), (j10, j11) = model.planar_jacobian(q, frame).tolist()
+    tau_h = np.array([j00 * f_vol[0] + j10 * f_vol[1], j01 * f_vol[0] + j11 * f_vol[1]])   # Jᵀ f_vol
+    return tau_h, np.array(f_vol), float(fs), -fz
 
 
 def interaction_mode(pressing_force: float, static_force: float) -> InteractionMode:

@@ -26,33 +26,42 @@ AccelFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 def rk4_step(
     accel_fn: AccelFn, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt.
+    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt
+    (``accel_fn`` gets and returns arrays; the step is :func:`rk4_step_floats`)."""
+    tau = np.asarray(tau, dtype=float)
 
-    The stage arithmetic runs on Python floats, joint by joint (for the few
+    def accel(qs: list[float], vs: list[float]) -> list[float]:
+        return np.asarray(accel_fn(np.array(qs), np.array(vs), tau), dtype=float).tolist()
+
+    q_next, v_next = rk4_step_floats(accel, np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist(), dt)
+    return np.array(q_next), np.array(v_next)
+
+
+def rk4_step_floats(
+    accel: Callable[[list[float], list[float]], list[float]], q: list[float], v: list[float], dt: float
+) -> tuple[list[float], list[float]]:
+    """The RK4 step on lists of floats, ``accel(q, v) -> q̈`` (τ held by the caller).
+
+    The stage arithmetic runs joint by joint in Python floats (for the few
     joints of these robots a numpy operation costs ten times the arithmetic);
     each operation is the one the array form q + (h/2) k1q, ... would do, in
-    the same order, so the result is the same to the last bit. ``accel_fn``
-    gets and returns arrays.
+    the same order, so the result is the same to the last bit.
     """
-    tau = np.asarray(tau, dtype=float)
-    q0 = np.asarray(q, dtype=float).tolist()
-    v1 = np.asarray(v, dtype=float).tolist()
+    joints = range(len(q))
     h = float(dt)
     half, sixth = 0.5 * h, h / 6.0
-    # k_iq = v_i (q̇ = v), k_iv = accel_fn at stage i
-    a1 = accel_fn(np.array(q0), np.array(v1), tau).tolist()
-    v2 = [v + half * a for v, a in zip(v1, a1, strict=True)]
-    q2 = [q + half * v for q, v in zip(q0, v1, strict=True)]
-    a2 = accel_fn(np.array(q2), np.array(v2), tau).tolist()
-    v3 = [v + half * a for v, a in zip(v1, a2, strict=True)]
-    q3 = [q + half * v for q, v in zip(q0, v2, strict=True)]
-    a3 = accel_fn(np.array(q3), np.array(v3), tau).tolist()
-    v4 = [v + h * a for v, a in zip(v1, a3, strict=True)]
-    q4 = [q + h * v for q, v in zip(q0, v3, strict=True)]
-    a4 = accel_fn(np.array(q4), np.array(v4), tau).tolist()
-    q_next = [q + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4) for q, k1, k2, k3, k4 in zip(q0, v1, v2, v3, v4, strict=True)]
-    v_next = [v + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4) for v, k1, k2, k3, k4 in zip(v1, a1, a2, a3, a4, strict=True)]
-    return np.array(q_next), np.array(v_next)
+    # k_iq = v_i (q̇ = v), k_iv = a_i = accel at stage i
+    v1 = v
+    a1 = accel(q, v1)
+    v2 = [v1[j] + half * a1[j] for j in joints]
+    a2 = accel([q[j] + half * v1[j] for j in joints], v2)
+    v3 = [v1[j] + half * a2[j] for j in joints]
+    a3 = accel([q[j] + half * v2[j] for j in joints], v3)
+    v4 = [v1[j] + h * a3[j] for j in joints]
+    a4 = accel([q[j] + h * v3[j] for j in joints], v4)
+    q_next = [q[j] + sixth * (v1[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]) for j in joints]
+    v_next = [v1[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]) for j in joints]
+    return q_next, v_next
 
 
 def semi_implicit_euler_step(

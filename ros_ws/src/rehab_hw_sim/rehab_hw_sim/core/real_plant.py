@@ -70,15 +70,11 @@ class RealPlant:
         When the three scales are equal (zhang2011: 0.8 each) this is the
         nominal model's forward dynamics of (τ − k_r q̇)/s: one ABA call.
         """
+        if self.mass_scale == self.coriolis_scale == self.gravity_scale:
+            q, v, tau = (np.asarray(a, dtype=float).tolist() for a in (q, v, tau))
+            return np.array(self.acceleration_floats(q, v, tau))
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
-        if self.mass_scale == self.coriolis_scale == self.gravity_scale:
-            # (τ − k_r q̇)/s joint by joint in floats (the same operations as the
-            # array expression, for a fraction of numpy's per-call cost)
-            s = self.mass_scale
-            tau_eff = [(t - k * w) / s for t, k, w in zip(np.asarray(tau, dtype=float).tolist(),
-                                                         self.viscous_friction.tolist(), v.tolist(), strict=True)]
-            return self.model.forward_dynamics(q, v, np.array(tau_eff))
         m = self.model.mass_matrix(q)
         grav = self.model.gravity(q)
         cor = self.model.nonlinear_effects(q, v) - grav
@@ -89,3 +85,16 @@ class RealPlant:
             - self.viscous_friction * v
         )
         return np.linalg.solve(self.mass_scale * m, rhs)
+
+    def acceleration_floats(self, q: list[float], v: list[float], tau: list[float]) -> list[float]:
+        """:meth:`acceleration` on lists of floats (what the plant's RK4 steps with).
+
+        With equal scales, (τ − k_r q̇)/s is formed joint by joint in floats (the
+        same operations as the array expression, without numpy's per-call cost).
+        """
+        s = self.mass_scale
+        if not s == self.coriolis_scale == self.gravity_scale:
+            return self.acceleration(np.array(q), np.array(v), np.array(tau)).tolist()
+        kr = self.viscous_friction.tolist()
+        tau_eff = [(tau[j] - kr[j] * v[j]) / s for j in range(len(v))]
+        return self.model.forward_dynamics(np.array(q), np.array(v), np.array(tau_eff)).tolist()

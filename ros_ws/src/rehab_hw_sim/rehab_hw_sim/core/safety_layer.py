@@ -107,11 +107,12 @@ class SafetyLayer:
         # Limit switches and overspeed are checked on the true state (in
         # Python floats: for a few joints, numpy's per-call cost is the cost).
         qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
-        out = [i for i, (x, lo, hi) in enumerate(zip(qs, lim.lower.tolist(), lim.upper.tolist(), strict=True))
-               if x < lo or x > hi]
+        joints = range(len(qs))
+        lo, hi, top = lim.lower.tolist(), lim.upper.tolist(), lim.velocity.tolist()
+        out = [i for i in joints if qs[i] < lo[i] or qs[i] > hi[i]]
         if out and self.state != SafetyState.ESTOP:
             self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
-        fast = [i for i, (x, top) in enumerate(zip(vs, lim.velocity.tolist(), strict=True)) if abs(x) > top]
+        fast = [i for i in joints if abs(vs[i]) > top[i]]
         if fast and self.state == SafetyState.OK:
             self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
         if fresh:
@@ -129,8 +130,10 @@ class SafetyLayer:
             return self.hold_torque(q, v, q), False
         # saturation: np.clip(command, -effort, effort) joint by joint (a NaN stays NaN, as there)
         command = np.asarray(command, dtype=float).tolist()
-        clipped = [min(max(c, -e), e) for c, e in zip(command, lim.effort.tolist(), strict=True)]
-        sat = [i for i, (c, x) in enumerate(zip(clipped, command, strict=True)) if c != x]
+        effort = lim.effort.tolist()
+        clipped = [-effort[i] if command[i] < -effort[i] else effort[i] if command[i] > effort[i] else command[i]
+                   for i in joints]
+        sat = [i for i in joints if clipped[i] != command[i]]
         if sat:
             self.saturations += 1
             self.saturated_joints = sat

@@ -69,8 +69,8 @@ class _ForceSensor:
 
     def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
         """Measured force (3,) [N]: true force + bias − tare offset + seeded Gaussian noise."""
-        f = self._true_xyz(q, tau_h)
-        force = np.array([t + b - o for t, b, o in zip(f, self.bias_n.tolist(), self._offset.tolist(), strict=True)])
+        (fx, fy, fz), (bx, by, bz), (ox, oy, oz) = self._true_xyz(q, tau_h), self.bias_n.tolist(), self._offset.tolist()
+        force = np.array([fx + bx - ox, fy + by - oy, fz + bz - oz])
         if self.noise_std_n > 0.0:
             force += self._rng.normal(0.0, self.noise_std_n, 3)
         return force

@@ -25,7 +25,7 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.disturbance import DisturbanceModel, parse_episodes
-from rehab_hw_sim.core.integrator import rk4_step
+from rehab_hw_sim.core.integrator import rk4_step_floats
 from rehab_hw_sim.core.patient import VoluntaryTorqueModel
 from rehab_hw_sim.core.real_plant import RealPlant
 from rehab_hw_sim.core.safety_layer import SafetyLayer, SafetyLimits, SafetyState
@@ -201,6 +201,8 @@ class PlantSimulation:
             if self.disturbance.active_any:
                 self.patient_torque = self.patient_torque + self.disturbance.torque(self.t, self.q, self.v)
             self.effort = tau
-            total = tau + self.patient_torque
-            self.q, self.v = rk4_step(self.plant.acceleration, self.q, self.v, total, self.config.dt)
+            total = (tau + self.patient_torque).tolist()
+            q, v = rk4_step_floats(lambda q, v: self.plant.acceleration_floats(q, v, total),
+                                   self.q.tolist(), self.v.tolist(), self.config.dt)
+            self.q, self.v = np.array(q), np.array(v)
         self.step_index += 1

@@ -19,10 +19,14 @@ W̃ = W* − Ŵ (PAPERS.md). The k1 term is the paper's leakage; on top of it
 every weight is clipped to ±weight_bound (documented bound, default 1e3) so
 a long saturation cannot wind the network up. Integration: explicit Euler at
 the control period.
+
+The per-step arithmetic is in plain floats, one line per equation: for 2n = 4
+states and 4 neurons a numpy call costs more than the arithmetic it does.
 """
 from __future__ import annotations
 
 import math
+from operator import mul
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -65,33 +69,63 @@ class RBFComputedTorqueLaw:
         self.weight_bound = float(weight_bound)
         self.P = lyapunov_p(self.kp, self.kv, float(q))
         self.PB = self.P[:, n:]                      # P B with B = [0; I]
-        self.W = np.zeros((c.size, n))
-        self._two_b2 = 2.0 * self.width ** 2
-        self.f_hat = np.zeros(n)
+        self._c = c.tolist()
+        self._pb_cols = self.PB.T.tolist()           # column i of P B
+        self._w = [[0.0] * n for _ in range(c.size)]  # Ŵ, row j = neuron j
+        self._f_hat = [0.0] * n
 
     @classmethod
     def from_params(cls, model: RobotModel, p) -> "RBFComputedTorqueLaw":
         return cls(model, p["kp"], p["kv"], p["rbf_centers"], p["rbf_width"], p["rbf_gamma"], p["rbf_k1"],
                    p["rbf_q"], p["rbf_weight_bound"])
 
+    @property
+    def W(self) -> np.ndarray:
+        """Ŵ (neurons × n), a copy."""
+        return np.array(self._w)
+
+    @W.setter
+    def W(self, value: np.ndarray) -> None:
+        self._w = np.array(value, dtype=float).reshape(len(self._c), self.kp.size).tolist()
+
+    @property
+    def f_hat(self) -> np.ndarray:
+        """f̂ of the last step (n,)."""
+        return np.array(self._f_hat)
+
     def features(self, x: np.ndarray) -> np.ndarray:
-        d = x[None, :] - self.centers
-        return np.exp(-np.einsum("ij,ij->i", d, d) / self._two_b2)
+        """φ(x) (14) for one state x = [e; ė]."""
+        return np.array(self._features(np.asarray(x, dtype=float).tolist()))
+
+    def _features(self, x: list[float]) -> list[float]:
+        two_b2 = 2.0 * self.width ** 2
+        return [math.exp(-sum([(xk - c) * (xk - c) for xk in x]) / two_b2) for c in self._c]
 
     def compute(self, x: LawInput) -> np.ndarray:
-        e = x.q - x.qd
-        de = x.v - x.vd
-        xe = np.concatenate((e, de))
-        phi = self.features(xe)
-        self.f_hat = self.W.T @ phi
-        a = x.ad - self.kv * de - self.kp * e - self.f_hat
-        # M0 a + V0 q̇ + G0 of eq. 16 is the nominal model's inverse dynamics of a: one RNEA
-        tau = self.model.inverse_dynamics(x.q, x.v, a)
-        # Adaptation (eq. 20), explicit Euler over the period, then the bound (‖x‖ as np.linalg.norm).
-        dW = self.gamma * np.multiply.outer(phi, xe @ self.PB) - self.k1 * self.gamma * math.sqrt(xe.dot(xe)) * self.W
-        self.W = np.minimum(np.maximum(self.W + dW * x.dt, -self.weight_bound), self.weight_bound)
+        q, qd, v, vd, ad = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd, x.ad)]
+        joints = range(len(q))
+        kp, kv, w = self.kp.tolist(), self.kv.tolist(), self._w
+        e = [q[i] - qd[i] for i in joints]
+        de = [v[i] - vd[i] for i in joints]
+        xe = e + de                                                                     # x = [e; ė]
+        phi = self._features(xe)                                                        # (14)
+        neurons = range(len(phi))
+        f_hat = [sum([w[j][i] * phi[j] for j in neurons]) for i in joints]                # (15) f̂ = Ŵᵀ φ
+        a = [ad[i] - kv[i] * de[i] - kp[i] * e[i] - f_hat[i] for i in joints]
+        tau = self.model.inverse_dynamics(x.q, x.v, np.array(a))                        # (16) M0 a + V0 q̇ + G0
+        # (20), explicit Euler over the period, then the bound: Ŵ += dt (γ φ xᵀPB − k1 γ ‖x‖ Ŵ)
+        xpb = [sum(map(mul, xe, col)) for col in self._pb_cols]                        # xᵀ P B
+        leak = self.k1 * self.gamma * math.sqrt(sum(map(mul, xe, xe)))
+        g, bound, dt = self.gamma, self.weight_bound, x.dt
+        for j in neurons:
+            wj, pj = w[j], phi[j]
+            for i in joints:
+                wji = wj[i] + (g * (pj * xpb[i]) - leak * wj[i]) * dt
+                wj[i] = -bound if wji < -bound else bound if wji > bound else wji
+        self._f_hat = f_hat
         return tau
 
     def reset(self) -> None:
-        self.W[:] = 0.0
-        self.f_hat[:] = 0.0
+        n = self.kp.size
+        self._w = [[0.0] * n for _ in self._c]
+        self._f_hat = [0.0] * n

@@ -31,17 +31,25 @@ from rehab_control.core.pstil.fuzzy import FuzzyPstil
 from rehab_control.core.pstil.pstil_features import SlidingFeatures
 
 
-@dataclass
 class PstilSample:
-    step: int
-    position_feature: np.ndarray
-    velocity_feature: np.ndarray
-    error_range: np.ndarray
-    chi_p: np.ndarray
-    chi_v: np.ndarray
-    rho: np.ndarray
-    rho_max: float
-    level: int
+    """The PSTIL of one step: features, χ, ρ per joint (arrays), ρ_max and the level."""
+
+    __slots__ = ("step", "_per_joint", "rho_max", "level")
+
+    def __init__(self, step: int, position_feature, velocity_feature, error_range, chi_p, chi_v, rho,
+                 rho_max: float, level: int) -> None:
+        self.step = step
+        self._per_joint = (position_feature, velocity_feature, error_range, chi_p, chi_v, rho)
+        self.rho_max = rho_max
+        self.level = level
+
+    # per joint, as arrays (the evaluator keeps them as lists: most steps nobody reads them)
+    position_feature = property(lambda self: np.array(self._per_joint[0], dtype=float))
+    velocity_feature = property(lambda self: np.array(self._per_joint[1], dtype=float))
+    error_range = property(lambda self: np.array(self._per_joint[2], dtype=float))
+    chi_p = property(lambda self: np.array(self._per_joint[3], dtype=float))
+    chi_v = property(lambda self: np.array(self._per_joint[4], dtype=float))
+    rho = property(lambda self: np.array(self._per_joint[5], dtype=float))
 
 
 @dataclass
@@ -81,23 +89,33 @@ class PstilEvaluator:
         self.classifier = LevelClassifier(self.s.rho_small, self.s.rho_large, self.s.rho_hysteresis)
 
     def chi(self, f_ep: np.ndarray, f_ev: np.ndarray, rng: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 2 and the scaling into the domains, per joint (arrays)."""
+        chi_p, chi_v = self._chi([np.asarray(a, dtype=float).tolist() for a in (f_ep, f_ev, rng)])
+        return np.array(chi_p), np.array(chi_v)
+
+    def _chi(self, features: list[list[float]]) -> tuple[list[float], list[float]]:
         s = self.s
+        f_ep, f_ev, rng = features
         (p_lo, p_hi), (v_lo, v_hi) = s.chi_p_domain, s.chi_v_domain
-        # clipped to the domains (np.clip as minimum(maximum()), without its per-call overhead)
-        chi_p = np.minimum(np.maximum(p_lo + s.chi_p_scale * (f_ep + s.k_p * rng), p_lo), p_hi)
-        chi_v = np.minimum(np.maximum(v_lo + s.chi_v_scale * (f_ev + s.k_v * rng), v_lo), v_hi)
+        chi_p, chi_v = [], []
+        for j in range(len(rng)):
+            cp = p_lo + s.chi_p_scale * (f_ep[j] + s.k_p * rng[j])
+            cv = v_lo + s.chi_v_scale * (f_ev[j] + s.k_v * rng[j])
+            # clipped to the domains (as np.clip: a NaN stays NaN)
+            chi_p.append(p_lo if cp < p_lo else p_hi if cp > p_hi else cp)
+            chi_v.append(v_lo if cv < v_lo else v_hi if cv > v_hi else cv)
         return chi_p, chi_v
 
     def update(self, step: int, e_position: np.ndarray, e_velocity: np.ndarray) -> PstilSample:
         """Errors of step ``step`` in; the PSTIL of step ``step + 1`` out."""
-        self.features.push(np.asarray(e_position, dtype=float), np.asarray(e_velocity, dtype=float))
-        f_ep, f_ev, rng = self.features.features()
-        chi_p, chi_v = self.chi(f_ep, f_ev, rng)
+        self.features.push(e_position, e_velocity)
+        f_ep, f_ev, rng = self.features.feature_floats()
+        chi_p, chi_v = self._chi([f_ep, f_ev, rng])
         if self.features.full:
-            rho = np.array([self.fuzzy.rho(p, v) for p, v in zip(chi_p.tolist(), chi_v.tolist(), strict=True)])
-            rho_max = float(rho.max())
+            rho = [self.fuzzy.rho(chi_p[j], chi_v[j]) for j in range(self.n)]
+            rho_max = max(rho)
         else:
-            rho = np.full(self.n, self.s.rho_domain[0])
+            rho = [self.s.rho_domain[0]] * self.n
             rho_max = float(self.s.rho_domain[0])
         level = self.classifier.update(rho_max)
         return PstilSample(step + 1, f_ep, f_ev, rng, chi_p, chi_v, rho, rho_max, level)

@@ -80,26 +80,32 @@ class FuzzyPstil:
 
     def strengths(self, chi_p: float, chi_v: float) -> np.ndarray:
         """Aggregated firing strength of each output set, shape (5,)."""
-        mp = _memberships5(float(chi_p), *self.chi_p_domain)
-        mv = _memberships5(float(chi_v), *self.chi_v_domain)
+        return np.array(self._strengths(float(chi_p), float(chi_v)))
+
+    def _strengths(self, chi_p: float, chi_v: float) -> list[float]:
+        mp = _memberships5(chi_p, *self.chi_p_domain)
+        mv = _memberships5(chi_v, *self.chi_v_domain)
         out = [0.0] * 5
+        # a rule with a zero membership fires with 0 and changes nothing: only the
+        # (at most two) nonzero sets of each input take part
+        active_p = [p for p in range(5) if mp[p] > 0.0]
         for v in range(5):
             if mv[v] <= 0.0:
                 continue
             row = self.rule_out[v]
-            for p in range(5):
+            for p in active_p:
                 f = mv[v] if mv[v] < mp[p] else mp[p]
                 if f > out[row[p]]:
                     out[row[p]] = f
-        return np.array(out)
+        return out
 
     def rho(self, chi_p: float, chi_v: float) -> float:
-        s = self.strengths(chi_p, chi_v).tolist()
+        s = self._strengths(float(chi_p), float(chi_v))
         # max over the sets of min(strength, set); a set of strength 0 adds nothing (memberships >= 0)
         agg = None
-        for strength, mu in zip(s, self.out_mu, strict=True):
-            if strength > 0.0:
-                clipped = np.minimum(mu, strength)
+        for i in range(5):
+            if s[i] > 0.0:
+                clipped = np.minimum(self.out_mu[i], s[i])
                 agg = clipped if agg is None else np.maximum(agg, clipped, out=agg)
         if agg is None:
             agg = np.zeros_like(self.y)

@@ -11,29 +11,37 @@ Until n samples are in, every feature is 0.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 class SlidingFeatures:
     """Ring buffers of the last n position and velocity errors per joint.
 
-    One buffer holds both, side by side (row = sample, columns = e_p of each
-    joint, then e_v of each joint); ``ep`` and ``ev`` are views of its halves."""
+    Plain floats: a buffer row per sample slot, the e_p of each joint then the
+    e_v of each joint (``ep`` and ``ev`` give them as arrays)."""
 
     def __init__(self, n_joints: int, window: int = 10) -> None:
         if window < 2:
             raise ValueError("the eq. 1 window needs n >= 2 samples")
         self.window = int(window)
-        self.errors = np.zeros((self.window, 2 * n_joints))
-        self.ep = self.errors[:, :n_joints]
-        self.ev = self.errors[:, n_joints:]
+        self.n = int(n_joints)
+        self._rows = [[0.0] * (2 * self.n) for _ in range(self.window)]
         self.count = 0
+
+    @property
+    def ep(self) -> np.ndarray:
+        return np.array(self._rows)[:, :self.n]
+
+    @property
+    def ev(self) -> np.ndarray:
+        return np.array(self._rows)[:, self.n:]
 
     def push(self, e_position: np.ndarray, e_velocity: np.ndarray) -> None:
         """Add the errors of one step."""
-        i = self.count % self.window
-        self.ep[i] = e_position
-        self.ev[i] = e_velocity
+        self._rows[self.count % self.window] = (np.asarray(e_position, dtype=float).tolist()
+                                                + np.asarray(e_velocity, dtype=float).tolist())
         self.count += 1
 
     @property
@@ -42,16 +50,34 @@ class SlidingFeatures:
 
     def features(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(f_ep, f_ev, range of e_p) over the window, each per joint; zeros until full."""
+        return tuple(np.array(f) for f in self.feature_floats())
+
+    def feature_floats(self) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`features` as lists of floats.
+
+        Eq. 1 is np.std(rows, axis=0, ddof=1) spelled out: the sums run over
+        the buffer's rows in storage order, as numpy's reduction along axis 0
+        does, so the result is the same to the last bit."""
+        n = self.n
         if not self.full:
-            z = np.zeros(self.ep.shape[1])
-            return z, z.copy(), z.copy()
-        # np.std(errors, axis=0, ddof=1) spelled out (the same reductions in
-        # the same order, so the same bits, without its per-call overhead)
-        both = self.errors
-        dev = both - np.add.reduce(both, axis=0, keepdims=True) / self.window
-        std = np.sqrt(np.add.reduce(dev * dev, axis=0) / (self.window - 1))
-        n = self.ep.shape[1]
-        return std[:n], std[n:], self.ep.max(axis=0) - self.ep.min(axis=0)
+            return [0.0] * n, [0.0] * n, [0.0] * n
+        rows, w = self._rows, self.window
+        std = []
+        for col in range(2 * n):
+            total = 0.0
+            for row in rows:
+                total += row[col]
+            mean = total / w
+            squares = 0.0
+            for row in rows:
+                d = row[col] - mean
+                squares += d * d
+            std.append(math.sqrt(squares / (w - 1)))
+        ranges = []
+        for col in range(n):
+            values = [row[col] for row in rows]
+            ranges.append(max(values) - min(values))
+        return std[:n], std[n:], ranges
 
 
 def sliding_std(x: np.ndarray, n: int = 10) -> np.ndarray:
