@@ -62,10 +62,14 @@ class FootCircle:
         Raises:
             ValueError: if the circle leaves the workspace (IK out of reach).
         """
+        return tuple(np.array(x) for x in self.sample_floats(t))
+
+    def sample_floats(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`sample` as lists of floats (the reference stream's per-step path)."""
         (x, y), (vx, vy), (ax, ay) = self._foot(t)
         a1, a2 = self.a1, self.a2
         q1, q2 = inverse_kinematics_floats(x, y, a1, a2)
         jac = planar_jacobian_floats(q1, q2, a1, a2)
         w1, w2 = solve_2x2(*jac, vx, vy)
         dx, dy = planar_jacobian_dot_times_qdot_floats(q1, q2, w1, w2, a1, a2)
-        return np.array([q1, q2]), np.array([w1, w2]), np.array(solve_2x2(*jac, ax - dx, ay - dy))
+        return [q1, q2], [w1, w2], list(solve_2x2(*jac, ax - dx, ay - dy))

@@ -18,7 +18,7 @@ class ReferenceGuard:
     upper: np.ndarray             # [rad]
     max_step: np.ndarray          # per period [rad]
     clamps: int = 0               # samples clamped so far
-    last: np.ndarray | None = field(default=None)
+    last: list[float] | None = field(default=None)   # the last sample's positions
 
     def __post_init__(self) -> None:
         self.lower = np.asarray(self.lower, dtype=float)
@@ -42,25 +42,30 @@ class ReferenceGuard:
         """Clamp one sample; returns (q, qd, qdd, clamped). A clamped joint gets
         zero desired acceleration and the velocity implied by the clamp.
         The arrays returned are new (the inputs are not changed)."""
-        # joint by joint in floats: np.clip to the limits, then to last ± max_step (a NaN stays NaN)
-        qs = np.asarray(q, dtype=float).tolist()
-        joints = range(len(qs))
+        q, qd, qdd, clamped = self.apply_floats(*[np.asarray(a, dtype=float).tolist() for a in (q, qd, qdd)])
+        return np.array(q), np.array(qd), np.array(qdd), clamped
+
+    def apply_floats(self, q: list[float], qd: list[float], qdd: list[float]) -> tuple[
+            list[float], list[float], list[float], bool]:
+        """:meth:`apply` on lists of floats (new lists; the streams' per-step path)."""
+        # joint by joint: np.clip to the limits, then to last ± max_step (a NaN stays NaN)
+        joints = range(len(q))
         lo, hi = self.lower.tolist(), self.upper.tolist()
-        target = [lo[j] if qs[j] < lo[j] else hi[j] if qs[j] > hi[j] else qs[j] for j in joints]
+        target = [lo[j] if q[j] < lo[j] else hi[j] if q[j] > hi[j] else q[j] for j in joints]
         if self.last is not None:
-            last, step = self.last.tolist(), self.max_step.tolist()
+            last, step = self.last, self.max_step.tolist()
             low, high = [last[j] - step[j] for j in joints], [last[j] + step[j] for j in joints]
             target = [low[j] if target[j] < low[j] else high[j] if target[j] > high[j] else target[j] for j in joints]
-        hit = [target[j] != qs[j] for j in joints]
-        q = np.array(target if any(hit) else qs)
-        qd = np.array(qd, dtype=float)
-        qdd = np.array(qdd, dtype=float)
+        hit = [target[j] != q[j] for j in joints]
         clamped = any(hit)
         if clamped:
             self.clamps += 1
-            qd[hit] = 0.0
-            qdd[hit] = 0.0
-        self.last = q
+            q = target
+            qd = [0.0 if hit[j] else qd[j] for j in joints]
+            qdd = [0.0 if hit[j] else qdd[j] for j in joints]
+        else:
+            q, qd, qdd = list(q), list(qd), list(qdd)
+        self.last = list(q)
         return q, qd, qdd, clamped
 
     def reset(self) -> None:

@@ -57,9 +57,8 @@ class CircleStream:
     needs_pstil = False
 
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> ReferenceSample:
-        q, qd, qdd = self.circle.sample(k * self.dt)
-        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
-        return ReferenceSample(k, q, qd, qdd, Method.ANALYTIC, clamped)
+        q, qd, qdd, clamped = self.guard.apply_floats(*self.circle.sample_floats(k * self.dt))
+        return ReferenceSample(k, np.array(q), np.array(qd), np.array(qdd), Method.ANALYTIC, clamped)
 
 
 @dataclass

@@ -87,7 +87,7 @@ class MethodSwitcher:
 
     def update(self, t: float, level: int) -> str:
         """The method for time ``t`` given the level observed for it."""
-        level = int(min(max(level, 0), 2))
+        level = 0 if level < 0 else 2 if level > 2 else int(level)
         self.last_seen[level] = t
         current = 0
         for lv in (2, 1):

@@ -34,6 +34,7 @@ from rehab_control.core.interpolation.plan import Plan, PlanError, check_plan
 from rehab_control.core.interpolation.pulse_linear import PulseLinear
 from rehab_control.core.interpolation.splines import cubic, quintic
 from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.reference_stream import ReferenceSample
 
 CHUNK = 4096
 
@@ -73,13 +74,6 @@ def build_trajectories(plan: Plan, settings: PlanSettings, dt: float) -> dict[st
     return out
 
 
-@dataclass
-class _Raw:
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-
-
 class PlanStream:
     """Reference stream of one plan (see the module docstring)."""
 
@@ -115,35 +109,33 @@ class PlanStream:
         return self.plan.method == "dynamic"
 
     # ------------------------------------------------------------------ sampling
-    def _chunk(self, name: str, i: int) -> tuple[int, dict[str, np.ndarray]]:
+    def _chunk(self, name: str, i: int) -> tuple[int, dict[str, list]]:
         c = i // CHUNK
         cached = self._cache.get(name)
         if cached is None or cached[0] != c:
             t = (c * CHUNK + np.arange(CHUNK)) * self.dt
             traj = self.trajectories[name]
             q, qd, qdd = traj.evaluate(t)
-            data = {"q": q, "qd": qd, "qdd": qdd}
+            data = {"q": q.tolist(), "qd": qd.tolist(), "qdd": qdd.tolist()}   # rows of floats
             if name == "pulse_linear":
-                data["delta"] = traj.delta_at(t)
+                data["delta"] = traj.delta_at(t).tolist()
             cached = (c, data)
             self._cache[name] = cached
         return cached
 
-    def raw(self, name: str, i: int, q_actual: np.ndarray | None) -> _Raw:
-        """Method ``name`` at plan step i (0 ≤ i·dt ≤ T), before the guard."""
+    def raw(self, name: str, i: int, q_actual: list[float] | None) -> tuple[list[float], list[float], list[float]]:
+        """Method ``name`` at plan step i (0 ≤ i·dt ≤ T), before the guard: (q, q̇, q̈), new lists."""
         c, data = self._chunk(name, i)
         j = i - c * CHUNK
         q = data["q"][j]
         if name == "pulse_linear":
-            q = PulseLinear.pulse(q, data["delta"][j], q_actual)
-        return _Raw(q.copy(), data["qd"][j].copy(), data["qdd"][j].copy())
+            q = PulseLinear.pulse_floats(q, data["delta"][j], q_actual)
+        return list(q), list(data["qd"][j]), list(data["qdd"][j])
 
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None):
         """The guarded reference of plant step k. ``pstil`` (an object with
         ``level``) is the PSTIL of step k−1 — the one known when reference k is
         computed on state k−1; None when there is none yet."""
-        from rehab_control.core.reference_stream import ReferenceSample
-
         i = k - self.start_step
         t = i * self.dt
         end = math.floor(self.plan.duration_s / self.dt + 1e-9)
@@ -152,30 +144,34 @@ class PlanStream:
             zero = np.zeros(self.plan.n)
             q, qd, qdd, clamped = self.guard.apply(q, zero, zero)
             return ReferenceSample(k, q, qd, qdd, Method.HOLD, clamped, repetition=self._rep(t))
+        actual = None if q_actual is None else np.asarray(q_actual, dtype=float).tolist()
         if self.plan.method == "dynamic":
             if pstil is not None:
                 self.last_pstil_level = int(pstil.level)
             name = self.switcher.update(t, self.last_pstil_level) if pstil is not None else self.current
-            r = self.raw(name, i, q_actual)
+            q, qd, qdd = self.raw(name, i, actual)
             if name != self.current:
-                old = self.raw(self.current, i, q_actual)
+                oq, oqd, oqdd = (np.array(x) for x in self.raw(self.current, i, actual))
                 d, dd, ddd = self.offset.value(t)
-                self.offset.start(t, old.q + d - r.q, old.qd + dd - r.qd, old.qdd + ddd - r.qdd)
+                self.offset.start(t, oq + d - np.array(q), oqd + dd - np.array(qd), oqdd + ddd - np.array(qdd))
                 self.current = name
                 self.switches += 1
             d, dd, ddd = self.offset.value(t)
-            q, qd, qdd = r.q + d, r.qd + dd, r.qdd + ddd
+            d, dd, ddd = d.tolist(), dd.tolist(), ddd.tolist()
+            joints = range(len(q))
+            q, qd, qdd = [q[j] + d[j] for j in joints], [qd[j] + dd[j] for j in joints], [qdd[j] + ddd[j] for j in joints]
         else:
             name = self.plan.method
-            r = self.raw(name, i, q_actual)
-            q, qd, qdd = r.q, r.qd, r.qdd
-        q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
-        return ReferenceSample(k, q, qd, qdd, METHOD_CODES[name], clamped, repetition=self._rep(t))
+            q, qd, qdd = self.raw(name, i, actual)
+        q, qd, qdd, clamped = self.guard.apply_floats(q, qd, qdd)
+        return ReferenceSample(k, np.array(q), np.array(qd), np.array(qdd), METHOD_CODES[name], clamped,
+                               repetition=self._rep(t))
 
     def _rep(self, t: float) -> int:
         if self.plan.rep_duration_s <= 0:
             return 0
-        return int(min(max(t, 0.0) // self.plan.rep_duration_s, self.plan.repetitions - 1))
+        rep = int((t if t > 0.0 else 0.0) // self.plan.rep_duration_s)
+        return rep if rep < self.plan.repetitions - 1 else self.plan.repetitions - 1
 
 
 class PlanSource:
@@ -207,8 +203,6 @@ class PlanSource:
         self.plan_id = stream.plan_id
 
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None):
-        from rehab_control.core.reference_stream import ReferenceSample
-
         if self.stream is not None:
             return self.stream.sample(k, q_actual, pstil)
         if self.hold_q is None:

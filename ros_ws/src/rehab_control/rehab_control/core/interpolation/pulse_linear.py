@@ -57,4 +57,17 @@ class PulseLinear:
         """θ_lki + sgn(θ_lki − θ_a) δ_k (θ_lki when the actual position is unknown)."""
         if q_actual is None:
             return q_linear
-        return q_linear + np.sign(q_linear - np.asarray(q_actual, dtype=float)) * delta
+        return np.array(PulseLinear.pulse_floats(np.asarray(q_linear, dtype=float).tolist(),
+                                                 np.asarray(delta, dtype=float).tolist(),
+                                                 np.asarray(q_actual, dtype=float).tolist()))
+
+    @staticmethod
+    def pulse_floats(q_linear: list[float], delta: list[float], q_actual: list[float] | None) -> list[float]:
+        """:meth:`pulse` on lists of floats (a new list)."""
+        if q_actual is None:
+            return list(q_linear)
+        out = []
+        for ql, d, qa in zip(q_linear, delta, q_actual, strict=True):
+            e = ql - qa
+            out.append(ql + ((e > 0.0) - (e < 0.0)) * d)   # sgn(e) δ, sgn(0) = 0
+        return out

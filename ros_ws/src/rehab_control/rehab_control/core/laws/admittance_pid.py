@@ -35,8 +35,18 @@ class AdmittancePIDLaw:
             raise ValueError("impedance_mass must be positive")
         self.dd = gain_vector(damping, n, "impedance_damping")
         self.kd = gain_vector(stiffness, n, "impedance_stiffness")
-        self.dq = np.zeros(n)
-        self.dv = np.zeros(n)
+        self._dq = [0.0] * n
+        self._dv = [0.0] * n
+
+    @property
+    def dq(self) -> np.ndarray:
+        """Δq of eq. 4 per joint [rad] (a copy)."""
+        return np.array(self._dq)
+
+    @property
+    def dv(self) -> np.ndarray:
+        """Δq̇ of eq. 4 per joint [rad/s] (a copy)."""
+        return np.array(self._dv)
 
     @classmethod
     def from_params(cls, model: RobotModel, p) -> "AdmittancePIDLaw":
@@ -44,14 +54,20 @@ class AdmittancePIDLaw:
                    p["impedance_damping"], p["impedance_stiffness"])
 
     def compute(self, x: LawInput) -> np.ndarray:
-        tau_ext = np.zeros_like(x.q) if x.tau_ext is None else x.tau_ext
-        acc = (tau_ext - self.dd * self.dv - self.kd * self.dq) / self.md
-        self.dv = self.dv + acc * x.dt
-        self.dq = self.dq + self.dv * x.dt
-        shaped = LawInput(t=x.t, q=x.q, v=x.v, qd=x.qd + self.dq, vd=x.vd + self.dv, ad=x.ad + acc, dt=x.dt)
-        return self.pid.compute(shaped)
+        q, qd, v, vd = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd)]
+        n = len(q)
+        tau_ext = [0.0] * n if x.tau_ext is None else np.asarray(x.tau_ext, dtype=float).tolist()
+        md, dd, kd, dq, dv, dt = self.md.tolist(), self.dd.tolist(), self.kd.tolist(), self._dq, self._dv, x.dt
+        for i in range(n):   # eq. 4 per joint, semi-implicit Euler
+            acc = (tau_ext[i] - dd[i] * dv[i] - kd[i] * dq[i]) / md[i]
+            dv[i] = dv[i] + acc * dt
+            dq[i] = dq[i] + dv[i] * dt
+        # the PID of eq. 5 tracks the shaped reference q_r = qd + Δq
+        return np.array(self.pid.torque(x.q, q, v, [qd[i] + dq[i] for i in range(n)],
+                                        [vd[i] + dv[i] for i in range(n)], dt))
 
     def reset(self) -> None:
         self.pid.reset()
-        self.dq[:] = 0.0
-        self.dv[:] = 0.0
+        n = len(self._dq)
+        self._dq = [0.0] * n
+        self._dv = [0.0] * n

@@ -6,6 +6,8 @@ pan2013 gives Kp = 300, Ki = 0.5, Kd = 1.5 (printed with garbled subscripts).
 Anti-windup: the integral is clamped to ±integral_limit [rad s], and it does
 not integrate while the output is saturated at the model's effort limits in
 the direction that would saturate it further (conditional integration).
+The per-step arithmetic is joint by joint in plain floats (for a few joints
+numpy's per-call cost is the cost).
 """
 from __future__ import annotations
 
@@ -25,27 +27,48 @@ class PIDGravityLaw:
         self.ki = gain_vector(ki, n, "ki")
         self.kv = gain_vector(kv, n, "kv")
         self.integral_limit = gain_vector(integral_limit, n, "integral_limit")
-        self.integral = np.zeros(n)
+        self._integral = [0.0] * n
+
+    @property
+    def integral(self) -> np.ndarray:
+        """∫e dt per joint [rad s] (a copy)."""
+        return np.array(self._integral)
+
+    @integral.setter
+    def integral(self, value: np.ndarray) -> None:
+        self._integral = np.asarray(value, dtype=float).reshape(self.kp.size).tolist()
 
     @classmethod
     def from_params(cls, model: RobotModel, p) -> "PIDGravityLaw":
         return cls(model, p["kp"], p["ki"], p["kv"], p["integral_limit"])
 
     def compute(self, x: LawInput) -> np.ndarray:
-        e = x.q - x.qd
-        pd = -self.kp * e - self.kv * (x.v - x.vd) + self.model.gravity(x.q)
-        # clamp to ±integral_limit (np.clip as minimum(maximum()), without its per-call overhead)
-        trial = np.minimum(np.maximum(self.integral + e * x.dt, -self.integral_limit), self.integral_limit)
-        tau = pd - self.ki * trial
-        limit = self.model.effort_limit
-        saturated = np.abs(tau) > limit
-        if saturated.any():
+        q, qd, v, vd = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd)]
+        return np.array(self.torque(x.q, q, v, qd, vd, x.dt))
+
+    def torque(self, q_array: np.ndarray, q: list[float], v: list[float], qd: list[float], vd: list[float],
+               dt: float) -> list[float]:
+        """Eq. 5 per joint on floats (``q_array``: q for the gravity term G0(q))."""
+        g = self.model.gravity(q_array).tolist()
+        kp, ki, kv = self.kp.tolist(), self.ki.tolist(), self.kv.tolist()
+        bound, limit, integral = self.integral_limit.tolist(), self.model.effort_limit.tolist(), self._integral
+        tau = []
+        for i in range(len(q)):
+            e = q[i] - qd[i]
+            pd = -kp[i] * e - kv[i] * (v[i] - vd[i]) + g[i]
+            trial = integral[i] + e * dt
+            trial = -bound[i] if trial < -bound[i] else bound[i] if trial > bound[i] else trial   # clamp ±limit
+            out = pd - ki[i] * trial
             # Integrate only where the output is not pushed further into saturation.
-            winding = saturated & (np.sign(tau) == np.sign(-self.ki * trial))
-            self.integral = np.where(winding, self.integral, trial)
-        else:
-            self.integral = trial
-        return pd - self.ki * self.integral
+            if not (abs(out) > limit[i] and _sign(out) == _sign(-ki[i] * trial)):
+                integral[i] = trial
+            tau.append(pd - ki[i] * integral[i])
+        return tau
 
     def reset(self) -> None:
-        self.integral[:] = 0.0
+        self._integral = [0.0] * self.kp.size
+
+
+def _sign(x: float) -> int:
+    """np.sign of a number that is not NaN."""
+    return (x > 0.0) - (x < 0.0)
