@@ -98,14 +98,10 @@ class RobotModel:
             self._frame_ids[frame] = fid
         return fid
 
-    @staticmethod
-    def _vec(x: np.ndarray) -> np.ndarray:
-        return np.asarray(x, dtype=float)
-
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (CRBA, symmetrised); zhang2011 M0."""
-        m = pin.crba(self.model, self.data, self._vec(q))
+        m = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
         # CRBA fills the upper triangle; mirror it (cached indices: np.triu
         # twice cost 20x the CRBA itself at 1 kHz).
         low = self._tril
@@ -114,41 +110,44 @@ class RobotModel:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity torque g(q) (the torque that holds the robot still); zhang2011 G0."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self._vec(q))
+        return pin.computeGeneralizedGravity(self.model, self.data, np.asarray(q, dtype=float))
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + g(q) (RNEA with zero acceleration); zhang2011 V0 q̇ + G0."""
-        return pin.nonLinearEffects(self.model, self.data, self._vec(q), self._vec(v))
+        return pin.nonLinearEffects(self.model, self.data, np.asarray(q, dtype=float), np.asarray(v, dtype=float))
 
     def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis/centrifugal torque C(q, v) v only (= nle - g); zhang2011 V0 q̇."""
-        q = self._vec(q)
-        nle = pin.nonLinearEffects(self.model, self.data, q, self._vec(v))
+        q = np.asarray(q, dtype=float)
+        nle = pin.nonLinearEffects(self.model, self.data, q, np.asarray(v, dtype=float))
         return nle - pin.computeGeneralizedGravity(self.model, self.data, q)
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, v) with Ṁ - 2C skew-symmetric (for Slotine-Li laws)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, self._vec(q), self._vec(v))
+        return pin.computeCoriolisMatrix(self.model, self.data, np.asarray(q, dtype=float),
+                                         np.asarray(v, dtype=float))
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ = M(q) a + C(q, v) v + g(q) (RNEA)."""
-        return pin.rnea(self.model, self.data, self._vec(q), self._vec(v), self._vec(a))
+        return pin.rnea(self.model, self.data, np.asarray(q, dtype=float), np.asarray(v, dtype=float),
+                        np.asarray(a, dtype=float))
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ = M(q)^-1 (τ - C(q, v) v - g(q)) (ABA)."""
-        return pin.aba(self.model, self.data, self._vec(q), self._vec(v), self._vec(tau))
+        return pin.aba(self.model, self.data, np.asarray(q, dtype=float), np.asarray(v, dtype=float),
+                       np.asarray(tau, dtype=float))
 
     # ------------------------------------------------------------------ kinematics
     def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
         """World position (3,) of ``frame``'s origin [m]."""
         fid = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, self._vec(q))
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return pin.updateFramePlacement(self.model, self.data, fid).translation.copy()
 
     def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Frame Jacobian (6, nq), rows [linear; angular], in LOCAL_WORLD_ALIGNED."""
         fid = self.frame_id(frame)
-        jac = pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA)
+        jac = pin.computeFrameJacobian(self.model, self.data, np.asarray(q, dtype=float), fid, _LWA)
         return jac.reshape(6, self.nq)  # (6,) for a 1-joint robot otherwise
 
     def frame_jacobian_dot_times_v(self, q: np.ndarray, v: np.ndarray, frame: str) -> np.ndarray:
@@ -158,7 +157,8 @@ class RobotModel:
         frame origin at zero joint acceleration, so that ẍ = J q̈ + J̇ q̇.
         """
         fid = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, self._vec(q), self._vec(v), self._zero_v)
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float), np.asarray(v, dtype=float),
+                              self._zero_v)
         pin.updateFramePlacement(self.model, self.data, fid)
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA)
         return np.concatenate((acc.linear, acc.angular))
@@ -166,7 +166,7 @@ class RobotModel:
     def planar_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Rows x and z of the linear frame Jacobian (2, nq), for planar (x-z) robots."""
         fid = self.frame_id(frame)
-        jac = pin.computeFrameJacobian(self.model, self.data, self._vec(q), fid, _LWA)
+        jac = pin.computeFrameJacobian(self.model, self.data, np.asarray(q, dtype=float), fid, _LWA)
         return jac[0:3:2]
 
     def link_lengths(self, end_frame: str = "foot") -> list[float]:

@@ -87,8 +87,9 @@ class ControllerCore:
             jac = self.model.frame_jacobian(q, self.sensor_frame)[:3]
             tau_ext = jac.T @ force
         tau_law = self.law.compute(LawInput(t=t, q=q, v=v, qd=qd, vd=vd, ad=ad, dt=dt, tau_ext=tau_ext))
-        out = ControlOutput(tau=tau_law, tau_law=tau_law, tau_voluntary=np.zeros_like(tau_law))
-        if self.compensate_voluntary and force is not None:
+        compensate = self.compensate_voluntary and force is not None
+        out = ControlOutput(tau=tau_law, tau_law=tau_law, tau_voluntary=None if compensate else np.zeros(tau_law.shape))
+        if compensate:
             tau_vol, f_vol, fs, pressing = estimate_voluntary_torque(
                 self.model, self.sensor_frame, q, force, self.thigh_mass_kg, self.crus_mass_kg)
             out.tau_voluntary, out.voluntary_force = tau_vol, f_vol

@@ -49,23 +49,25 @@ class ReferenceGuard:
             list[float], list[float], list[float], bool]:
         """:meth:`apply` on lists of floats (new lists; the streams' per-step path)."""
         # joint by joint: np.clip to the limits, then to last ± max_step (a NaN stays NaN)
-        joints = range(len(q))
-        lo, hi = self.lower.tolist(), self.upper.tolist()
-        target = [lo[j] if q[j] < lo[j] else hi[j] if q[j] > hi[j] else q[j] for j in joints]
-        if self.last is not None:
-            last, step = self.last, self.max_step.tolist()
-            low, high = [last[j] - step[j] for j in joints], [last[j] + step[j] for j in joints]
-            target = [low[j] if target[j] < low[j] else high[j] if target[j] > high[j] else target[j] for j in joints]
-        hit = [target[j] != q[j] for j in joints]
-        clamped = any(hit)
+        lo, hi, step, last = self.lower.tolist(), self.upper.tolist(), self.max_step.tolist(), self.last
+        target, clamped = [], False
+        for j in range(len(q)):
+            x = lo[j] if q[j] < lo[j] else hi[j] if q[j] > hi[j] else q[j]
+            if last is not None:
+                low, high = last[j] - step[j], last[j] + step[j]
+                x = low if x < low else high if x > high else x
+            if x != q[j]:
+                clamped = True
+            target.append(x)
         if clamped:
             self.clamps += 1
+            hit = [target[j] != q[j] for j in range(len(q))]
             q = target
-            qd = [0.0 if hit[j] else qd[j] for j in joints]
-            qdd = [0.0 if hit[j] else qdd[j] for j in joints]
+            qd = [0.0 if hit[j] else qd[j] for j in range(len(q))]
+            qdd = [0.0 if hit[j] else qdd[j] for j in range(len(q))]
         else:
-            q, qd, qdd = list(q), list(qd), list(qdd)
-        self.last = list(q)
+            q, qd, qdd = target, list(qd), list(qdd)
+        self.last = q
         return q, qd, qdd, clamped
 
     def reset(self) -> None:

@@ -47,21 +47,32 @@ def rk4_step_floats(
     each operation is the one the array form q + (h/2) k1q, ... would do, in
     the same order, so the result is the same to the last bit.
     """
-    joints = range(len(q))
     h = float(dt)
     half, sixth = 0.5 * h, h / 6.0
     # k_iq = v_i (q̇ = v), k_iv = a_i = accel at stage i
     v1 = v
     a1 = accel(q, v1)
-    v2 = [v1[j] + half * a1[j] for j in joints]
-    a2 = accel([q[j] + half * v1[j] for j in joints], v2)
-    v3 = [v1[j] + half * a2[j] for j in joints]
-    a3 = accel([q[j] + half * v2[j] for j in joints], v3)
-    v4 = [v1[j] + h * a3[j] for j in joints]
-    a4 = accel([q[j] + h * v3[j] for j in joints], v4)
-    q_next = [q[j] + sixth * (v1[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]) for j in joints]
-    v_next = [v1[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]) for j in joints]
+    q2, v2 = _stage(q, v1, half, v1, a1)
+    a2 = accel(q2, v2)
+    q3, v3 = _stage(q, v1, half, v2, a2)
+    a3 = accel(q3, v3)
+    q4, v4 = _stage(q, v1, h, v3, a3)
+    a4 = accel(q4, v4)
+    q_next, v_next = [], []
+    for j in range(len(q)):
+        q_next.append(q[j] + sixth * (v1[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]))
+        v_next.append(v1[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]))
     return q_next, v_next
+
+
+def _stage(q: list[float], v: list[float], c: float, kq: list[float], kv: list[float]) -> tuple[
+        list[float], list[float]]:
+    """The state of an RK4 stage: (q + c k_q, v + c k_v), joint by joint."""
+    qs, vs = [], []
+    for j in range(len(q)):
+        qs.append(q[j] + c * kq[j])
+        vs.append(v[j] + c * kv[j])
+    return qs, vs
 
 
 def semi_implicit_euler_step(

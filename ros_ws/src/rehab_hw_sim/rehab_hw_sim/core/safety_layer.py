@@ -109,10 +109,14 @@ class SafetyLayer:
         qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
         joints = range(len(qs))
         lo, hi, top = lim.lower.tolist(), lim.upper.tolist(), lim.velocity.tolist()
-        out = [i for i in joints if qs[i] < lo[i] or qs[i] > hi[i]]
+        out, fast = [], []
+        for i in joints:
+            if qs[i] < lo[i] or qs[i] > hi[i]:
+                out.append(i)
+            if abs(vs[i]) > top[i]:
+                fast.append(i)
         if out and self.state != SafetyState.ESTOP:
             self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
-        fast = [i for i in joints if abs(vs[i]) > top[i]]
         if fast and self.state == SafetyState.OK:
             self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
         if fresh:
@@ -131,9 +135,14 @@ class SafetyLayer:
         # saturation: np.clip(command, -effort, effort) joint by joint (a NaN stays NaN, as there)
         command = np.asarray(command, dtype=float).tolist()
         effort = lim.effort.tolist()
-        clipped = [-effort[i] if command[i] < -effort[i] else effort[i] if command[i] > effort[i] else command[i]
-                   for i in joints]
-        sat = [i for i in joints if clipped[i] != command[i]]
+        clipped, sat = [], []
+        for i in joints:
+            c, e = command[i], effort[i]
+            if c < -e or c > e:          # (a NaN is neither: it passes, as through np.clip)
+                c = -e if c < -e else e
+            if c != command[i]:
+                sat.append(i)
+            clipped.append(c)
         if sat:
             self.saturations += 1
             self.saturated_joints = sat
