@@ -18,6 +18,7 @@ So a run here and the recorded graph run of the same set agree to round-off
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -100,16 +101,17 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
 
     steps = int(round(duration * rate))
     shape = (steps + 1, n)
-    out = {k: np.zeros(shape) for k in ("q", "v", "qd", "qd_dot", "qd_ddot", "tau", "tau_voluntary", "patient")}
+    tau, tau_voluntary = np.zeros(shape), np.zeros(shape)
+    # The plant's and the stream's arrays are new every step: kept as they come, stacked at the end.
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "v", "patient", "qd", "qd_dot", "qd_ddot")}
+    q_rows, v_rows, patient_rows = rows["q"], rows["v"], rows["patient"]
+    qd_rows, qd_dot_rows, qd_ddot_rows = rows["qd"], rows["qd_dot"], rows["qd_ddot"]
     method = np.zeros(steps + 1, dtype=int)
     rho = np.zeros(steps + 2)
     level = np.zeros(steps + 2, dtype=int)
     pstil: dict[int, Any] = {}
     refs: dict[int, Any] = {}
     needs_force = uses_force and (core.compensate_voluntary or getattr(core.law, "uses_force", False))
-    q_out, v_out, patient_out = out["q"], out["v"], out["patient"]
-    qd_out, qd_dot_out, qd_ddot_out = out["qd"], out["qd_dot"], out["qd_ddot"]
-    tau_out, tau_voluntary_out = out["tau"], out["tau_voluntary"]
     for k in range(steps + 1):
         m = sim.measure()
         if k == 0:
@@ -120,9 +122,13 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
         # (the graph's wrench message carries the same float64 values)
         c = core.step((k * period_ns) * 1e-9, ctrl_dt, m.q, m.v, r.q, r.qd, r.qdd,
                       m.pedal_force.copy() if needs_force else None)
-        q_out[k], v_out[k], patient_out[k] = m.q, m.v, m.patient_torque
-        qd_out[k], qd_dot_out[k], qd_ddot_out[k] = r.q, r.qd, r.qdd
-        tau_out[k], tau_voluntary_out[k] = c.tau, c.tau_voluntary
+        q_rows.append(m.q)
+        v_rows.append(m.v)
+        patient_rows.append(m.patient_torque)
+        qd_rows.append(r.q)
+        qd_dot_rows.append(r.qd)
+        qd_ddot_rows.append(r.qdd)
+        tau[k], tau_voluntary[k] = c.tau, c.tau_voluntary
         method[k] = r.method
         if evaluator is not None:
             s = evaluator.update(k, m.q - r.q, m.v - r.qd)
@@ -130,7 +136,9 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
             if needs_pstil:
                 pstil[k + 1] = s
         if k < steps:
-            sim.step(c.tau if np.isfinite(c.tau).all() else None, (r.q, r.qd, r.qdd))
+            sim.step(c.tau if all(map(math.isfinite, c.tau.tolist())) else None, (r.q, r.qd, r.qdd))
+    out = {k: np.array(v, dtype=float).reshape(shape) for k, v in rows.items()}
+    out.update(tau=tau, tau_voluntary=tau_voluntary)
     extras: dict[str, Any] = {"safety_events": list(sim.safety.events),
                               "disturbance_episodes": sim.disturbance.describe()}
     if evaluator is not None:

@@ -36,6 +36,9 @@ class Encoder:
         return np.array([round(x / res) * res for x in q.tolist()])
 
 
+_NOISE_BLOCK = 1024   # noise samples drawn at once
+
+
 class _ForceSensor:
     """What both force sensors share: the reading of a true force (world axes,
     the force the limb applies ON the sensor) with bias, tare and seeded noise:
@@ -59,6 +62,7 @@ class _ForceSensor:
         self.bias_n = bias
         self._offset = np.zeros(3)
         self._rng = np.random.default_rng(seed)
+        self._noise: list[list[float]] = []     # noise drawn ahead, next reading's first
 
     def _true_xyz(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float, float]:
         raise NotImplementedError
@@ -70,10 +74,17 @@ class _ForceSensor:
     def read(self, q: np.ndarray, tau_h: np.ndarray) -> np.ndarray:
         """Measured force (3,) [N]: true force + bias − tare offset + seeded Gaussian noise."""
         (fx, fy, fz), (bx, by, bz), (ox, oy, oz) = self._true_xyz(q, tau_h), self.bias_n.tolist(), self._offset.tolist()
-        force = np.array([fx + bx - ox, fy + by - oy, fz + bz - oz])
         if self.noise_std_n > 0.0:
-            force += self._rng.normal(0.0, self.noise_std_n, 3)
-        return force
+            nx, ny, nz = self._next_noise()
+            return np.array([fx + bx - ox + nx, fy + by - oy + ny, fz + bz - oz + nz])
+        return np.array([fx + bx - ox, fy + by - oy, fz + bz - oz])
+
+    def _next_noise(self) -> list[float]:
+        """The next reading's N(0, σ² I₃) sample. Drawn from the generator in blocks:
+        the same numbers, in the same order, as one draw of 3 per reading."""
+        if not self._noise:
+            self._noise = self._rng.normal(0.0, self.noise_std_n, (_NOISE_BLOCK, 3)).tolist()[::-1]
+        return self._noise.pop()
 
     def tare(self) -> None:
         """Zero the sensor offset; in simulation this removes the bias."""
