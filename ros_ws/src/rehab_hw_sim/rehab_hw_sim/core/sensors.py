@@ -197,8 +197,7 @@ class ContactForceSensor(_ForceSensor):
 
     def _true_xyz(self, q: np.ndarray, tau_h: np.ndarray) -> tuple[float, float, float]:
         """F_h + F_static [N]."""
-        # (Pinocchio hands a 1-joint robot's 6x1 Jacobian back as a vector: keep it a matrix.)
-        jac = np.reshape(self.model.frame_jacobian(q, self.frame), (6, self.model.nq))[:3]
+        jac = self.model.frame_jacobian(q, self.frame)[:3]   # (6, n) also for a 1-joint robot
         tau_h = np.asarray(tau_h, dtype=float)
         jtj = jac.T @ jac
         if self.model.nq == 1 and jtj[0, 0] != 0.0:

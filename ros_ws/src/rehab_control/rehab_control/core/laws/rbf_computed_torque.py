@@ -71,7 +71,7 @@ class RBFComputedTorqueLaw:
         self.PB = self.P[:, n:]                      # P B with B = [0; I]
         self._c = c.tolist()
         self._pb_cols = self.PB.T.tolist()           # column i of P B
-        self._w = [[0.0] * n for _ in range(c.size)]  # Ŵ, row j = neuron j
+        self._w = [[0.0] * c.size for _ in range(n)]  # Ŵᵀ: row i = joint i, one weight per neuron
         self._f_hat = [0.0] * n
 
     @classmethod
@@ -82,11 +82,11 @@ class RBFComputedTorqueLaw:
     @property
     def W(self) -> np.ndarray:
         """Ŵ (neurons × n), a copy."""
-        return np.array(self._w)
+        return np.array(self._w).T.copy()
 
     @W.setter
     def W(self, value: np.ndarray) -> None:
-        self._w = np.array(value, dtype=float).reshape(len(self._c), self.kp.size).tolist()
+        self._w = np.array(value, dtype=float).reshape(len(self._c), self.kp.size).T.tolist()
 
     @property
     def f_hat(self) -> np.ndarray:
@@ -98,8 +98,9 @@ class RBFComputedTorqueLaw:
         return np.array(self._features(np.asarray(x, dtype=float).tolist()))
 
     def _features(self, x: list[float]) -> list[float]:
-        two_b2 = 2.0 * self.width ** 2
-        return [math.exp(-sum([(xk - c) * (xk - c) for xk in x]) / two_b2) for c in self._c]
+        # every centre has equal components, c_j = [c, …, c]: ‖x − c_j‖² = Σx² − 2c Σx + 2n c²
+        sx, sxx, m, two_b2 = sum(x), sum(map(mul, x, x)), len(x), 2.0 * self.width ** 2
+        return [math.exp(-(sxx - 2.0 * c * sx + m * c * c) / two_b2) for c in self._c]
 
     def compute(self, x: LawInput) -> np.ndarray:
         q, qd, v, vd, ad = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd, x.ad)]
@@ -109,23 +110,21 @@ class RBFComputedTorqueLaw:
         de = [v[i] - vd[i] for i in joints]
         xe = e + de                                                                     # x = [e; ė]
         phi = self._features(xe)                                                        # (14)
-        neurons = range(len(phi))
-        f_hat = [sum([w[j][i] * phi[j] for j in neurons]) for i in joints]                # (15) f̂ = Ŵᵀ φ
+        f_hat = [sum(map(mul, w[i], phi)) for i in joints]                             # (15) f̂ = Ŵᵀ φ
         a = [ad[i] - kv[i] * de[i] - kp[i] * e[i] - f_hat[i] for i in joints]
         tau = self.model.inverse_dynamics(x.q, x.v, np.array(a))                        # (16) M0 a + V0 q̇ + G0
         # (20), explicit Euler over the period, then the bound: Ŵ += dt (γ φ xᵀPB − k1 γ ‖x‖ Ŵ)
-        xpb = [sum(map(mul, xe, col)) for col in self._pb_cols]                        # xᵀ P B
         leak = self.k1 * self.gamma * math.sqrt(sum(map(mul, xe, xe)))
         g, bound, dt = self.gamma, self.weight_bound, x.dt
-        for j in neurons:
-            wj, pj = w[j], phi[j]
-            for i in joints:
-                wji = wj[i] + (g * (pj * xpb[i]) - leak * wj[i]) * dt
-                wj[i] = -bound if wji < -bound else bound if wji > bound else wji
+        for i in joints:
+            wi, g_xpb = w[i], g * sum(map(mul, xe, self._pb_cols[i]))                   # γ (xᵀ P B)_i
+            for j in range(len(wi)):
+                wij = wi[j] + (phi[j] * g_xpb - leak * wi[j]) * dt
+                wi[j] = -bound if wij < -bound else bound if wij > bound else wij
         self._f_hat = f_hat
         return tau
 
     def reset(self) -> None:
         n = self.kp.size
-        self._w = [[0.0] * n for _ in self._c]
+        self._w = [[0.0] * len(self._c) for _ in range(n)]
         self._f_hat = [0.0] * n

@@ -48,10 +48,8 @@ def _memberships5(x: float, lo: float, hi: float) -> list[float]:
     """:func:`memberships` of one value, in plain Python (the per-step path)."""
     x = lo if x < lo else hi if x > hi else x
     w = (hi - lo) / 4.0
-    out = []
-    for i in range(5):
-        m = 1.0 - abs(x - (lo + w * i)) / w
-        out.append(m if m > 0.0 else 0.0)
+    out = [1.0 - abs(x - (lo + w * i)) / w for i in range(5)]
+    out = [m if m > 0.0 else 0.0 for m in out]
     if x <= lo:
         out[0] = 1.0
     if x >= lo + 4 * w:
