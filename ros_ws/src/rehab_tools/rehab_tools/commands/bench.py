@@ -1,5 +1,5 @@
 """rehab bench: benchmarks that print figures (--loop: the graph's loop; --laws: control laws;
---analysis: bag analysis)."""
+--analysis: bag analysis; --batch: the in-process batch runner)."""
 from __future__ import annotations
 
 import argparse
@@ -7,10 +7,14 @@ import sys
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if not (args.loop or args.analysis or args.laws):
-        print("rehab bench: choose a benchmark (--loop, --laws, --analysis)", file=sys.stderr)
+    if not (args.loop or args.analysis or args.laws or args.batch):
+        print("rehab bench: choose a benchmark (--loop, --laws, --analysis, --batch)", file=sys.stderr)
         return 2
     ok = True
+    if args.batch:
+        from rehab_tools.bench.batch import NODESETS, run_batch_bench
+
+        run_batch_bench(tuple(args.nodeset or NODESETS), repeats=args.repeats, json_out=args.json)
     if args.laws:
         from rehab_tools.bench.laws import run_laws_bench
 
@@ -45,5 +49,10 @@ def register(sub) -> None:
                    help="--analysis: write (or reuse) the synthetic bags in DIR instead of a temporary one")
     s.add_argument("--no-load-session", action="store_true",
                    help="--analysis: skip the foundation's in-memory loader")
+    s.add_argument("--batch", action="store_true",
+                   help="the in-process batch runner's real-time factor on the zhang2011 and pan2013 node sets")
+    s.add_argument("--nodeset", action="append", default=None, metavar="NAME",
+                   help="--batch: time this node set instead (repeatable)")
+    s.add_argument("--repeats", type=int, default=3, help="--batch: runs per node set, the best counts")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_bench)
