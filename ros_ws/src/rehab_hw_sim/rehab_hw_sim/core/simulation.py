@@ -196,7 +196,7 @@ class PlantSimulation:
         else:
             self.patient_torque = (
                 self.patient.torque(*reference) if reference is not None and self.config.patient_share > 0
-                else np.zeros_like(tau)
+                else np.zeros(tau.shape)
             )
             if self.disturbance.active_any:
                 self.patient_torque = self.patient_torque + self.disturbance.torque(self.t, self.q, self.v)
