@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from rehab_contracts.zhang2011_model import (
-    inverse_kinematics,
-    planar_jacobian,
-    planar_jacobian_dot_times_qdot,
+    inverse_kinematics_floats,
+    planar_jacobian_dot_times_qdot_floats,
+    planar_jacobian_floats,
+    solve_2x2,
 )
 
 
@@ -43,13 +44,14 @@ class FootCircle:
 
     def foot(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cartesian foot position, velocity, acceleration (each (2,), [x, y]) at time t [s]."""
+        return tuple(np.array(p) for p in self._foot(t))
+
+    def _foot(self, t: float) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
         w = 2.0 * math.pi / self.period_s
         c, s = math.cos(w * t), math.sin(w * t)
         r = self.radius
-        pos = np.array([self.center_x + r * c, self.center_y + r * s])
-        vel = np.array([-r * w * s, r * w * c])
-        acc = np.array([-r * w * w * c, -r * w * w * s])
-        return pos, vel, acc
+        return ((self.center_x + r * c, self.center_y + r * s), (-r * w * s, r * w * c),
+                (-r * w * w * c, -r * w * w * s))
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint reference (q, q̇, q̈), each (2,), at time t [s].
@@ -60,9 +62,14 @@ class FootCircle:
         Raises:
             ValueError: if the circle leaves the workspace (IK out of reach).
         """
-        pos, vel, acc = self.foot(t)
-        q = inverse_kinematics(float(pos[0]), float(pos[1]), self.a1, self.a2)
-        jac = planar_jacobian(q, self.a1, self.a2)
-        qdot = np.linalg.solve(jac, vel)
-        qddot = np.linalg.solve(jac, acc - planar_jacobian_dot_times_qdot(q, qdot, self.a1, self.a2))
-        return q, qdot, qddot
+        return tuple(np.array(x) for x in self.sample_floats(t))
+
+    def sample_floats(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`sample` as lists of floats (the reference stream's per-step path)."""
+        (x, y), (vx, vy), (ax, ay) = self._foot(t)
+        a1, a2 = self.a1, self.a2
+        q1, q2 = inverse_kinematics_floats(x, y, a1, a2)
+        jac = planar_jacobian_floats(q1, q2, a1, a2)
+        w1, w2 = solve_2x2(*jac, vx, vy)
+        dx, dy = planar_jacobian_dot_times_qdot_floats(q1, q2, w1, w2, a1, a2)
+        return [q1, q2], [w1, w2], list(solve_2x2(*jac, ax - dx, ay - dy))

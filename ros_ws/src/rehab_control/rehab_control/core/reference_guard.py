@@ -18,7 +18,7 @@ class ReferenceGuard:
     upper: np.ndarray             # [rad]
     max_step: np.ndarray          # per period [rad]
     clamps: int = 0               # samples clamped so far
-    last: np.ndarray | None = field(default=None)
+    last: list[float] | None = field(default=None)   # the last sample's positions
 
     def __post_init__(self) -> None:
         self.lower = np.asarray(self.lower, dtype=float)
@@ -40,21 +40,35 @@ class ReferenceGuard:
 
     def apply(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
         """Clamp one sample; returns (q, qd, qdd, clamped). A clamped joint gets
-        zero desired acceleration and the velocity implied by the clamp."""
-        q = np.asarray(q, dtype=float).copy()
-        qd = np.asarray(qd, dtype=float).copy()
-        qdd = np.asarray(qdd, dtype=float).copy()
-        target = np.clip(q, self.lower, self.upper)
-        if self.last is not None:
-            target = np.clip(target, self.last - self.max_step, self.last + self.max_step)
-        hit = target != q
-        if np.any(hit):
+        zero desired acceleration and the velocity implied by the clamp.
+        The arrays returned are new (the inputs are not changed)."""
+        q, qd, qdd, clamped = self.apply_floats(*[np.asarray(a, dtype=float).tolist() for a in (q, qd, qdd)])
+        return np.array(q), np.array(qd), np.array(qdd), clamped
+
+    def apply_floats(self, q: list[float], qd: list[float], qdd: list[float]) -> tuple[
+            list[float], list[float], list[float], bool]:
+        """:meth:`apply` on lists of floats (new lists; the streams' per-step path)."""
+        # joint by joint: np.clip to the limits, then to last ± max_step (a NaN stays NaN)
+        lo, hi, step, last = self.lower.tolist(), self.upper.tolist(), self.max_step.tolist(), self.last
+        target, clamped = [], False
+        for j in range(len(q)):
+            x = lo[j] if q[j] < lo[j] else hi[j] if q[j] > hi[j] else q[j]
+            if last is not None:
+                low, high = last[j] - step[j], last[j] + step[j]
+                x = low if x < low else high if x > high else x
+            if x != q[j]:
+                clamped = True
+            target.append(x)
+        if clamped:
             self.clamps += 1
-            qd[hit] = 0.0
-            qdd[hit] = 0.0
+            hit = [target[j] != q[j] for j in range(len(q))]
             q = target
+            qd = [0.0 if hit[j] else qd[j] for j in range(len(q))]
+            qdd = [0.0 if hit[j] else qdd[j] for j in range(len(q))]
+        else:
+            q, qd, qdd = target, list(qd), list(qdd)
         self.last = q
-        return q, qd, qdd, bool(np.any(hit))
+        return q, qd, qdd, clamped
 
     def reset(self) -> None:
         self.last = None

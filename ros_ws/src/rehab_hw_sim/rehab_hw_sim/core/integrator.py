@@ -26,21 +26,53 @@ AccelFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 def rk4_step(
     accel_fn: AccelFn, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt."""
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
+    """One classical RK4 step of q̇ = v, v̇ = accel_fn(q, v, τ), τ held over dt
+    (``accel_fn`` gets and returns arrays; the step is :func:`rk4_step_floats`)."""
     tau = np.asarray(tau, dtype=float)
+
+    def accel(qs: list[float], vs: list[float]) -> list[float]:
+        return np.asarray(accel_fn(np.array(qs), np.array(vs), tau), dtype=float).tolist()
+
+    q_next, v_next = rk4_step_floats(accel, np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist(), dt)
+    return np.array(q_next), np.array(v_next)
+
+
+def rk4_step_floats(
+    accel: Callable[[list[float], list[float]], list[float]], q: list[float], v: list[float], dt: float
+) -> tuple[list[float], list[float]]:
+    """The RK4 step on lists of floats, ``accel(q, v) -> q̈`` (τ held by the caller).
+
+    The stage arithmetic runs joint by joint in Python floats (for the few
+    joints of these robots a numpy operation costs ten times the arithmetic);
+    each operation is the one the array form q + (h/2) k1q, ... would do, in
+    the same order, so the result is the same to the last bit.
+    """
     h = float(dt)
-    k1q, k1v = v, accel_fn(q, v, tau)
-    v2 = v + 0.5 * h * k1v
-    k2q, k2v = v2, accel_fn(q + 0.5 * h * k1q, v2, tau)
-    v3 = v + 0.5 * h * k2v
-    k3q, k3v = v3, accel_fn(q + 0.5 * h * k2q, v3, tau)
-    v4 = v + h * k3v
-    k4q, k4v = v4, accel_fn(q + h * k3q, v4, tau)
-    q_next = q + (h / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-    v_next = v + (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    half, sixth = 0.5 * h, h / 6.0
+    # k_iq = v_i (q̇ = v), k_iv = a_i = accel at stage i
+    v1 = v
+    a1 = accel(q, v1)
+    q2, v2 = _stage(q, v1, half, v1, a1)
+    a2 = accel(q2, v2)
+    q3, v3 = _stage(q, v1, half, v2, a2)
+    a3 = accel(q3, v3)
+    q4, v4 = _stage(q, v1, h, v3, a3)
+    a4 = accel(q4, v4)
+    q_next, v_next = [], []
+    for j in range(len(q)):
+        q_next.append(q[j] + sixth * (v1[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]))
+        v_next.append(v1[j] + sixth * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]))
     return q_next, v_next
+
+
+def _stage(q: list[float], v: list[float], c: float, kq: list[float], kv: list[float]) -> tuple[
+        list[float], list[float]]:
+    """The state of an RK4 stage: (q + c k_q, v + c k_v), joint by joint."""
+    qs, vs = [], []
+    for j in range(len(q)):
+        qs.append(q[j] + c * kq[j])
+        vs.append(v[j] + c * kv[j])
+    return qs, vs
 
 
 def semi_implicit_euler_step(

@@ -115,12 +115,20 @@ class SafetyLayer:
             fresh = command is not None
         lim = self.limits
         self.saturated_joints = []
-        # Limit switches and overspeed are checked on the true state.
-        out = np.flatnonzero((q < lim.lower) | (q > lim.upper))
-        if out.size and self.state != SafetyState.ESTOP:
+        # Limit switches and overspeed are checked on the true state (in
+        # Python floats: for a few joints, numpy's per-call cost is the cost).
+        qs, vs = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
+        joints = range(len(qs))
+        lo, hi, top = lim.lower.tolist(), lim.upper.tolist(), lim.velocity.tolist()
+        out, fast = [], []
+        for i in joints:
+            if qs[i] < lo[i] or qs[i] > hi[i]:
+                out.append(i)
+            if abs(vs[i]) > top[i]:
+                fast.append(i)
+        if out and self.state != SafetyState.ESTOP:
             self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
-        fast = np.flatnonzero(np.abs(v) > lim.velocity)
-        if fast.size and self.state == SafetyState.OK:
+        if fast and self.state == SafetyState.OK:
             self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
         if fresh:
             self.last_valid_t = t
@@ -135,6 +143,7 @@ class SafetyLayer:
         if command is None:
             # A single missing or rejected command: hold where we are.
             return self.hold_torque(q, v, q), False
+<<<<<<< HEAD
         if self.ramp_from is not None:
             a = (t - self.ramp_t0) / lim.reset_ramp_s
             if a >= 1.0:
@@ -145,6 +154,20 @@ class SafetyLayer:
         clipped = np.clip(command, -lim.effort, lim.effort)
         sat = np.flatnonzero(clipped != command)
         if sat.size:
+=======
+        # saturation: np.clip(command, -effort, effort) joint by joint (a NaN stays NaN, as there)
+        command = np.asarray(command, dtype=float).tolist()
+        effort = lim.effort.tolist()
+        clipped, sat = [], []
+        for i in joints:
+            c, e = command[i], effort[i]
+            if c < -e or c > e:          # (a NaN is neither: it passes, as through np.clip)
+                c = -e if c < -e else e
+            if c != command[i]:
+                sat.append(i)
+            clipped.append(c)
+        if sat:
+>>>>>>> batch
             self.saturations += 1
-            self.saturated_joints = [int(i) for i in sat]
-        return clipped, False
+            self.saturated_joints = sat
+        return np.array(clipped), False

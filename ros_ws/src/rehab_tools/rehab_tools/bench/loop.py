@@ -150,17 +150,6 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
             "ok": res.ok, "problems": res.problems}
 
 
-def batch_rtf(duration_s: float) -> dict[str, Any]:
-    from rehab_tools.inprocess import run_inprocess
-    from rehab_tools.nodeset import load_nodeset
-
-    ns = load_nodeset("zhang2011")
-    t = time.perf_counter()
-    run_inprocess(ns, duration_s=duration_s)
-    wall = time.perf_counter() - t
-    return {"nodeset": "zhang2011", "sim_s": duration_s, "wall_s": wall, "rtf": duration_s / wall}
-
-
 def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: float = 60.0,
                    json_out: bool = False, parts: tuple[str, ...] = ("transport", "lockstep", "realtime", "batch"),
                    keep: Path | None = None) -> dict[str, Any]:
@@ -196,7 +185,9 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
             "mae_after_9s_rad": rt["mae_after_9s_rad"], "ok": rt["ok"], "problems": rt["problems"]}
         report["recorder"] = rt["recorder"]
     if "batch" in parts:
-        report["batch"] = batch_rtf(15.0)
+        from rehab_tools.bench.batch import time_nodeset
+
+        report["batch"] = time_nodeset("zhang2011", repeats=3)
     report["ok"] = all(report[k].get("ok", True) for k in ("lockstep", "realtime") if k in report)
     if json_out:
         print(json.dumps(report, default=float))
@@ -248,8 +239,8 @@ def print_report(r: dict[str, Any]) -> None:
               f"(goal 0: {'met' if s['lost'] == 0 else 'NOT met'})")
     if "batch" in r:
         s = r["batch"]
-        print(f"batch: rehab sim zhang2011, {s['sim_s']:g} s in {s['wall_s']:.2f} s = {s['rtf']:.1f}x real time "
-              f"({_goal(s['rtf'], GOALS['batch.rtf'])})")
+        print(f"batch: rehab sim zhang2011, {s['sim_s']:g} s in {s['wall_s']:.2f} s (best of {s['repeats']}) = "
+              f"{s['rtf']:.1f}x real time ({_goal(s['rtf'], GOALS['batch.rtf'])})")
     for k in ("lockstep", "realtime"):
         for p in r.get(k, {}).get("problems", []):
             print(f"  {k} problem: {p}")

@@ -1,6 +1,7 @@
 """rehab bench: benchmarks that print figures (no flag: the loop suite in one
 run, rehab_tools.bench.loop; --loop: transport and lockstep only; --laws:
-control laws; --analysis: bag analysis)."""
+control laws; --analysis: bag analysis; --batch: the in-process batch
+runner)."""
 from __future__ import annotations
 
 import argparse
@@ -12,13 +13,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print("rehab bench: --realtime-s, --duration and --steps must be positive", file=sys.stderr)
         return 2
     ok = True
-    if not (args.loop or args.analysis or args.laws):
+    if not (args.loop or args.analysis or args.laws or args.batch):
         # the whole loop suite, one run: transport, lockstep composed and distributed, realtime, batch
         from rehab_tools.bench.loop import run_loop_bench
 
         report = run_loop_bench(steps=args.steps, duration_s=args.duration, realtime_s=args.realtime_s,
                                 json_out=args.json)
         return 0 if report.get("ok") else 1
+    if args.batch:
+        from rehab_tools.bench.batch import NODESETS, run_batch_bench
+
+        run_batch_bench(tuple(args.nodeset or NODESETS), repeats=args.repeats, json_out=args.json)
     if args.laws:
         from rehab_tools.bench.laws import run_laws_bench
 
@@ -56,5 +61,10 @@ def register(sub) -> None:
                    help="--analysis: write (or reuse) the synthetic bags in DIR instead of a temporary one")
     s.add_argument("--no-load-session", action="store_true",
                    help="--analysis: skip the foundation's in-memory loader")
+    s.add_argument("--batch", action="store_true",
+                   help="the in-process batch runner's real-time factor on the zhang2011 and pan2013 node sets")
+    s.add_argument("--nodeset", action="append", default=None, metavar="NAME",
+                   help="--batch: time this node set instead (repeatable)")
+    s.add_argument("--repeats", type=int, default=3, help="--batch: runs per node set, the best counts")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_bench)

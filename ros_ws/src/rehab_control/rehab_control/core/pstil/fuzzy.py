@@ -48,10 +48,8 @@ def _memberships5(x: float, lo: float, hi: float) -> list[float]:
     """:func:`memberships` of one value, in plain Python (the per-step path)."""
     x = lo if x < lo else hi if x > hi else x
     w = (hi - lo) / 4.0
-    out = []
-    for i in range(5):
-        m = 1.0 - abs(x - (lo + w * i)) / w
-        out.append(m if m > 0.0 else 0.0)
+    out = [1.0 - abs(x - (lo + w * i)) / w for i in range(5)]
+    out = [m if m > 0.0 else 0.0 for m in out]
     if x <= lo:
         out[0] = 1.0
     if x >= lo + 4 * w:
@@ -80,26 +78,39 @@ class FuzzyPstil:
 
     def strengths(self, chi_p: float, chi_v: float) -> np.ndarray:
         """Aggregated firing strength of each output set, shape (5,)."""
-        mp = _memberships5(float(chi_p), *self.chi_p_domain)
-        mv = _memberships5(float(chi_v), *self.chi_v_domain)
+        return np.array(self._strengths(float(chi_p), float(chi_v)))
+
+    def _strengths(self, chi_p: float, chi_v: float) -> list[float]:
+        mp = _memberships5(chi_p, *self.chi_p_domain)
+        mv = _memberships5(chi_v, *self.chi_v_domain)
         out = [0.0] * 5
+        # a rule with a zero membership fires with 0 and changes nothing: only the
+        # (at most two) nonzero sets of each input take part
+        active_p = [p for p in range(5) if mp[p] > 0.0]
         for v in range(5):
             if mv[v] <= 0.0:
                 continue
             row = self.rule_out[v]
-            for p in range(5):
+            for p in active_p:
                 f = mv[v] if mv[v] < mp[p] else mp[p]
                 if f > out[row[p]]:
                     out[row[p]] = f
-        return np.array(out)
+        return out
 
     def rho(self, chi_p: float, chi_v: float) -> float:
-        s = self.strengths(chi_p, chi_v)
-        agg = np.max(np.minimum(s[:, None], self.out_mu), axis=0)
+        s = self._strengths(float(chi_p), float(chi_v))
+        # max over the sets of min(strength, set); a set of strength 0 adds nothing (memberships >= 0)
+        agg = None
+        for i in range(5):
+            if s[i] > 0.0:
+                clipped = np.minimum(self.out_mu[i], s[i])
+                agg = clipped if agg is None else np.maximum(agg, clipped, out=agg)
+        if agg is None:
+            agg = np.zeros_like(self.y)
         total = agg.sum()
         if total <= 0.0:
             return float(0.5 * (self.rho_domain[0] + self.rho_domain[1]))
-        return float(np.dot(agg, self.y) / total)
+        return float(agg.dot(self.y) / total)
 
     def surface(self, chi_p: np.ndarray, chi_v: np.ndarray) -> np.ndarray:
         """ρ over a grid (pan2013 Fig. 2), shape (len(chi_v), len(chi_p))."""
