@@ -143,18 +143,14 @@ class SafetyLayer:
         if command is None:
             # A single missing or rejected command: hold where we are.
             return self.hold_torque(q, v, q), False
-<<<<<<< HEAD
         if self.ramp_from is not None:
+            # after a reset: from the hold torque at the stop's position to the command (bumpless)
             a = (t - self.ramp_t0) / lim.reset_ramp_s
             if a >= 1.0:
                 self.ramp_from = None
             else:
                 a = max(a, 0.0)
                 command = (1.0 - a) * self.hold_torque(q, v, self.ramp_from) + a * np.asarray(command)
-        clipped = np.clip(command, -lim.effort, lim.effort)
-        sat = np.flatnonzero(clipped != command)
-        if sat.size:
-=======
         # saturation: np.clip(command, -effort, effort) joint by joint (a NaN stays NaN, as there)
         command = np.asarray(command, dtype=float).tolist()
         effort = lim.effort.tolist()
@@ -167,7 +163,6 @@ class SafetyLayer:
                 sat.append(i)
             clipped.append(c)
         if sat:
->>>>>>> batch
             self.saturations += 1
             self.saturated_joints = sat
         return np.array(clipped), False
