@@ -20,18 +20,8 @@ import numpy as np
 from rehab_contracts.codes import Method
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.reference_sample import ReferenceSample
 from rehab_control.core.sine_trajectory import JointSine
-
-
-@dataclass
-class ReferenceSample:
-    step: int
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    method: int          # rehab_msgs/Reference METHOD_* value
-    clamped: bool = False
-    repetition: int = 0  # repetition of the plan (0-based)
 
 
 class ReferenceStream(Protocol):

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rehab_contracts.codes import Method
-from rehab_control.core.reference_stream import ReferenceSample, ReferenceStream
+from rehab_control.core.reference_sample import ReferenceSample
+from rehab_control.core.reference_stream import ReferenceStream
 
 
 def quintic_blend(s: float) -> tuple[float, float, float]:

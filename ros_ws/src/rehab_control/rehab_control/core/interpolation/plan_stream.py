@@ -34,7 +34,7 @@ from rehab_control.core.interpolation.plan import Plan, PlanError, check_plan
 from rehab_control.core.interpolation.pulse_linear import PulseLinear
 from rehab_control.core.interpolation.splines import cubic, quintic
 from rehab_control.core.reference_guard import ReferenceGuard
-from rehab_control.core.reference_stream import ReferenceSample
+from rehab_control.core.reference_sample import ReferenceSample
 
 CHUNK = 4096
 
