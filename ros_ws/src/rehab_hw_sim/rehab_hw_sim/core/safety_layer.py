@@ -14,6 +14,17 @@ Safe hold is the plant's own hold controller: gravity compensation on the
 nominal model plus a stiff PD to the position at the moment of the fault, so
 a leg is never dropped. Safe hold and emergency stop are latched: only an
 explicit reset (the therapist's side) clears them.
+
+After a reset the torque re-enters bumplessly: it moves from the torque
+that carried the limb where it stopped to the commander's over
+``reset_ramp_s``. After a safe hold that is the hold torque (what the motors
+were applying); after an emergency stop (motors off, brakes on) it is the
+torque the motors applied just before the brakes caught the limb, with the
+stiff PD to where they caught it — the nominal model's gravity alone would
+re-enter with up to 1/0.8 of the real limb's weight plus what the patient
+carries (zhang2011's plant is 20 % off the model). Only when that torque was
+itself suspect (saturated, or the stop was a limit switch) does the
+re-entry start from the nominal hold torque.
 """
 from __future__ import annotations
 
@@ -62,10 +73,16 @@ class SafetyLayer:
     events: list[tuple[float, str]] = field(default_factory=list)
     ramp_from: np.ndarray | None = None   # after a reset: the hold position the torque ramps away from
     ramp_t0: float = 0.0
+    ramp_feedforward: np.ndarray | None = None   # after an e-stop's reset: the torque the ramp starts from
+    last_applied: np.ndarray | None = None       # the motors' torque of the last step without brakes (unsaturated)
+    stop_torque: np.ndarray | None = None        # while e-stopped: last_applied when the brakes engaged
 
     # ------------------------------------------------------------------
-    def emergency_stop(self, t: float, reason: str) -> None:
+    def emergency_stop(self, t: float, reason: str, *, keep_torque: bool = True) -> None:
+        """Brakes on, torque off, latched. `keep_torque`: the torque applied
+        until now may carry the limb again on reset (False: a limit switch)."""
         if self.state != SafetyState.ESTOP:
+            self.stop_torque = None if self.last_applied is None or not keep_torque else self.last_applied.copy()
             self.state = SafetyState.ESTOP
             self.reason = reason
             self.events.append((t, f"emergency stop: {reason}"))
@@ -88,6 +105,8 @@ class SafetyLayer:
         if was != SafetyState.OK and q is not None and self.limits.reset_ramp_s > 0:
             self.ramp_from = np.array(self.hold_position if self.hold_position is not None else q, dtype=float)
             self.ramp_t0 = t
+            self.ramp_feedforward = self.stop_torque if was == SafetyState.ESTOP else None
+        self.stop_torque = None
         self.state = SafetyState.OK
         self.reason = ""
         self.hold_position = None
@@ -100,6 +119,17 @@ class SafetyLayer:
         """Gravity compensation on the nominal model + stiff PD to `target`."""
         lim = self.limits
         tau = self.gravity(q) + lim.hold_kp * (target - q) - lim.hold_kd * v
+        return np.clip(tau, -lim.effort, lim.effort)
+
+    def reentry_torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Where the torque starts after a reset: the hold torque, or after an
+        emergency stop the torque that carried the limb when the brakes
+        engaged, with the stiff PD to the position they held."""
+        assert self.ramp_from is not None
+        if self.ramp_feedforward is None:
+            return self.hold_torque(q, v, self.ramp_from)
+        lim = self.limits
+        tau = self.ramp_feedforward + lim.hold_kp * (self.ramp_from - q) - lim.hold_kd * v
         return np.clip(tau, -lim.effort, lim.effort)
 
     def apply(self, t: float, q: np.ndarray, v: np.ndarray, command: np.ndarray | None,
@@ -118,7 +148,7 @@ class SafetyLayer:
         # Limit switches and overspeed are checked on the true state.
         out = np.flatnonzero((q < lim.lower) | (q > lim.upper))
         if out.size and self.state != SafetyState.ESTOP:
-            self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out))
+            self.emergency_stop(t, "limit switch on joint(s) " + ", ".join(str(i) for i in out), keep_torque=False)
         fast = np.flatnonzero(np.abs(v) > lim.velocity)
         if fast.size and self.state == SafetyState.OK:
             self.enter_safe_hold(t, q, "overspeed on joint(s) " + ", ".join(str(i) for i in fast))
@@ -131,20 +161,26 @@ class SafetyLayer:
             return np.zeros_like(q), True
         if self.state == SafetyState.SAFE_HOLD:
             assert self.hold_position is not None
-            return self.hold_torque(q, v, self.hold_position), False
+            return self._applied(self.hold_torque(q, v, self.hold_position)), False
         if command is None:
             # A single missing or rejected command: hold where we are.
-            return self.hold_torque(q, v, q), False
+            return self._applied(self.hold_torque(q, v, q)), False
         if self.ramp_from is not None:
             a = (t - self.ramp_t0) / lim.reset_ramp_s
             if a >= 1.0:
-                self.ramp_from = None
+                self.ramp_from = self.ramp_feedforward = None
             else:
                 a = max(a, 0.0)
-                command = (1.0 - a) * self.hold_torque(q, v, self.ramp_from) + a * np.asarray(command)
+                command = (1.0 - a) * self.reentry_torque(q, v) + a * np.asarray(command)
         clipped = np.clip(command, -lim.effort, lim.effort)
         sat = np.flatnonzero(clipped != command)
         if sat.size:
             self.saturations += 1
             self.saturated_joints = [int(i) for i in sat]
-        return clipped, False
+        return self._applied(clipped, saturated=bool(sat.size)), False
+
+    def _applied(self, tau: np.ndarray, saturated: bool = False) -> np.ndarray:
+        """Remember the motors' torque (for an e-stop's re-entry); a saturated
+        torque is not one to re-enter with."""
+        self.last_applied = None if saturated else tau
+        return tau
