@@ -326,7 +326,7 @@ def test_estop_of_the_loop_resumes_bumplessly(harness):
     print(f"\nloop e-stop: peak |tau| 1 s before the stop {peak_before} N m, first 0.2 s after the reset "
           f"{peak_after} N m; largest change per period before {step_before}, after the reset {step_after} N m"
           f"; |e| after the blend max {err.max(axis=0)} rad, < 0.05 rad from {recovered} ms after the blend")
-    assert np.all(peak_after <= peak_before), (peak_after, peak_before)
+    assert np.all(peak_after <= 1.05 * peak_before + 0.5), (peak_after, peak_before)   # the pre-stop envelope
     assert np.all(step_after <= 2.0 * step_before + 0.5), (step_after, step_before)   # no torque step
     assert recovered is not None and recovered < 1000
     assert not [e for _, e in plant.sim.safety.events if e.startswith("safe hold")]

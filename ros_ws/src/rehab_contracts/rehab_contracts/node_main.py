@@ -25,6 +25,17 @@ WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
+# A composed lockstep loop is never idle, so between two pumps of its direct
+# deliveries the executor (services: the e-stop, /clock, /diagnostics,
+# timers) gets callbacks until it is idle: an idle spin_once(0) of the
+# EventsExecutor costs ~170 us here, one that runs a callback ~16 us, so a
+# slow call ends the turn. One callback per pump instead let /clock alone
+# (4 subscriptions, 2-5 kHz of lockstep steps) build a backlog: the e-stop
+# service answered after 0.56 s, the reset after 2 s.
+SERVE_IDLE_S = 100e-6       # a spin_once slower than this found nothing to do (or did real work): turn over
+SERVE_BUDGET_S = 1e-3       # the executor's turn is at most this long
+SERVE_MAX_CALLBACKS = 64
+
 
 def make_executor(kind: str | None = None):
     """The graph's executor: 'events' (default) or 'single' (REHAB_EXECUTOR).
@@ -54,7 +65,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     """Create the nodes (inside `bus`, when given), spin them, shut down.
 
     A node's session hooks (RehabNode: ``session_done``, ``linger_s``,
-    ``draining``, ``close``) say when to end and how; `done`, `linger_s`,
+    ``stopping``, ``draining``, ``close``) say when to end and how; `done`, `linger_s`,
     `drain`, `on_exit` override them for a single-node main. A ValueError
     or FileExistsError from a factory (an invalid parameter, an existing
     bag) exits with code 2 and a one-line message. With REHAB_PROFILE_DIR
@@ -99,7 +110,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         def spin(timeout: float) -> None:
             if bus is not None and bus.pending():
                 bus.pump()
-                executor.spin_once(timeout_sec=0.0)
+                _serve_executor(executor)
             else:
                 executor.spin_once(timeout_sec=timeout)
 
@@ -112,6 +123,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             n += 1
             if not n % 64 and not rclpy.ok():   # rclpy.ok() costs tens of µs: not every spin
                 break
+        if stop["flag"]:
+            for node in nodes:   # stopped mid-session: the loop goes quiet, so what is queued drains
+                _hook(node, "stopping", None)
         lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
         if not stop["flag"] and lingering > 0:
             end = time.monotonic() + lingering
@@ -148,6 +162,18 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 n.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _serve_executor(executor: Any) -> None:
+    """The executor's turn between two pumps of a composed loop: callbacks
+    until it is idle or SERVE_BUDGET_S has gone."""
+    end = time.perf_counter() + SERVE_BUDGET_S
+    for _ in range(SERVE_MAX_CALLBACKS):
+        t = time.perf_counter()
+        executor.spin_once(timeout_sec=0.0)
+        now = time.perf_counter()
+        if now - t > SERVE_IDLE_S or now > end:
+            return
 
 
 def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tuple[int, Callable[[int], None]],

@@ -10,8 +10,10 @@ node, loop topics that go direct when composed, and the start gate.
   in-process through the container's :class:`~rehab_contracts.direct.DirectBus`.
 - Session hooks, overridden where a node has them: :meth:`session_done`
   (the plant after its duration), :attr:`linger_s` (keep serving after
-  done so reliable readers take the last messages), :meth:`draining` (the
-  recorder empties its queues after a stop), :meth:`close` (files), and
+  done so reliable readers take the last messages), :meth:`stopping` (asked
+  to stop mid-session: the plant stops stepping, so a composed loop goes
+  quiet), :meth:`draining` (the recorder empties its queues after a stop),
+  :meth:`close` (files), and
   :meth:`on_peer_fault` (a node of the same process failed: the plant
   goes to its safe state).
 """
@@ -79,6 +81,9 @@ class RehabNode(Node):
     # ------------------------------------------------------------ session hooks
     def session_done(self) -> bool:
         return False
+
+    def stopping(self) -> None:
+        return None
 
     def draining(self) -> bool:
         return False

@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import declare_parameters
+from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, peer_fault_reason, read_peer_deaths
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -65,9 +66,6 @@ from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand, StopReset
 
 __all__ = ["PARAMETERS", "PlantNode", "main"]
-
-#: the runner's signal to the plant: a node of the session died
-PEER_DIED_SIGNAL = signal.SIGUSR1
 
 
 class PlantNode(RehabNode):
@@ -148,6 +146,7 @@ class PlantNode(RehabNode):
         self.last_safety = (-1, "")
         self.wall_start = 0.0
         self._graph_check = 0.0
+        self._draining = False
         self.published_ns = time.perf_counter_ns()
         try:
             signal.signal(PEER_DIED_SIGNAL, self._on_peer_died_signal)
@@ -178,13 +177,20 @@ class PlantNode(RehabNode):
         self.commander_lost(reason)
 
     def _on_peer_died_signal(self, signum, frame) -> None:  # noqa: ARG002
-        self.peer_fault = "a node of the session died (signalled by the runner)"
+        self.peer_fault = "runner"   # what died is read from the runner's file in supervise()
 
-    def close(self) -> None:
-        """Stopped before the session's end: the safe state first, recorded."""
+    def stopping(self) -> None:
+        """Stopped before the session's end (SIGINT, SIGTERM, SIGHUP): the
+        safe state, recorded, and no more steps, so the loop goes quiet and
+        the recorder (composed: in this process) drains and closes the bag."""
         if not self.finished and self.started:
             self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, "plant stopped mid-session")
             self.publish_safety(force=True)
+            self.finished = True
+
+    def close(self) -> None:
+        """Closed before the session's end: the safe state first, recorded."""
+        self.stopping()
 
     # ------------------------------------------------------------------ time
     def stamp(self, step: int | None = None):
@@ -220,6 +226,26 @@ class PlantNode(RehabNode):
             if not self.answered and self.started:
                 self.answered = True
                 self.sim.safety.last_valid_t = self.sim.t  # the first period starts now
+
+    def drain_commands(self) -> None:
+        """Take every command DDS holds for the plant now, each period, not
+        one per executor turn: composed (the executor gets a turn between
+        loop deliveries) or realtime (one turn per period, if time is left),
+        a flood from a foreign publisher would otherwise overflow the
+        reader's history, its commands lost uncounted, and delay the holder's."""
+        sub = getattr(self.sub_cmd, "dds", self.sub_cmd)
+        if sub is None or self._draining:
+            return
+        self._draining = True
+        try:
+            while not self.finished:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    return
+                sub.callback(taken[0])
+        finally:
+            self._draining = False
 
     def reject(self, kind: str, reason: str) -> None:
         what = {FOREIGN: "rejected foreign command", WRONG_STEP: "rejected command (wrong step)",
@@ -332,8 +358,8 @@ class PlantNode(RehabNode):
             self.wait_for_graph(now)
             return
         if self.peer_fault is not None:
-            reason, self.peer_fault = self.peer_fault, None
-            self.commander_lost(reason)
+            self.peer_fault = None
+            self.commander_lost(peer_fault_reason(read_peer_deaths(), self.gate.claim.holder))
         elif self.free_running_since is None and not self.commander_present(now):
             self.commander_lost(f"commander '{self.gate.claim.holder or '?'}' left the graph")
         if not self.lockstep:
@@ -414,7 +440,10 @@ class PlantNode(RehabNode):
         self.after_step()
 
     def realtime_tick(self, late_ns: int | None = None) -> None:
-        if self.finished or not self.started or not self.answered:
+        if self.finished or not self.started:
+            return
+        self.drain_commands()
+        if not self.answered:
             return
         if late_ns is not None and late_ns > self.late_tolerance_ns:
             self.counters["late_periods"] += 1
@@ -434,6 +463,7 @@ class PlantNode(RehabNode):
 
     def after_step(self) -> None:
         self.wait_since = time.monotonic()
+        self.drain_commands()
         if self.max_steps is not None and self.sim.step_index >= self.max_steps:
             self.publish_measurement()
             self.finish()

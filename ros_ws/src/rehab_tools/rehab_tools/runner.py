@@ -10,8 +10,10 @@ finish its ``duration_s`` (or for Ctrl-C, SIGTERM, SIGHUP), then stops
 everything cleanly: SIGINT, wait, then kill, the recorder last so it drains.
 
 A process that dies mid-session is a fault: the plant's process is told at
-once (SIGUSR1: the plant enters its safe hold and records why), the runner
-waits for the plant to have done so, and only then stops the rest.
+once (what died in the session's peer-fault file, then SIGUSR1:
+:mod:`rehab_contracts.peer_fault`; the plant enters its safe hold and
+records why), the runner waits for the plant to have done so, and only then
+stops the rest.
 """
 from __future__ import annotations
 
@@ -25,13 +27,13 @@ from pathlib import Path
 
 import yaml
 
+from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, PEER_FAULT_FILE_ENV, PeerDeath, write_peer_deaths
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
 
 RECORDER = ("rehab_bag", "recorder")
 PLANT = ("rehab_hw_sim", "plant")
 CONTAINER = NodeSpec("container", "rehab_contracts", "container")
-PEER_DIED_SIGNAL = signal.SIGUSR1       # the plant's "a node of the session died"
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 
@@ -148,6 +150,7 @@ def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep"
     plans = plan_processes(ns, logs, distributed=distributed)
     with DomainLease(domain_id) as lease:
         env = isolated_env(lease.domain_id)
+        env[PEER_FAULT_FILE_ENV] = str(logs / "peer_fault.txt")
         result = RunResult(ns.name, bag, logs, 0.0, domain_id=lease.domain_id)
         _run(plans, env, result, log=log, mode=mode, duration=duration, stop_timeout_s=stop_timeout_s,
              wall_timeout_s=wall_timeout_s, fault_grace_s=fault_grace_s)
@@ -187,7 +190,9 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
                     early.add(name)
                     result.problems.append(f"process '{name}' exited early with code {rc} "
                                            f"(see {result.logs / (name + '.log')})")
-                _fault_to_plant(procs, plant_procs, bad, fault_grace_s, log)
+                deaths = [PeerDeath(name, tuple(n.name for n in plan.nodes), rc)
+                          for plan in plans for name, rc in bad.items() if plan.name == name]
+                _fault_to_plant(procs, plant_procs, deaths, Path(env[PEER_FAULT_FILE_ENV]), fault_grace_s, log)
                 break
             if plant_procs and set(plant_procs) <= set(dead):
                 break  # every plant finished its duration
@@ -220,13 +225,17 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
         result.problems.append(f"interrupted ({interrupted})")
 
 
-def _fault_to_plant(procs: dict[str, subprocess.Popen], plant_procs: list[str], dead: dict[str, int],
-                    grace_s: float, log) -> None:
-    """A process died: tell the plant now, and give it the time to reach
-    and record its safe hold before anything is stopped."""
+def _fault_to_plant(procs: dict[str, subprocess.Popen], plant_procs: list[str], deaths: list[PeerDeath],
+                    fault_file: Path, grace_s: float, log) -> None:
+    """A process died: tell the plant now (what died, then the signal), and
+    give it the time to reach and record its safe hold before anything is
+    stopped."""
+    dead = {d.process for d in deaths}
     alive = [n for n in plant_procs if n not in dead and procs[n].poll() is None]
+    if alive:
+        write_peer_deaths(fault_file, deaths)
     for name in alive:
-        log(f"[rehab up] {', '.join(dead)} died: the plant ({name}) goes to its safe hold")
+        log(f"[rehab up] {'; '.join(d.describe() for d in deaths)}: the plant ({name}) goes to its safe hold")
         try:
             procs[name].send_signal(PEER_DIED_SIGNAL)
         except ProcessLookupError:

@@ -1,0 +1,114 @@
+"""A process that plays a tester against a running session (tests/graph/test_faults.py):
+
+    fault_agent.py flood --after-step N --seconds S   a second commander: once the plant is at
+        step N, publish well-formed commands with the right step ids for S seconds (on every
+        /joint_states and every millisecond), then print {"sent": ..., "first_step", "last_step"}
+    fault_agent.py estop --after-step N --hold S      call /rehab/emergency_stop once the plant
+        is at step N, hold S seconds of simulated time (the lockstep loop goes on stepping with
+        the brakes on), call /rehab/reset; print {"stop_step", "reset_step"}
+
+Run with the session's environment (its ROS_DOMAIN_ID and DDS profile).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+
+from rehab_contracts.qos import LOOP_QOS
+from rehab_contracts.stamps import step_of
+from rehab_contracts.topics import COMMAND, ESTOP_SERVICE, JOINT_STATES, RESET_SERVICE
+from rehab_msgs.msg import EffortCommand
+from rehab_msgs.srv import StopReset
+
+RATE = 1000.0
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("what", choices=("flood", "estop"))
+    ap.add_argument("--after-step", type=int, default=1000)
+    ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--hold", type=float, default=2.5)
+    ap.add_argument("--offset-nm", type=float, default=10.0)
+    ap.add_argument("--timeout", type=float, default=60.0)
+    a = ap.parse_args(argv)
+    rclpy.init()
+    node = rclpy.create_node(f"fault_agent_{a.what}")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    last: dict = {"state": None}
+    node.create_subscription(JointState, JOINT_STATES, lambda m: last.__setitem__("state", m), LOOP_QOS)
+
+    def step() -> int:
+        s = last["state"]
+        return -1 if s is None else step_of(s.header.stamp, RATE)
+
+    def spin_until(pred, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            ex.spin_once(timeout_sec=0.005)
+        return pred()
+
+    out: dict = {}
+    try:
+        if not spin_until(lambda: step() >= a.after_step, a.timeout):
+            print(json.dumps({"error": f"plant not at step {a.after_step} within {a.timeout} s (at {step()})"}))
+            return 1
+        if a.what == "flood":
+            pub = node.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
+            sent = {"n": 0, "on": True}
+            out["first_step"] = step()
+
+            def send(msg: JointState | None = None) -> None:
+                s = msg if msg is not None else last["state"]
+                if not sent["on"]:
+                    return
+                c = EffortCommand(commander="intruder", claim=1, law="intruder")
+                c.header.stamp = s.header.stamp
+                c.step = step_of(s.header.stamp, RATE)
+                c.name = list(s.name)
+                c.effort = [e + a.offset_nm for e in s.effort]   # plausible: near what is applied
+                pub.publish(c)
+                sent["n"] += 1
+
+            node.create_subscription(JointState, JOINT_STATES, send, LOOP_QOS)
+            node.create_timer(0.001, send)
+            end = time.monotonic() + a.seconds
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.001)
+            sent["on"] = False
+            out.update(sent=sent["n"], last_step=step())
+            pub_done = time.monotonic() + 1.0   # stay a moment: reliable delivery of the last ones completes
+            while time.monotonic() < pub_done:
+                ex.spin_once(timeout_sec=0.01)
+        else:
+            stop = node.create_client(StopReset, ESTOP_SERVICE)
+            reset = node.create_client(StopReset, RESET_SERVICE)
+            assert spin_until(lambda: stop.service_is_ready() and reset.service_is_ready(), 10.0)
+            t0 = time.time()
+            fut = stop.call_async(StopReset.Request(requester="fault_agent", reason="test: stop"))
+            out["stop_step"], out["stop_wall"] = step(), t0
+            assert spin_until(fut.done, 10.0) and fut.result().success
+            out["stop_rtt_ms"] = (time.time() - t0) * 1e3
+            assert spin_until(lambda: step() >= out["stop_step"] + a.hold * RATE, a.timeout)
+            out["reset_step"] = step()
+            t0 = time.time()
+            fut = reset.call_async(StopReset.Request(requester="fault_agent", reason="test: reset"))
+            assert spin_until(fut.done, 10.0) and fut.result().success
+            out["reset_rtt_ms"] = (time.time() - t0) * 1e3
+            out["reset_answer"] = fut.result().message
+        print(json.dumps(out), flush=True)
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

@@ -1,0 +1,302 @@
+"""Faults tried as a tester would, on real processes (issue 11): the
+installed executables brought up by the runner or by `rehab up`, then a
+process killed, a SIGTERM, a second commander, a second session on the same
+domain, an emergency stop of a few seconds. Each test reads what happened
+from the bag and prints its figures (the README's fault table)."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rehab_analysis.bag_analysis import analyze_bag
+from rehab_bag.reader import BagStream
+from rehab_contracts.codes import SafetyState
+from rehab_tools.isolation import DomainLease, isolated_env
+from rehab_tools.nodeset import load_nodeset
+from rehab_tools.runner import run_nodeset
+
+ROOT = Path(__file__).resolve().parents[2]
+AGENT = Path(__file__).resolve().parent / "fault_agent.py"
+RATE = 1000.0
+DOMAIN_LINE = re.compile(r"ROS_DOMAIN_ID=(\d+)")
+
+
+# ---------------------------------------------------------------- helpers
+def node_pids(logs: Path) -> dict[int, str]:
+    """pid -> command line of every process started for the session whose logs are `logs`."""
+    out = {}
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if f"{logs}/" in cmd and ".params.yaml" in cmd:
+            out[int(proc.name)] = cmd
+    return out
+
+
+def read_bag(bag: Path) -> dict:
+    """The bag's states (step -> q, applied effort), references, the controller's commands (and
+    how many other commands it recorded), safety statuses."""
+    got: dict = {"q": {}, "effort": {}, "ref": {}, "cmd": {}, "foreign_cmds": 0, "safety": [], "diag_errors": 0}
+    with BagStream(bag) as b:
+        for topic, _, m in b.decoded(["/joint_states", "/rehab/reference", "/rehab/command", "/rehab/safety",
+                                      "/diagnostics"]):
+            if topic == "/joint_states":
+                k = round((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) * 1e-9 * RATE)
+                got["q"][k], got["effort"][k] = np.array(m.position), np.array(m.effort)
+            elif topic == "/rehab/reference":
+                got["ref"][int(m.step)] = np.array(m.position)
+            elif topic == "/rehab/command":
+                if m.commander == "controller":
+                    got["cmd"][int(m.step)] = (m.commander, np.array(m.effort), m.law)
+                else:
+                    got["foreign_cmds"] += 1
+            elif topic == "/rehab/safety":
+                got["safety"].append(m)
+            else:
+                got["diag_errors"] += sum(1 for s in m.status if s.level == 2)
+    return got
+
+
+def first_state(safety: list, state: SafetyState, after_step: int = -1):
+    return next((s for s in safety if s.state == int(state) and s.step > after_step), None)
+
+
+class Agent:
+    """fault_agent.py started from the runner's log line, in the session's domain."""
+
+    def __init__(self, *args: str) -> None:
+        self.args = args
+        self.proc: subprocess.Popen | None = None
+        self.domain: int | None = None
+
+    def log(self, line: str) -> None:
+        m = DOMAIN_LINE.search(line)
+        if m and self.proc is None:
+            self.domain = int(m.group(1))
+            self.proc = subprocess.Popen([sys.executable, str(AGENT), *self.args], env=isolated_env(self.domain),
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def result(self) -> dict:
+        assert self.proc is not None, "the session never logged its domain id"
+        out, err = self.proc.communicate(timeout=60)
+        assert self.proc.returncode == 0, out + err
+        return json.loads(out.strip().splitlines()[-1])
+
+    def kill(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def rehab_up(*args: str, env: dict | None = None) -> subprocess.Popen:
+    """`rehab up ARGS` as a process; by default without ROS_DOMAIN_ID (it picks a free domain)."""
+    if env is None:
+        env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    return subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", *args], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+
+
+@pytest.fixture(autouse=True)
+def free_domain(monkeypatch):
+    """Sessions run here pick a domain no other session holds (not the test run's own)."""
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+
+
+# ---------------------------------------------------------------- (a) a killed commander
+def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
+    """Distributed zhang2011, lockstep: SIGKILL the controller's process mid-session.
+    The plant holds the leg (SAFE_HOLD, reason naming the commander), the bag says so
+    and the analysis counts the fault."""
+    bag = tmp_path / "killed"
+    logs = bag.parent / (bag.name + ".logs")
+    killed: dict = {}
+
+    def killer() -> None:
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            pids = [p for p, c in node_pids(logs).items() if "controller.params.yaml" in c]
+            log = logs / "controller.log"
+            if pids and log.is_file() and "granted" in log.read_text(errors="replace"):
+                time.sleep(1.5)
+                os.kill(pids[0], signal.SIGKILL)
+                killed["t"] = time.time()
+                return
+            time.sleep(0.05)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=60.0, bag=bag, log=lambda m: None, distributed=True,
+                      wall_timeout_s=90)
+    t.join(timeout=5)
+    assert "t" in killed, "the controller was never killed"
+    assert any("controller" in p and "exited early" in p for p in res.problems), res.problems
+    got = read_bag(bag)
+    last_cmd = max(got["cmd"])
+    hold = first_state(got["safety"], SafetyState.SAFE_HOLD)
+    assert hold is not None, [(s.step, s.state_name, s.reason) for s in got["safety"][-5:]]
+    assert "commander" in hold.reason and "controller" in hold.reason, hold.reason
+    assert hold.commander_faults >= 1
+    periods = int(hold.step) - (last_cmd + 1)
+    summary = analyze_bag(bag, after_s=0.5)
+    assert summary["faults"] >= 1
+    steps = sorted(got["q"])
+    lost = steps[-1] + 1 - len(steps)
+    logged = re.search(r"\[ERROR\] \[(\d+\.\d+)\] \[plant\]: commander lost", (logs / "plant.log").read_text())
+    latency_ms = (float(logged.group(1)) - killed["t"]) * 1e3 if logged else float("nan")
+    print(f"\nkilled controller: last command for step {last_cmd}, safe hold at step {hold.step} "
+          f"({periods} period(s) after the last answered step, {latency_ms:.0f} ms of wall time after the kill; "
+          f"reason: {hold.reason!r}); "
+          f"{steps[-1] - hold.step} hold-torque steps until the runner stopped the plant; "
+          f"/joint_states lost {lost}; faults {summary['faults']}")
+    assert 0 <= periods <= 1
+    assert lost == 0
+    # the leg was held where it was when the commander died
+    q_hold = got["q"][int(hold.step)]
+    assert np.all(np.abs(got["q"][steps[-1]] - q_hold) < 0.05)
+
+
+# ---------------------------------------------------------------- (b) SIGTERM to rehab up
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layout):
+    from rosbags.highlevel import AnyReader
+
+    from rehab_bag.typestore import rehab_typestore
+
+    bag = tmp_path / f"term_{layout}"
+    logs = bag.parent / (bag.name + ".logs")
+    extra = ["--distributed"] if layout == "distributed" else []
+    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    try:
+        end = time.monotonic() + 60
+        while time.monotonic() < end and not any(bag.glob("*.mcap")):
+            time.sleep(0.1)
+        pids = node_pids(logs)
+        assert pids, "no node process started"
+        time.sleep(2.0)
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    time.sleep(0.2)
+    alive = node_pids(logs)
+    assert alive == {}, alive
+    assert "SIGTERM" in out + err
+    assert (bag / "metadata.yaml").is_file()
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        total = sum(1 for _ in r.messages())
+    assert counts["/joint_states"] > 100 and total == sum(counts.values())
+    got = read_bag(bag)
+    steps = sorted(got["q"])
+    print(f"\nSIGTERM to rehab up ({layout}, {len(pids)} node process(es)): all ended, bag closed, "
+          f"{counts['/joint_states']} states, /joint_states lost {steps[-1] + 1 - len(steps)}, "
+          f"last safety {got['safety'][-1].state_name} {got['safety'][-1].reason!r}")
+    assert steps[-1] + 1 == len(steps)
+
+
+# ---------------------------------------------------------------- (c) a second commander
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_second_commander_process_wins_no_step(tmp_path, layout):
+    """Lockstep zhang2011; another process floods /rehab/command with
+    plausible, well-formed commands with the right step ids for 2 s."""
+    bag = tmp_path / "flood"
+    agent = Agent("flood", "--after-step", "500", "--seconds", "2")
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=90,
+                          distributed=layout == "distributed")
+        flood = agent.result()
+    finally:
+        agent.kill()
+    assert res.ok, res.problems
+    got = read_bag(bag)
+    last = got["safety"][-1]
+    assert last.state == int(SafetyState.FINISHED)
+    won = [k for k, (_, tau, _) in got["cmd"].items()
+           if k + 1 in got["effort"] and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    unanswered = [k for k in got["effort"] if k >= 1 and k - 1 not in got["cmd"]]
+    print(f"\nsecond commander ({layout}): {flood['sent']} commands over steps {flood['first_step']}-{flood['last_step']}; "
+          f"steps won {len(won)}; rejected_foreign {last.rejected_foreign}, rejected_commands "
+          f"{last.rejected_commands} in the bag's last /rehab/safety; the bag recorded {got['foreign_cmds']} of them")
+    assert flood["sent"] > 500 and flood["last_step"] > flood["first_step"]
+    assert won == [] and unanswered == []
+    assert last.lockstep_timeouts == 0
+    assert last.rejected_foreign == flood["sent"] == last.rejected_commands
+
+
+# ---------------------------------------------------------------- (d) domain ids
+def test_two_sessions_get_different_domains_and_a_held_one_is_refused(tmp_path):
+    env = dict(os.environ)
+    ps = [rehab_up("zhang2011", "--duration", "0.3", "--bag", str(tmp_path / f"s{i}")) for i in range(2)]
+    outs = [p.communicate(timeout=120) for p in ps]
+    domains = []
+    for p, (out, err) in zip(ps, outs, strict=True):
+        assert p.returncode == 0, out + err
+        domains.append(int(DOMAIN_LINE.search(out).group(1)))
+    assert domains[0] != domains[1], domains
+    with DomainLease() as held:
+        p = rehab_up("zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "refused"),
+                     env=dict(env, ROS_DOMAIN_ID=str(held.domain_id)))
+        out, err = p.communicate(timeout=60)
+    print(f"\ntwo sessions at once: domains {domains}; domain {held.domain_id} held -> exit {p.returncode}: "
+          f"{err.strip()!r}")
+    assert p.returncode == 2
+    assert len(err.strip().splitlines()) == 1 and "in use" in err and "Traceback" not in err
+    assert not (tmp_path / "refused").exists()
+
+
+# ---------------------------------------------------------------- (e) a stop of several seconds
+def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
+    """Composed lockstep zhang2011: e-stop at 5 s (after a whole 4 s circle), held
+    2.5 s, reset; 3 s more."""
+    bag = tmp_path / "estop"
+    agent = Agent("estop", "--after-step", "5000", "--hold", "2.5")
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=11.0, bag=bag, log=agent.log, wall_timeout_s=120)
+        stop = agent.result()
+    finally:
+        agent.kill()
+    got = read_bag(bag)
+    safety = got["safety"]
+    estop = first_state(safety, SafetyState.ESTOP)
+    assert estop is not None
+    k_stop = int(estop.step)
+    back = next(s for s in safety if s.step >= k_stop and s.state == int(SafetyState.OK))
+    k_reset = int(back.step)
+    after_faults = [s for s in safety if s.step > k_reset and s.state in (SafetyState.SAFE_HOLD, SafetyState.ESTOP)]
+    eff, q, ref = got["effort"], got["q"], got["ref"]
+    k_end = max(eff)
+    assert k_end >= k_reset + 2000, (k_reset, k_end)
+    before = np.array([eff[k] for k in range(k_stop - 4000, k_stop)])     # the circle's last period before the stop
+    first = np.array([eff[k] for k in range(k_reset + 1, k_reset + 201)])           # applied over the first 0.2 s
+    blend = 500
+    err = np.array([np.abs(q[k] - ref[k]) for k in range(k_reset + blend, k_reset + blend + 1000)])
+    recovered = next((i for i in range(len(err)) if np.all(err[i:] < 0.05)), None)
+    peak_before, peak_after = np.abs(before).max(axis=0), np.abs(first).max(axis=0)
+    step_before = np.abs(np.diff(before, axis=0)).max(axis=0)
+    step_after = np.abs(np.diff(np.array([eff[k] for k in range(k_reset + 1, k_reset + 1001)]), axis=0)).max(axis=0)
+    print(f"\ne-stop answered in {stop['stop_rtt_ms']:.0f} ms, reset in {stop['reset_rtt_ms']:.0f} ms; held "
+          f"{k_reset - k_stop} steps: peak |tau| before {peak_before} N m, first 0.2 s after the reset {peak_after} N m; largest change "
+          f"per period before {step_before}, after {step_after}; |e| < 0.05 rad from {recovered} ms after the blend "
+          f"(max {err.max(axis=0)} rad); safe holds/stops after the reset {len(after_faults)}")
+    assert res.ok, res.problems
+    frozen = {got["cmd"][k][2] for k in range(k_stop + 5, k_reset - 5)}
+    assert frozen == {"computed_torque_rbf:frozen"}, frozen      # the controller froze while stopped
+    assert after_faults == []
+    assert np.all(peak_after <= 1.05 * peak_before + 0.5), (peak_after, peak_before)   # the pre-stop envelope
+    assert np.all(step_after <= step_before + 0.5), (step_after, step_before)
+    assert recovered is not None and recovered < 1000
