@@ -249,14 +249,22 @@ def test_two_sessions_get_different_domains_and_a_held_one_is_refused(tmp_path):
         domains.append(int(DOMAIN_LINE.search(out).group(1)))
     assert domains[0] != domains[1], domains
     with DomainLease() as held:
+        # asked for by number: refused, one line, nothing started
         p = rehab_up("zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "refused"),
-                     env=dict(env, ROS_DOMAIN_ID=str(held.domain_id)))
+                     "--domain-id", str(held.domain_id))
         out, err = p.communicate(timeout=60)
+        # exported: not shared either, the session takes a free domain and says so
+        q = rehab_up("zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "moved"),
+                     env=dict(env, ROS_DOMAIN_ID=str(held.domain_id)))
+        qout, qerr = q.communicate(timeout=120)
     print(f"\ntwo sessions at once: domains {domains}; domain {held.domain_id} held -> exit {p.returncode}: "
           f"{err.strip()!r}")
     assert p.returncode == 2
     assert len(err.strip().splitlines()) == 1 and "in use" in err and "Traceback" not in err
     assert not (tmp_path / "refused").exists()
+    assert q.returncode == 0, qout + qerr
+    assert f"ROS_DOMAIN_ID={held.domain_id} is held" in qout
+    assert int(DOMAIN_LINE.findall(qout)[-1]) != held.domain_id
 
 
 # ---------------------------------------------------------------- (e) a stop of several seconds
