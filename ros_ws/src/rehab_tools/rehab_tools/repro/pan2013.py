@@ -9,7 +9,8 @@ undisturbed parts of both make Table 2's "exclusive disturbance segments"
 columns. Every case runs for N seeds (default 5: seeds 1..N) in the
 in-process runner and is averaged; the first seed of every method and session
 also runs through the real graph in lockstep, is recorded under bags/, and
-is checked to agree with its in-process run. The impedance, the χ scales
+is checked to agree with its in-process run (``--graph-methods`` narrows the
+graph runs to some methods: they take most of the study's time). The impedance, the χ scales
 and the ρ thresholds were fixed once on calibration seed 1000, never among
 the reported seeds (``--calibrate`` repeats that calibration and prints the
 values; the node set holds the ones used).
@@ -67,6 +68,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-graph", action="store_true", help="skip the graph runs (in-process only)")
     parser.add_argument("--jobs", type=int, default=2, help="in-process runs in parallel (default 2)")
     parser.add_argument("--graph-jobs", type=int, default=2, help="graph runs in parallel (default 2)")
+    parser.add_argument("--graph-methods", default=None, metavar="M1,M2",
+                        help="run only these methods' sessions through the graph (default: every method; "
+                             "'dynamic' keeps Fig. 8 from the graph in about a quarter of the time)")
     parser.add_argument("--out", default=None, help="directory for the graph bags and the Fig. 8 PNG "
                         "(default bags/repro_pan2013_<date>)")
     parser.add_argument("--calibrate", action="store_true",
@@ -416,6 +420,13 @@ def run(args) -> int:
         print(f"rehab repro pan2013: {exc}", file=sys.stderr)
         return 2
     graph_seed = seeds[0]
+    graph_methods = cfg["methods"] if not getattr(args, "graph_methods", None) else \
+        [m.strip() for m in args.graph_methods.split(",") if m.strip()]
+    unknown = [m for m in graph_methods if m not in cfg["methods"]]
+    if unknown:
+        print(f"rehab repro pan2013: --graph-methods {unknown} not among the methods {cfg['methods']}",
+              file=sys.stderr)
+        return 2
     out_dir = Path(args.out) if args.out else Path.cwd() / "bags" / f"repro_pan2013_{datetime.now():%Y%m%d_%H%M%S}"
     jobs = [(m, s, cfg["sessions"][s], seed, extra, cfg["tail_s"], seed == graph_seed)
             for m in cfg["methods"] for s in cfg["sessions"] for seed in seeds]
@@ -431,7 +442,7 @@ def run(args) -> int:
 
     graph: dict[tuple[str, str], dict[str, Any]] = {}
     if not args.no_graph:
-        cases = [(m, s) for m in cfg["methods"] for s in cfg["sessions"]]
+        cases = [(m, s) for m in graph_methods for s in cfg["sessions"]]
         lock = threading.Lock()
         queue = list(enumerate(cases))
 
