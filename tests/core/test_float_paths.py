@@ -158,3 +158,16 @@ def test_robot_model_results_are_fresh_arrays():
         kept = first.copy()
         call(0.5)
         np.testing.assert_array_equal(first, kept)
+
+
+def test_encoder_on_floats_is_np_round_also_for_inf_and_nan():
+    from rehab_hw_sim.core.sensors import Encoder
+
+    res = 2 * np.pi / 2**17
+    q = np.concatenate((np.random.default_rng(9).uniform(-3, 3, 500), [np.inf, -np.inf, np.nan, 0.5 * res, 1.5 * res]))
+    np.testing.assert_array_equal(Encoder(res).read(q), np.round(q / res) * res)
+
+
+def test_singular_two_by_two_raises_value_error_as_lapack():
+    with pytest.raises(ValueError):
+        solve_2x2(1.0, 2.0, 2.0, 4.0, 1.0, 1.0)

@@ -128,10 +128,14 @@ def solve_2x2(m00: float, m01: float, m10: float, m11: float, y0: float, y1: flo
     """x solving [[m00, m01], [m10, m11]] x = y, by Cramer's rule.
 
     The 2-link leg's systems (its Jacobian J or Jᵀ) in plain floats: a
-    LAPACK call costs ten times the arithmetic at 1 kHz. The caller handles
-    the singular case (det = 0 gives inf/nan here).
+    LAPACK call costs ten times the arithmetic at 1 kHz.
+
+    Raises:
+        ValueError: if the matrix is singular (det = 0), as LAPACK's solve does.
     """
     det = m00 * m11 - m01 * m10
+    if det == 0.0:
+        raise ValueError("singular 2x2 system")
     return (m11 * y0 - m01 * y1) / det, (m00 * y1 - m10 * y0) / det
 
 

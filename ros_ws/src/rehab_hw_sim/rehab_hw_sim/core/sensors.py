@@ -32,8 +32,8 @@ class Encoder:
         res = self.resolution_rad
         if res == 0.0:
             return q.copy()
-        # joint by joint in floats; round() rounds half to even, as np.round
-        return np.array([round(x / res) * res for x in q.tolist()])
+        # joint by joint in floats; round() rounds half to even, as np.round (an inf or NaN passes)
+        return np.array([round(r) * res if math.isfinite(r := x / res) else r * res for x in q.tolist()])
 
 
 _NOISE_BLOCK = 1024   # noise samples drawn at once
