@@ -301,7 +301,7 @@ class ControllerNode(RehabNode):
         if k not in self.refs:
             return
         needs_force = self.wrench_sub is not None and (
-            self.core.compensate_voluntary or getattr(self.core.law, "uses_force", False))
+            self.core.compensate_voluntary or self.core.law.uses_force)
         if needs_force and k not in self.wrenches:
             return
         names, (pos, vel), stamp = self.states.pop(k)

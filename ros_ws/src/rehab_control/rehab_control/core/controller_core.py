@@ -75,15 +75,14 @@ class ControllerCore:
         law = self.build(name, params)
         if name != self.law.name and self.last_tau is not None:
             self.switch_pending = True
-        elif name == self.law.name and hasattr(self.law, "W") and hasattr(law, "W") \
-                and law.W.shape == self.law.W.shape:
-            law.W = self.law.W.copy()  # re-tuning keeps what the network learnt
+        elif name == self.law.name:
+            law.carry_over(self.law)  # re-tuning keeps what an adaptive law learnt
         self.law, self.params = law, params
 
     def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, qd: np.ndarray, vd: np.ndarray,
              ad: np.ndarray, force: np.ndarray | None = None) -> ControlOutput:
         tau_ext = None
-        if force is not None and self.sensor_frame and getattr(self.law, "uses_force", False):
+        if force is not None and self.sensor_frame and self.law.uses_force:
             jac = self.model.frame_jacobian(q, self.sensor_frame)[:3]
             tau_ext = jac.T @ force
         tau_law = self.law.compute(LawInput(t=t, q=q, v=v, qd=qd, vd=vd, ad=ad, dt=dt, tau_ext=tau_ext))

@@ -16,11 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 from rehab_control.core.laws.pid_gravity import PIDGravityLaw
 
 
-class AdmittancePIDLaw:
+class AdmittancePIDLaw(LawBase):
     name = "admittance_pid"
 
     uses_force = True  # the controller waits for the wrench of every step

@@ -27,12 +27,28 @@ class LawInput:
 
 class ControlLaw(Protocol):
     name: str
+    #: the law takes the interaction torque (tau_ext): the controller waits
+    #: for the force sensor's reading of every step
+    uses_force: bool
 
     def compute(self, x: LawInput) -> np.ndarray:
         """Joint torque [N m] for this step."""
 
     def reset(self) -> None:
         """Forget internal state (integrators, adaptive weights)."""
+
+    def carry_over(self, previous: ControlLaw) -> None:
+        """Re-tuned (same law, new parameters): keep what `previous` learnt."""
+
+
+class LawBase:
+    """The optional abilities of a law, declared once with their defaults
+    (every law of LAWS derives from it; no ``hasattr`` probes)."""
+
+    uses_force: bool = False
+
+    def carry_over(self, previous: ControlLaw) -> None:
+        return None
 
 
 def gain_vector(value, n: int, what: str) -> np.ndarray:

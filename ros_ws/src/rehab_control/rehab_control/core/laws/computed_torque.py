@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
-class ComputedTorqueLaw:
+class ComputedTorqueLaw(LawBase):
     name = "computed_torque"
 
     def __init__(self, model: RobotModel, kp=16.0, kv=8.0) -> None:

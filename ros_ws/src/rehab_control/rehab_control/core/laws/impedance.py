@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
-class ImpedanceLaw:
+class ImpedanceLaw(LawBase):
     name = "impedance"
 
     uses_force = True  # the controller waits for the wrench of every step

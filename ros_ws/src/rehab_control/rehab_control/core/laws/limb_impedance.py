@@ -54,10 +54,10 @@ import numpy as np
 
 from rehab_contracts.limb_split import split_model
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
-class LimbImpedanceLaw:
+class LimbImpedanceLaw(LawBase):
     name = "limb_impedance"
 
     uses_force = True

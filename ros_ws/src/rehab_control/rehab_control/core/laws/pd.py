@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
-class PDLaw:
+class PDLaw(LawBase):
     name = "pd"
 
     def __init__(self, model: RobotModel, kp, kv) -> None:  # defaults: laws/parameters.py, once

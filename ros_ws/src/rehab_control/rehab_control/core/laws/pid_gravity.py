@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
-class PIDGravityLaw:
+class PIDGravityLaw(LawBase):
     name = "pid_gravity"
 
     def __init__(self, model: RobotModel, kp=300.0, ki=0.5, kv=1.5, integral_limit=1.0) -> None:

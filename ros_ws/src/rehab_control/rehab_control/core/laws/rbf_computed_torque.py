@@ -32,7 +32,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
 def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
@@ -44,7 +44,7 @@ def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
     return 0.5 * (p + p.T)
 
 
-class RBFComputedTorqueLaw:
+class RBFComputedTorqueLaw(LawBase):
     name = "computed_torque_rbf"
 
     def __init__(self, model: RobotModel, kp=16.0, kv=8.0, centers=(-4.0, -2.0, 0.0, 2.0), width=5.0,
@@ -123,6 +123,11 @@ class RBFComputedTorqueLaw:
                 wi[j] = -bound if wij < -bound else bound if wij > bound else wij
         self._f_hat = f_hat
         return tau
+
+    def carry_over(self, previous) -> None:
+        """Re-tuning keeps what the network learnt (Ŵ of eq. 20)."""
+        if isinstance(previous, RBFComputedTorqueLaw) and previous.W.shape == self.W.shape:
+            self.W = previous.W.copy()
 
     def reset(self) -> None:
         n = self.kp.size

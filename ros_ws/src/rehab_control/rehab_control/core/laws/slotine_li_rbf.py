@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws.base import LawInput, gain_vector
+from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
 
 
 def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
@@ -44,7 +44,7 @@ def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
     return grid
 
 
-class SlotineLiRBFLaw:
+class SlotineLiRBFLaw(LawBase):
     name = "slotine_li_rbf"
 
     def __init__(self, model: RobotModel, lam=10.0, kd=1.0, gamma_a=0.1, gamma_v=0.1, gamma_rbf=5.0,
