@@ -27,14 +27,10 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 # A composed lockstep loop is never idle, so between two pumps of its direct
 # deliveries the executor (services: the e-stop, /clock, /diagnostics,
-# timers) gets callbacks until it is idle: an idle spin_once(0) of the
-# EventsExecutor costs ~170 us here, one that runs a callback ~16 us, so a
-# slow call ends the turn. One callback per pump instead let /clock alone
-# (4 subscriptions, 2-5 kHz of lockstep steps) build a backlog: the e-stop
-# service answered after 0.56 s, the reset after 2 s.
-SERVE_IDLE_S = 100e-6       # a spin_once slower than this found nothing to do (or did real work): turn over
-SERVE_BUDGET_S = 1e-3       # the executor's turn is at most this long
-SERVE_MAX_CALLBACKS = 64
+# timers) is served until what it had queued is done: one callback per pump
+# let /clock alone (4 subscriptions, 2-5 kHz of lockstep steps) build a
+# backlog, and the e-stop service answered after 0.56 s, the reset after 2 s.
+SERVE_BUDGET_S = 1e-3       # the executor's turn between two pumps is at most this long
 
 
 def make_executor(kind: str | None = None):
@@ -107,10 +103,12 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 return any(done(n) for n in nodes)
             return any(_hook(n, "session_done", False) for n in nodes)
 
+        turn = _ExecutorTurn(executor)
+
         def spin(timeout: float) -> None:
             if bus is not None and bus.pending():
                 bus.pump()
-                _serve_executor(executor)
+                turn.serve()
             else:
                 executor.spin_once(timeout_sec=timeout)
 
@@ -164,16 +162,27 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     return code
 
 
-def _serve_executor(executor: Any) -> None:
-    """The executor's turn between two pumps of a composed loop: callbacks
-    until it is idle or SERVE_BUDGET_S has gone."""
-    end = time.perf_counter() + SERVE_BUDGET_S
-    for _ in range(SERVE_MAX_CALLBACKS):
-        t = time.perf_counter()
-        executor.spin_once(timeout_sec=0.0)
-        now = time.perf_counter()
-        if now - t > SERVE_IDLE_S or now > end:
-            return
+class _ExecutorTurn:
+    """The executor's turn between two pumps of a composed loop: a marker
+    task is queued behind what the executor has pending, and it spins until
+    the marker has run (the EventsExecutor runs its queue in order) or
+    SERVE_BUDGET_S has gone. An idle turn costs ~9 us; an idle spin_once(0)
+    70-170 us, so a turn is cheaper than the single call it replaces."""
+
+    def __init__(self, executor: Any) -> None:
+        self.executor = executor
+        self.pending = False
+
+    def _marker(self) -> None:
+        self.pending = False
+
+    def serve(self) -> None:
+        if not self.pending:     # one marker at a time, however long the backlog
+            self.pending = True
+            self.executor.create_task(self._marker)
+        end = time.perf_counter() + SERVE_BUDGET_S
+        while self.pending and time.perf_counter() < end:
+            self.executor.spin_once(timeout_sec=0.0)
 
 
 def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tuple[int, Callable[[int], None]],
