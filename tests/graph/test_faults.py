@@ -170,13 +170,14 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
 
 
 # ---------------------------------------------------------------- (b) SIGTERM to rehab up
-@pytest.mark.parametrize("layout", ["composed", "distributed"])
-def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layout):
+@pytest.mark.parametrize("layout, sig", [("composed", signal.SIGTERM), ("distributed", signal.SIGTERM),
+                                         ("composed", signal.SIGHUP), ("distributed", signal.SIGINT)])
+def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layout, sig):
     from rosbags.highlevel import AnyReader
 
     from rehab_bag.typestore import rehab_typestore
 
-    bag = tmp_path / f"term_{layout}"
+    bag = tmp_path / f"term_{layout}_{sig.name}"
     logs = bag.parent / (bag.name + ".logs")
     extra = ["--distributed"] if layout == "distributed" else []
     p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
@@ -187,7 +188,7 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
         pids = node_pids(logs)
         assert pids, "no node process started"
         time.sleep(2.0)
-        p.send_signal(signal.SIGTERM)
+        p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
@@ -195,7 +196,7 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     time.sleep(0.2)
     alive = node_pids(logs)
     assert alive == {}, alive
-    assert "SIGTERM" in out + err
+    assert ("Ctrl-C" if sig == signal.SIGINT else sig.name) in out + err
     assert (bag / "metadata.yaml").is_file()
     with AnyReader([bag], default_typestore=rehab_typestore()) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
@@ -203,10 +204,12 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     assert counts["/joint_states"] > 100 and total == sum(counts.values())
     got = read_bag(bag)
     steps = sorted(got["q"])
-    print(f"\nSIGTERM to rehab up ({layout}, {len(pids)} node process(es)): all ended, bag closed, "
+    print(f"\n{sig.name} to rehab up ({layout}, {len(pids)} node process(es)): all ended, bag closed, "
           f"{counts['/joint_states']} states, /joint_states lost {steps[-1] + 1 - len(steps)}, "
           f"last safety {got['safety'][-1].state_name} {got['safety'][-1].reason!r}")
     assert steps[-1] + 1 == len(steps)
+    last = got["safety"][-1]       # the bag says the session was stopped, the leg held
+    assert last.state == int(SafetyState.SAFE_HOLD) and "stopped" in last.reason, (last.state_name, last.reason)
 
 
 # ---------------------------------------------------------------- (c) a second commander

@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -187,6 +188,8 @@ class PlantNode(RehabNode):
             self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, "plant stopped mid-session")
             self.publish_safety(force=True)
             self.finished = True
+            # the recorder (another process) must have it before this one goes
+            getattr(self.pub_safety, "dds", self.pub_safety).wait_for_all_acked(Duration(seconds=0.5))
 
     def close(self) -> None:
         """Closed before the session's end: the safe state first, recorded."""
