@@ -136,6 +136,32 @@ def test_bad_foreign_commands_never_displace_the_holders(harness):
     assert plant.sim.safety.state == SafetyState.OK
 
 
+def test_a_commander_copying_the_holders_identity_is_caught(harness):
+    """Name and claim id are on the wire: a process that copies them is
+    caught on its first answer to a step the holder answered too (at most
+    that one step won), and the plant holds the leg: it cannot tell which
+    of the two commands was the holder's."""
+    holder = Holder(harness)
+    plant = make_plant(harness)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 50, timeout=10)
+
+    def impostor(state):
+        c = plausible(state)
+        c.commander = "probe"
+        return c
+
+    intruder = Intruder(harness, impostor)
+    assert harness.spin_until(lambda: plant.sim.safety.state == SafetyState.SAFE_HOLD, timeout=10)
+    k_hold = plant.sim.step_index
+    intruder.active = False
+    assert "impersonated" in plant.sim.safety.reason and "'probe'" in plant.sim.safety.reason
+    applied = applied_by_step(holder)
+    won = [k for k in applied if k < k_hold - 1 and not np.allclose(applied[k], holder.sent[k], atol=1e-12)]
+    print(f"\nimpostor: caught at step {k_hold} after {intruder.sent} command(s), {len(won)} step(s) won")
+    assert len(won) <= 1 and plant.gate.rejected[FOREIGN] >= 1
+    assert harness.spin_until(lambda: any("impersonated" in m for m in holder.diag_messages("safety")), timeout=5)
+
+
 def test_a_second_claim_is_refused_while_the_holder_lives(harness):
     Holder(harness)
     plant = make_plant(harness)
@@ -216,8 +242,9 @@ def test_realtime_waits_for_the_commanders_first_answer(harness):
 
 
 def test_realtime_rejects_commands_for_another_step(harness):
-    """Five answers carry another step's id, future or stale (and 30 N m
-    more): none is applied, each is a wrong-step rejection and a deadline miss."""
+    """Five answers carry a future step's id (and 30 N m more): none is
+    applied, each is a wrong-step rejection and a deadline miss. (A stale id
+    of a step already answered is a second answer: test_command_gate.)"""
     rate = 200.0
     wrong = range(20, 25)
     holder = Holder(harness, rate_hz=rate)
@@ -226,7 +253,7 @@ def test_realtime_rejects_commands_for_another_step(harness):
         c = gravity_hold(state)
         k = step_of(state.header.stamp, rate)
         if k in wrong:
-            c.step = k + 50 if k % 2 else k - 10
+            c.step = k + 50
             c.effort = [c.effort[0] + 30.0, c.effort[1]]
         else:
             c.step = k

@@ -214,6 +214,9 @@ class PlantNode(RehabNode):
                                   msg.name, msg.effort)
         if verdict.kind is not None:
             self.reject(verdict.kind, verdict.reason)
+            if verdict.impersonation and self.started:
+                self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
+                self.publish_safety(force=True)
             if verdict.kind == INVALID and self.lockstep and self.started:
                 # The holder answered this step with a bad command: step now
                 # with the hold torque (lockstep never deadlocks).
