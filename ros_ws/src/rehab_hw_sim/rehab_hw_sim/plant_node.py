@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -191,6 +192,8 @@ class PlantNode(RehabNode):
             self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, "plant stopped mid-session")
             self.publish_safety(force=True)
             self.finished = True
+            # the recorder (another process) must have it before this one goes
+            getattr(self.pub_safety, "dds", self.pub_safety).wait_for_all_acked(Duration(seconds=0.5))
 
     def close(self) -> None:
         """Closed before the session's end: the safe state first, recorded."""
@@ -215,6 +218,9 @@ class PlantNode(RehabNode):
                                   msg.name, msg.effort)
         if verdict.kind is not None:
             self.reject(verdict.kind, verdict.reason)
+            if verdict.impersonation and self.started:
+                self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
+                self.publish_safety(force=True)
             if verdict.kind == INVALID and self.lockstep and self.started:
                 # The holder answered this step with a bad command: step now
                 # with the hold torque (lockstep never deadlocks).
