@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import threading
 import time
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -170,7 +171,10 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
     def on_stop(signum, frame):  # noqa: ARG001
         raise Stopped(signal.Signals(signum).name)
 
-    previous = {s: signal.signal(s, on_stop) for s in STOP_SIGNALS}
+    # SIGTERM/SIGHUP stop the session, when the runner owns the process's
+    # signals (its main thread; a study running sessions from threads keeps its own)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {s: signal.signal(s, on_stop) for s in STOP_SIGNALS} if main_thread else {}
     plant_procs = [p.name for p in plans if p.has_plant]
     try:
         for plan in plans:
