@@ -8,11 +8,11 @@ call never changes an array the caller holds, and no second copy is made.
 
 Conventions: SI units, radians; gravity 9.81 m/s^2 along -z of the world.
 For the zhang2011 leg (``rehab_hw_sim/urdf/zhang2011_leg.urdf``) the model
-reproduces the paper's nominal model M0, V0, G0 (PAPERS.md "zhang2011"):
+reproduces the paper's nominal model M0, V0, G0 (docs/papers.md "zhang2011"):
 ``mass_matrix`` = M0, ``coriolis`` = V0 q̇, ``gravity`` = G0.
 
 Only Euclidean configuration spaces (nq == nv: revolute/prismatic joints) are
-supported, which is what the rehabilitation robots of PAPERS.md need.
+supported, which is what the rehabilitation robots of docs/papers.md need.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 GRAVITY_MPS2: float = 9.81
-"""Magnitude of gravity used by every model (PAPERS.md: g = 9.81)."""
+"""Magnitude of gravity used by every model (docs/papers.md: g = 9.81)."""
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -1,4 +1,4 @@
-"""Closed-form model of the zhang2011 two-link lower limb (PAPERS.md "zhang2011").
+"""Closed-form model of the zhang2011 two-link lower limb (docs/papers.md "zhang2011").
 
 Used as the test oracle for the Pinocchio model and by the zhang2011
 controller and voluntary-force estimator.
@@ -76,7 +76,7 @@ def forward_kinematics(q: np.ndarray, a1: float, a2: float) -> tuple[float, floa
 
 
 def inverse_kinematics(x: float, y: float, a1: float, a2: float) -> np.ndarray:
-    """Joint angles [q1, q2] placing the foot at (x, y), knee-negative branch (PAPERS.md).
+    """Joint angles [q1, q2] placing the foot at (x, y), knee-negative branch (docs/papers.md).
 
     q2 = -acos((x² + y² - a1² - a2²) / (2 a1 a2)),
     q1 = asin(y / r) - atan(a2 sin q2 / (a1 + a2 cos q2)),  r = √(x² + y²).
@@ -168,7 +168,7 @@ def static_pedal_force(
     i.e. the vertical foot force whose hip moment balances the leg's weight
     (the numerator is G0's first row, the denominator the foot's x). The paper
     does not give m_t and m_c (thigh and crus masses): callers default them to
-    m1 = 15.2 kg and m2 = 12.51 kg (PAPERS.md).
+    m1 = 15.2 kg and m2 = 12.51 kg (docs/papers.md).
 
     Raises:
         ValueError: if the foot is (numerically) vertically above/below the hip

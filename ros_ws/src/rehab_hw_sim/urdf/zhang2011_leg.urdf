@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  zhang2011 two-link lower limb (PAPERS.md, "zhang2011"): two uniform rods in a
+  zhang2011 two-link lower limb (docs/papers.md, "zhang2011"): two uniform rods in a
   vertical plane, thigh m1 = 15.2 kg, a1 = 0.42 m; crus m2 = 12.51 kg, a2 = 0.41 m.
 
   World plane: x horizontal (forward), z up; gravity (0, 0, -9.81).

@@ -1,9 +1,9 @@
-"""zhang2011 reference: the foot on a circle, mapped to joint space (PAPERS.md "zhang2011").
+"""zhang2011 reference: the foot on a circle, mapped to joint space (docs/papers.md "zhang2011").
 
 x(t) = cx + r cos(2πt/T), y(t) = cy + r sin(2πt/T), with T = 4 s (0.5π rad/s)
 and r = 0.1 m. The paper prints y = 0.63 + 0.1 sin(0.5πt), but it also states
 the centre is (0.63, 0), and (0.63, 0.63) is 0.89 m from the hip, out of reach
-(a1 + a2 = 0.83 m): the centre used here is (0.63, 0) (see PAPERS.md).
+(a1 + a2 = 0.83 m): the centre used here is (0.63, 0) (see docs/papers.md).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ class FootCircle:
     """Foot circle of zhang2011: centre (0.63, 0) m, radius 0.1 m, period 4 s.
 
     The paper prints y = 0.63 + 0.1 sin(0.5πt) but says the centre is
-    (0.63, 0); (0.63, 0.63) is out of reach, so center_y = 0 (PAPERS.md).
+    (0.63, 0); (0.63, 0.63) is out of reach, so center_y = 0 (docs/papers.md).
     Joint references follow the knee-negative IK branch (zhang2011 IK).
     """
 

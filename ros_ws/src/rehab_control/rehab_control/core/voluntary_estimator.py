@@ -9,7 +9,7 @@ magnitude, F_static = (0, 0, −Fs(q)). The voluntary part is
 
 with J the planar (x, z) foot Jacobian of the same model. Eq. 7 of zhang2011
 maps the voluntary force to joint torque, but its first row does not match the
-model's Jacobian (PAPERS.md), so we map with Jᵀ of the same model instead.
+model's Jacobian (docs/papers.md), so we map with Jᵀ of the same model instead.
 
 Eq. 6 also defines the interaction mode from the pressing force F = −F_z:
 0 ≤ F ≤ Fs → assistance, F > Fs or F < 0 → resistance.

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.core.rules import DEG, JOINTS, LEVELS, RuleBook
 
-G = 9.81  # akdogan2011 eq. 15 with g = 9.81 (PAPERS.md)
+G = 9.81  # akdogan2011 eq. 15 with g = 9.81 (docs/papers.md)
 
 
 class Refusal(ValueError):

@@ -8,7 +8,7 @@ Euclidean configuration (revolute/prismatic joints, q̇ = v).
 Choice: classical RK4 is the default. Its local error is O(dt^5) (global
 O(dt^4)), at 4 dynamics evaluations per step; at 1 kHz that is 4 ABA-sized
 calls per 1 ms step, affordable in Python and accurate enough that the
-integration error is far below the tracking errors of PAPERS.md (|e| < 5 mrad
+integration error is far below the tracking errors of docs/papers.md (|e| < 5 mrad
 for zhang2011). Semi-implicit (symplectic) Euler, 1 evaluation per step, local
 error O(dt^2), is provided for speed comparisons; its energy error stays
 bounded over long runs (explicit Euler's grows without bound) but is O(dt) in

@@ -1,6 +1,6 @@
 """Patient models: the joint torques the patient's own muscles add.
 
-zhang2011 (PAPERS.md): the patient supplies 20 % of the total joint torque;
+zhang2011 (docs/papers.md): the patient supplies 20 % of the total joint torque;
 here that is modelled as ``share`` × the inverse-dynamics torque of the
 reference on the nominal model. Later components (tremor, twitch, spasm,
 passive stiffness, resisting) will be further :class:`PatientTorqueModel`

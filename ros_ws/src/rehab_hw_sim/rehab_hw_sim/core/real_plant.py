@@ -1,4 +1,4 @@
-"""The zhang2011 "real" plant (PAPERS.md "zhang2011").
+"""The zhang2011 "real" plant (docs/papers.md "zhang2011").
 
 The controller uses the nominal model M0, V0, G0; the plant it drives has
 M, V, G each 20 % less (scales 0.8) plus viscous friction F = k_r q̇ with

@@ -1,4 +1,4 @@
-"""The plant's hardware safety layer (DESIGN.md, "Time"; akdogan2011 "Safety").
+"""The plant's hardware safety layer (README "Time" and "Safety"; akdogan2011 "Safety").
 
 Between the controller's command and the motors, whatever the controller
 does:

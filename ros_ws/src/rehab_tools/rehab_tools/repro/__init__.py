@@ -2,7 +2,7 @@
 
 A study is a module of this package that defines
 
-- ``STUDY = "<id>"`` (the study id of PAPERS.md, e.g. ``pan2013``),
+- ``STUDY = "<id>"`` (the study id of docs/papers.md, e.g. ``pan2013``),
 - ``add_arguments(parser)``: its own options (``rehab repro`` adds the common
   ``--json``, ``--set NAME=VALUE`` (repeatable) and ``--seeds N`` itself),
 - ``run(args) -> int``: the exit code (0 = ran; a claim that is not

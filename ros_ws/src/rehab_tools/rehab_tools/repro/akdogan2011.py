@@ -20,7 +20,7 @@ of ``rehab session start``. Subject: the paper's 80 kg, 180 cm, 0.55 m calf.
 The paper's numbers come from healthy subjects on the real robot; the
 simulated patients are ours (rehab_hw_sim.core.patient_motion). Each claim is
 reported as it comes out; Medium and High isotonic cells are reported, not
-judged (their Md and Kd rank in opposite orders, PAPERS.md).
+judged (their Md and Kd rank in opposite orders, docs/papers.md).
 """
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ and the ρ thresholds were fixed once on calibration seed 1000, never among
 the reported seeds (``--calibrate`` repeats that calibration and prints the
 values; the node set holds the ones used).
 
-Prints Tables 2 and 3 measured beside the paper's, the claims of PAPERS.md
+Prints Tables 2 and 3 measured beside the paper's, the claims of docs/papers.md
 (a difference smaller than the seeds' spread — the larger of the two
 standard deviations over seeds — is a tie), the method share per segment,
 and writes the method-over-time plot of the paper's Fig. 8 as a PNG.
@@ -194,7 +194,7 @@ def all_of(results: list[bool | str]) -> bool | str:
 
 
 def evaluate_claims(per_seed: dict[str, list[dict[str, Any]]]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The claims of PAPERS.md, each true/false/"tie", and what they compared."""
+    """The claims of docs/papers.md, each true/false/"tie", and what they compared."""
     def t2(method, seg, idx):
         return [s["table2"][seg][idx] for s in per_seed[method]]
 
@@ -548,7 +548,7 @@ def format_report(r: dict[str, Any]) -> str:
         L += ["", "Dynamic strategy: share of each method per segment (mean over seeds)"]
         for seg, d in r["method_share"].items():
             L.append(f"  {seg:<12} " + "  ".join(f"{k} {v:6.1%}" for k, v in d.items()))
-    L += ["", "Claims (PAPERS.md; tie = difference within the seeds' spread)"]
+    L += ["", "Claims (docs/papers.md; tie = difference within the seeds' spread)"]
     for name, v in r["claims"].items():
         L.append(f"  {('TIE' if v == 'tie' else 'YES' if v else 'NO'):<4} {name}")
     if r["graph_check"]:

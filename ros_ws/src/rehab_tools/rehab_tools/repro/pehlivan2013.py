@@ -11,7 +11,7 @@ is a tuning target, not a result. Ours were tuned the same way once, on the
 nominal case (the node set's defaults; README). The errors are taken after
 the first 2 s (two cycles of adaptation from zero parameters), the window
 where the paper's Fig. 4 shows the adaptive error settled; whole-run figures
-are in the JSON too. Claims (PAPERS.md): adaptive better than PD with the
+are in the JSON too. Claims (docs/papers.md): adaptive better than PD with the
 same gains; PD at 3x within a factor 1.5 of the adaptive error.
 """
 from __future__ import annotations

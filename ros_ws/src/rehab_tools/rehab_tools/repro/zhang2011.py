@@ -7,7 +7,7 @@ paper's with a verdict per claim:
 
 - the paper's claim: |e| < 0.005 rad on both joints after t = 9 s with RBF
   (Figs. 5-6);
-- a sanity check that is not the paper's (PAPERS.md): without the RBF term
+- a sanity check that is not the paper's (docs/papers.md): without the RBF term
   the error is far larger (an independent numpy model gives ~0.25 rad);
 - the share of samples where robot and human torque have the same sign
   (Figs. 7-8 show them alike: assistance mode). The paper gives no number:

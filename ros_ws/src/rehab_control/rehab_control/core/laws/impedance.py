@@ -1,5 +1,5 @@
 """Impedance control, Hogan's law in the joint-space form given by Yoshikawa
-(akdogan2011's section 4 is missing from the text; PAPERS.md):
+(akdogan2011's section 4 is missing from the text; docs/papers.md):
 
     τ = M [Md⁻¹ (Dd (q̇d − q̇) + Kd (qd − q) − τ_F) + q̈d] + h_N + τ_F
 

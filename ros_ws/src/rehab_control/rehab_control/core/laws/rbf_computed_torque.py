@@ -15,7 +15,7 @@ weights adapt by
 
 with P from P A + Aᵀ P = −Q, Q = 60 I, γ = 100, k1 = 0.001. The printed law
 mixes sign conventions; this form follows from V = ½ xᵀ P x + ½γ ‖W̃‖² with
-W̃ = W* − Ŵ (PAPERS.md). The k1 term is the paper's leakage; on top of it
+W̃ = W* − Ŵ (docs/papers.md). The k1 term is the paper's leakage; on top of it
 every weight is clipped to ±weight_bound (documented bound, default 1e3) so
 a long saturation cannot wind the network up. Integration: explicit Euler at
 the control period.

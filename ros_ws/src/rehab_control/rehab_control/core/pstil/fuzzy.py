@@ -3,7 +3,7 @@
 Two inputs, χp and χv, one output ρ, five sets each: NZ, ZE, PS, PM, PB.
 The membership functions are only in the paper's Fig. 1; here they are
 triangles spread evenly over each domain with shoulders at the ends (a fair
-reading, PAPERS.md): centres at lo + i (hi − lo)/4, i = 0..4, half-width
+reading, docs/papers.md): centres at lo + i (hi − lo)/4, i = 0..4, half-width
 (hi − lo)/4, NZ = 1 below its centre and PB = 1 above its centre. Domains
 (pan2013 §IV.A): χp ∈ [−0.1, 1.0], χv ∈ [−0.2, 1.2], ρ ∈ [0, 1]; inputs are
 clipped to their domains.

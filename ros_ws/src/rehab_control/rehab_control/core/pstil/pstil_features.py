@@ -3,10 +3,10 @@
     δ_k = sqrt( Σ_{i=1..n} (x̄_k − x_{k−i})² / (n − 1) ),   x̄_k = (1/n) Σ_{i=1..n} x_{k−i}
 
 a sliding standard deviation over the n samples *before* step k (the paper
-calls it a sliding MSE; PAPERS.md), applied per joint to the position and
+calls it a sliding MSE; docs/papers.md), applied per joint to the position and
 velocity tracking errors; and f(e_max, e_min) of eq. 2, taken as the range
 e_max − e_min of the position error over the same window (the paper does not
-define f; the range is the natural reading, PAPERS.md). pan2013: n = 10.
+define f; the range is the natural reading, docs/papers.md). pan2013: n = 10.
 Until n samples are in, every feature is 0.
 """
 from __future__ import annotations
