@@ -169,6 +169,44 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
     assert np.all(np.abs(got["q"][steps[-1]] - q_hold) < 0.05)
 
 
+# ---------------------------------------------------------------- (a') the composed loop killed
+def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_path):
+    """SIGKILL of the one process of a composed lockstep session (recorder, plant,
+    controller, interpolator): what the recorder had written is recovered, up to
+    the last chunk (0.1 s) before the kill."""
+    from rehab_bag.recover import recover_bag
+
+    bag = tmp_path / "killed_loop"
+    logs = bag.parent / (bag.name + ".logs")
+
+    def killer() -> None:
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            pids = list(node_pids(logs))
+            if pids and any(bag.glob("*.mcap")):
+                time.sleep(3.0)
+                os.kill(pids[0], signal.SIGKILL)
+                return
+            time.sleep(0.05)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=60.0, bag=bag, log=lambda m: None, wall_timeout_s=90)
+    t.join(timeout=5)
+    assert any("loop" in p and "exited early" in p for p in res.problems), res.problems
+    rec = recover_bag(bag)
+    states, clock = [], []
+    with BagStream(bag) as b:
+        for topic, _, m in b.decoded(["/joint_states", "/clock"]):
+            stamp = m.header.stamp if topic == "/joint_states" else m.clock
+            (states if topic == "/joint_states" else clock).append(stamp.sec + stamp.nanosec * 1e-9)
+    # /clock reaches the recorder over DDS as it is published: how far the plant had come
+    print(f"\nkilled composed loop: {rec.messages} messages recovered; /joint_states "
+          f"up to {max(states, default=0.0):.3f} s of {max(clock):.3f} s reached ({len(states)} states)")
+    assert len(states) > 1000
+    assert max(states) >= max(clock) - 0.2
+
+
 # ---------------------------------------------------------------- (b) SIGTERM to rehab up
 @pytest.mark.parametrize("layout, sig", [("composed", signal.SIGTERM), ("distributed", signal.SIGTERM),
                                          ("composed", signal.SIGHUP), ("distributed", signal.SIGINT)])

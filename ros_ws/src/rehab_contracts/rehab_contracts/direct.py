@@ -172,9 +172,14 @@ class DirectBus:
     def pump(self, budget_s: float = 0.002, background: bool = True) -> int:
         """Deliver queued messages for up to `budget_s` of wall time (then
         the container serves its executor: services, parameters, timers):
-        the loop's own first, then (`background`) the observers'."""
+        the loop's own first, then (`background`) the observers' for up to
+        as long again. A lockstep loop's queue is never empty (each step's
+        deliveries make the next step's), so waiting for it to empty kept
+        the recorder's whole session in memory until the plant finished: a
+        killed process lost all of it. (The realtime loop pumps the loop and
+        the observers itself, the observers in what is left of a period.)"""
         n = self._drain(self.queue, budget_s)
-        if background and not self.queue:
+        if background:
             n += self._drain(self.background, budget_s)
         return n
 
