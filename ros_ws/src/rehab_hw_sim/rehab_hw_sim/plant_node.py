@@ -4,7 +4,9 @@ A driver for real hardware would replace only this node. It publishes the
 joint states (effort = the torque the motors applied), the force sensors'
 wrenches, the patient's torque (ground truth of the simulation), the URDF
 and the safety status; it takes effort commands from the one commander that
-holds its command claim (/rehab/claim_command).
+holds its command claim (/rehab/claim_command). Every other command is
+rejected, counted and reported; a second answer to one step carrying the
+holder's identity (someone copies it off the wire) puts it in safe hold.
 
 Lockstep (default): the plant owns /clock and steps when the holder's
 command for the current step has arrived (and, when the patient follows the
