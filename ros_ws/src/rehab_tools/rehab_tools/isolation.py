@@ -103,7 +103,7 @@ class DomainLease:
                     self.note = f"ROS_DOMAIN_ID={self.requested} is held by pid {holder}: using another"
                     return self._any()
                 raise NodeSetError(f"ROS domain {self.requested} is in use by another rehab session (pid {holder}); "
-                                   "unset ROS_DOMAIN_ID to get a free one")
+                                   "leave out --domain-id to get a free one")
             return self
         return self._any()
 
