@@ -17,6 +17,7 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 from rehab_control.core.laws.pid_gravity import PIDGravityLaw
 
 
@@ -25,8 +26,8 @@ class AdmittancePIDLaw(LawBase):
 
     uses_force = True  # the controller waits for the wrench of every step
 
-    def __init__(self, model: RobotModel, kp=300.0, ki=0.5, kv=1.5, integral_limit=1.0,
-                 mass=1.0, damping=20.0, stiffness=100.0) -> None:
+    def __init__(self, model: RobotModel, kp=D["kp"], ki=D["ki"], kv=D["kv"], integral_limit=D["integral_limit"],
+                 mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"]) -> None:
         self.model = model
         n = model.nq
         self.pid = PIDGravityLaw(model, kp, ki, kv, integral_limit)

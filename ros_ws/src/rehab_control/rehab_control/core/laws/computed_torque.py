@@ -11,12 +11,13 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 class ComputedTorqueLaw(LawBase):
     name = "computed_torque"
 
-    def __init__(self, model: RobotModel, kp=16.0, kv=8.0) -> None:
+    def __init__(self, model: RobotModel, kp=D["kp"], kv=D["kv"]) -> None:
         self.model = model
         self.kp = gain_vector(kp, model.nq, "kp")
         self.kv = gain_vector(kv, model.nq, "kv")

@@ -18,6 +18,7 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 class ImpedanceLaw(LawBase):
@@ -25,7 +26,7 @@ class ImpedanceLaw(LawBase):
 
     uses_force = True  # the controller waits for the wrench of every step
 
-    def __init__(self, model: RobotModel, mass=1.0, damping=20.0, stiffness=100.0) -> None:
+    def __init__(self, model: RobotModel, mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"]) -> None:
         self.model = model
         n = model.nq
         self.md = gain_vector(mass, n, "impedance_mass")

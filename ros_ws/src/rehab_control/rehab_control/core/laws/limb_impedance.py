@@ -55,6 +55,7 @@ import numpy as np
 from rehab_contracts.limb_split import split_model
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 class LimbImpedanceLaw(LawBase):
@@ -62,11 +63,11 @@ class LimbImpedanceLaw(LawBase):
 
     uses_force = True
 
-    def __init__(self, model: RobotModel, mass=1.0, damping=20.0, stiffness=100.0, joint: int = -1,
-                 limb_gravity: float = 0.0, friction_comp: float = 0.0, load_torque: float = 0.0,
-                 rom_min: float = -1e3, rom_max: float = 1e3, wall_stiffness: float = 0.0, wall_damping: float = 0.0,
-                 iso_speed: float = 0.0, iso_gain: float = 400.0, force_filter_s: float = 0.01,
-                 force_gain: float = 1.0, calf_estimate: float = 0.0, iso_cancel: float = 1.0) -> None:
+    def __init__(self, model: RobotModel, mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"], joint: int = -1,
+                 limb_gravity: float =D["li_limb_gravity"], friction_comp: float =D["li_friction_comp"], load_torque: float =D["li_load_torque"],
+                 rom_min: float =D["li_rom_min"], rom_max: float =D["li_rom_max"], wall_stiffness: float =D["li_wall_stiffness"], wall_damping: float =D["li_wall_damping"],
+                 iso_speed: float =D["li_iso_speed"], iso_gain: float =D["li_iso_gain"], force_filter_s: float =D["li_force_filter_s"],
+                 force_gain: float =D["li_force_gain"], calf_estimate: float =D["li_calf_estimate"], iso_cancel: float =D["li_iso_cancel"]) -> None:
         self.model = model
         n = model.nq
         self.md = gain_vector(mass, n, "impedance_mass")

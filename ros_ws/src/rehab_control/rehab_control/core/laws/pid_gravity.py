@@ -15,12 +15,13 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 class PIDGravityLaw(LawBase):
     name = "pid_gravity"
 
-    def __init__(self, model: RobotModel, kp=300.0, ki=0.5, kv=1.5, integral_limit=1.0) -> None:
+    def __init__(self, model: RobotModel, kp=D["kp"], ki=D["ki"], kv=D["kv"], integral_limit=D["integral_limit"]) -> None:
         self.model = model
         n = model.nq
         self.kp = gain_vector(kp, n, "kp")

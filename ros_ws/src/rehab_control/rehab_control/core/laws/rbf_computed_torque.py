@@ -33,6 +33,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
@@ -47,8 +48,8 @@ def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
 class RBFComputedTorqueLaw(LawBase):
     name = "computed_torque_rbf"
 
-    def __init__(self, model: RobotModel, kp=16.0, kv=8.0, centers=(-4.0, -2.0, 0.0, 2.0), width=5.0,
-                 gamma=100.0, k1=0.001, q=60.0, weight_bound=1e3) -> None:
+    def __init__(self, model: RobotModel, kp=D["kp"], kv=D["kv"], centers=D["rbf_centers"], width=D["rbf_width"],
+                 gamma=D["rbf_gamma"], k1=D["rbf_k1"], q=D["rbf_q"], weight_bound=D["rbf_weight_bound"]) -> None:
         self.model = model
         n = model.nq
         self.kp = gain_vector(kp, n, "kp")

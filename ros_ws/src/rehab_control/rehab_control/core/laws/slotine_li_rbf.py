@@ -30,6 +30,7 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
 
 
 def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
@@ -47,8 +48,8 @@ def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
 class SlotineLiRBFLaw(LawBase):
     name = "slotine_li_rbf"
 
-    def __init__(self, model: RobotModel, lam=10.0, kd=1.0, gamma_a=0.1, gamma_v=0.1, gamma_rbf=5.0,
-                 rbf_count=80, rbf_sigma=0.05, rbf_min=(-0.4,), rbf_max=(0.4,), theta_bound=1e3) -> None:
+    def __init__(self, model: RobotModel, lam=D["sl_lambda"], kd=D["sl_kd"], gamma_a=D["sl_gamma_a"], gamma_v=D["sl_gamma_v"], gamma_rbf=D["sl_gamma_rbf"],
+                 rbf_count=D["sl_rbf_count"], rbf_sigma=D["sl_rbf_sigma"], rbf_min=D["sl_rbf_min"], rbf_max=D["sl_rbf_max"], theta_bound=D["sl_theta_bound"]) -> None:
         self.model = model
         n = model.nq
         self.n = n
