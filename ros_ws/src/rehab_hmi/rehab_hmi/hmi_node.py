@@ -111,11 +111,11 @@ class HmiNode(RehabNode):
         self.tared = not self.p["tare"]
         self.done = False
         self.results_written = False
-        self.gate_open = self.p["wait_subscribers"] == 0
 
         self.pub_mode = self.create_publisher(ControlMode, MODE, LATCHED_QOS)
         self.pub_plan = self.create_publisher(ExercisePlan, PLAN, LATCHED_QOS)
         self.pub_ref = self.loop_publisher(Reference, REFERENCE)
+        self.open_when_matched(self.pub_ref, self.p["wait_subscribers"], self.try_step)
         self.pub_safety = self.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
         self.loop_subscription(JointState, JOINT_STATES, self.on_state)
@@ -227,9 +227,6 @@ class HmiNode(RehabNode):
     def supervise(self) -> None:
         if self.session is not None and not self.tared:
             self.request_tare()
-        if not self.gate_open and self.pub_ref.get_subscription_count() >= self.p["wait_subscribers"]:
-            self.gate_open = True
-            self.try_step()
 
     # ------------------------------------------------------------ inputs
     def on_state(self, msg: JointState) -> None:
