@@ -82,10 +82,9 @@ class DirectSubscription:
     published locally (or kept, with its own callback, for foreign traffic)."""
 
     def __init__(self, bus: DirectBus, node: Any, sub: Any, topic: str,
-                 dds_callback: Callable[[Any], None] | None, background: bool = False) -> None:
+                 dds_callback: Callable[[Any], None] | None) -> None:
         self.bus, self.node, self.dds, self.topic = bus, node, sub, topic
         self.dds_callback = dds_callback
-        self.background = background
 
     def get_publisher_count(self) -> int:
         dds = self.dds.get_publisher_count() if self.dds is not None else 0
@@ -132,7 +131,7 @@ class DirectBus:
         their message objects) and only once the loop's own deliveries are
         done, so it never delays a step."""
         (self.observers if background else self.handlers)[topic].append(callback)
-        s = DirectSubscription(self, node, sub, topic, dds_callback, background)
+        s = DirectSubscription(self, node, sub, topic, dds_callback)
         self.subscriptions.append(s)
         return s
 

@@ -195,7 +195,7 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tup
     notes = prepare_process()
     nodes[0].get_logger().info(f"realtime loop at {1e9 / period_ns:g} Hz: {', '.join(notes)}")
     ticker = Ticker(period_ns)
-    spin_stats: list[int] = []
+    spins, spin_max_ns = 0, 0    # the executor's turns (counted, not kept: the loop may run for hours)
     ticker.start()
     margin_s = ticker.spin_s + 0.0003   # an idle spin_once costs ~0.1 ms here
     while running():
@@ -208,12 +208,11 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tup
         if ticker.remaining_s() > margin_s:
             t_spin = time.monotonic_ns()
             executor.spin_once(timeout_sec=0.0)
-            spin_stats.append(time.monotonic_ns() - t_spin)
+            spins, spin_max_ns = spins + 1, max(spin_max_ns, time.monotonic_ns() - t_spin)
     nodes[0].get_logger().info(
         f"realtime loop: {ticker.periods} periods, {ticker.late} late (> {ticker.late_tolerance_ns / 1e3:.0f} us), "
         f"{ticker.skipped} skipped, worst {ticker.worst_late_ns / 1e3:.0f} us late; "
-        f"executor spins {len(spin_stats)}, median {sorted(spin_stats)[len(spin_stats) // 2] / 1e3 if spin_stats else 0:.0f} us, "
-        f"max {max(spin_stats, default=0) / 1e3:.0f} us")
+        f"executor turns {spins}, longest {spin_max_ns / 1e3:.0f} us")
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, **kwargs: Any) -> int:

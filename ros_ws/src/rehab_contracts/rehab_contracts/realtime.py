@@ -17,7 +17,7 @@ import ctypes
 import gc
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 PR_SET_TIMERSLACK = 29
 
@@ -56,7 +56,6 @@ class Ticker:
     late: int = 0
     skipped: int = 0
     worst_late_ns: int = 0
-    lateness_us: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.late_tolerance_ns <= 0:
@@ -91,7 +90,5 @@ class Ticker:
         if late > self.late_tolerance_ns:
             self.late += 1
         self.worst_late_ns = max(self.worst_late_ns, late)
-        if len(self.lateness_us) < 200_000:
-            self.lateness_us.append(late * 1e-3)
         self.next_ns += self.period_ns
         return late
