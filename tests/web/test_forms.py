@@ -95,3 +95,43 @@ def test_a_good_exercise_gives_the_plan(rules):
     prof = make_profile(mass_kg=70, height_m=1.75, age_years=40, muscle_tone=0, patient_id="G1")
     spec, res = exercise_form(EXERCISE, rules, prof)
     assert res.ok and spec.exercise == "passive" and spec.repetitions == 1
+
+
+@pytest.mark.parametrize("key,value,says", [
+    ("repetitions", "1" + "0" * 309, "at most"),           # was an OverflowError (a 500)
+    ("repetitions", "7_0", "digits 0-9"),
+    ("repetitions", "٧٠", "digits 0-9"),                    # Arabic-Indic digits
+    ("speed_deg_s", "２０", "digits 0-9"),                   # fullwidth digits
+    ("speed_deg_s", "1_0", "digits 0-9"),
+    ("speed_deg_s", "0", "positive"),                       # zero is not the default: empty is
+    ("repetitions", "0", "positive"),
+    ("speed_deg_s", "1e999", "finite"),
+])
+def test_numbers_are_ascii_bounded_and_zero_is_an_error_where_it_is_one(rules, key, value, says):
+    prof = make_profile(mass_kg=70, height_m=1.75, age_years=40, muscle_tone=0, patient_id="N1")
+    spec, res = exercise_form(EXERCISE | {key: value}, rules, prof)
+    assert spec is None and key in res.errors and says in res.errors[key], res.errors
+
+
+def test_a_speed_too_slow_ever_to_progress_is_refused(rules):
+    prof = make_profile(mass_kg=70, height_m=1.75, age_years=40, muscle_tone=0, patient_id="N2")
+    for slow in ("1e-300", "0.001"):
+        spec, res = exercise_form(EXERCISE | {"speed_deg_s": slow}, rules, prof)
+        assert spec is None and "at least" in (res.refusal or ""), res
+    spec, res = exercise_form(EXERCISE | {"speed_deg_s": "", "repetitions": ""}, rules, prof)
+    assert res.ok and spec.repetitions == rules.data["defaults"]["repetitions"]     # empty: the defaults
+
+
+@pytest.mark.parametrize("value", ["70", "٧٠", "7_0", "7e1"])
+def test_patient_numbers_are_ascii(rules, value):
+    prof, res = patient_form(GOOD | {"mass_kg": value}, rules)
+    assert (prof is not None) == (value in ("70", "7e1")), res.errors
+
+
+@pytest.mark.parametrize("mark", ["\u202a", "\u202b", "\u202c", "\u202d", "\u202e", "\u2066", "\u2067", "\u2068",
+                                  "\u2069"])
+def test_a_patient_name_may_not_turn_the_page_around(rules, mark):
+    prof, res = patient_form(GOOD | {"name": f"Ada{mark}evil"}, rules)
+    assert prof is None and "bidirectional" in res.errors["name"]
+    prof, res = patient_form(GOOD | {"name": "Ümit عمر 李"}, rules)       # any script is fine
+    assert prof is not None and prof.name == "Ümit عمر 李"

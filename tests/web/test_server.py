@@ -138,9 +138,10 @@ def test_a_password_makes_every_page_and_command_need_a_login(tmp_path, rules):
             for path in PAGES:
                 r = await client.get(path, allow_redirects=False)
                 assert r.status == 302 and r.headers["Location"].startswith("/login")
-            for path in ("/api/estop", "/api/reset", "/patients"):
+            for path in ("/api/reset", "/api/pause", "/patients"):
                 r = await client.post(path, data={}, headers={"Origin": client.origin}, allow_redirects=False)
                 assert r.status == 401
+            assert not backend.commands
             assert (await client.get("/api/status")).status == 401
             assert (await client.get("/ws")).status == 401
             r = await client.post("/login", data={"user": "t1", "password": "wrong"}, headers={"Origin": client.origin})
@@ -150,7 +151,7 @@ def test_a_password_makes_every_page_and_command_need_a_login(tmp_path, rules):
             assert r.status == 302 and r.headers["Location"] == "/live"
             _r, html = await page(client, "/live")
             r = await client.post("/api/estop", headers={"Origin": client.origin, "X-CSRF-Token": csrf_of(html)})
-            assert r.status == 200 and backend.commands == [("estop", "t1")]
+            assert r.status == 200 and backend.commands == [("estop", "therapist:t1")]
             r = await client.post("/logout", data={"csrf": csrf_of(html)}, headers={"Origin": client.origin},
                                   allow_redirects=False)
             assert r.status == 302
@@ -166,7 +167,7 @@ def test_an_expired_session_is_refused(tmp_path, rules):
             await client.post("/login", data={"password": "pw"}, headers={"Origin": client.origin})
             _r, html = await page(client, "/live")
             now[0] = 61.0                                    # the TTL is 60 s
-            r = await client.post("/api/estop", headers={"Origin": client.origin, "X-CSRF-Token": csrf_of(html)})
+            r = await client.post("/api/reset", headers={"Origin": client.origin, "X-CSRF-Token": csrf_of(html)})
             assert r.status == 401 and not backend.commands
     run(go())
 
@@ -181,7 +182,7 @@ def test_forged_cross_site_requests_are_refused(tmp_path, rules):
                 ("/patients", PATIENT | {"patient_id": "forgedNoToken"}, {"Origin": client.origin}),         # no token
                 ("/patients", PATIENT | {"patient_id": "forgedBadToken", "csrf": "guess"}, {"Origin": client.origin}),
                 ("/api/reset", {}, {"Origin": evil, "X-CSRF-Token": csrf}),
-                ("/api/estop", {}, {"Origin": client.origin, "X-CSRF-Token": "guess"}),
+                ("/api/reset", {}, {"Origin": client.origin, "X-CSRF-Token": "guess"}),
                 ("/session/new", {"patient": "W1", "exercise": "passive", "csrf": csrf}, {}),      # no origin
             ]
             for path, data, headers in cases:
@@ -226,7 +227,8 @@ def test_the_live_channel_sends_history_then_decimated_frames(tmp_path, rules):
             await page(client, "/live")
             backend.live.update(t=0.0, joints=["knee_flexion"], q_deg=[10.0], plant_state="OK")
             await asyncio.sleep(0.1)
-            ws = await client.ws_connect("/ws", headers={"Origin": client.origin})
+            _r, html = await page(client, "/live")
+            ws = await client.ws_connect(f"/ws?csrf={csrf_of(html)}", headers={"Origin": client.origin})
             first = json.loads((await ws.receive()).data)
             assert first["type"] == "history" and first["frames"][-1]["q_deg"] == [10.0]
 

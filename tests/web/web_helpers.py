@@ -11,13 +11,15 @@ CSRF_RE = re.compile(r'name="csrf" value="([^"]+)"')
 
 
 class FakeBackend:
-    """What the app asks of the robot, recorded; a plant whose e-stop latches."""
+    """What the app asks of the robot, recorded (the command and its requester); a plant whose e-stop latches
+    (`plant_answers` False: a plant that does not confirm)."""
 
     def __init__(self) -> None:
         self.live = LiveState()
         self.commands: list[tuple[str, str]] = []
         self.started: list[tuple[str, Any]] = []
         self.refuse_next = ""
+        self.plant_answers = True
 
     def graph(self) -> dict[str, Any]:
         return {"running": bool(self.started), "patient": self.started[-1][0] if self.started else None, "note": ""}
@@ -28,9 +30,11 @@ class FakeBackend:
         self.started.append((prof.patient_id, spec))
         return True, "accepted"
 
-    async def command(self, what, user):
-        self.commands.append((what, user))
+    async def command(self, what, requester):
+        self.commands.append((what, requester))
         if what == "estop":
+            if not self.plant_answers:
+                return False, "the plant did not confirm the stop (no answer)"
             self.live.update(plant_state="ESTOP")
         elif what == "reset":
             self.live.update(plant_state="OK")

@@ -84,6 +84,10 @@ PARAMETERS: list[Param] = [
     P("tls_cert", "", "TLS certificate (PEM): serve https (with tls_key); recommended beyond loopback"),
     P("tls_key", "", "TLS private key (PEM)"),
     P("vendor_dir", "", "uPlot's dist directory (npm); empty = node_modules/uplot/dist above this package"),
+    P("allowed_hosts", "", "host names the Host header may carry besides the loopback names and the bound address "
+      "(comma-separated; a name beyond these is refused: DNS rebinding)"),
+    P("login_backoff_s", 1.0, "a wrong password is answered after this delay, doubled per failure of the client [s]",
+      0.0, 60.0),
 ]
 
 
@@ -268,13 +272,17 @@ class RosBackend:
             outcome = record_results(db, sid, res)
         self.node.get_logger().info(f"session {sid}: {outcome}")
 
-    async def command(self, what: str, user: str) -> tuple[bool, str]:
-        req = StopReset.Request(requester=f"therapist:{user}", reason=f"{what} from the screen")
+    async def command(self, what: str, requester: str) -> tuple[bool, str]:
+        """`what` for `requester` ("therapist:<user>", or "unidentified:<client> (<why>)" for a stop the screen
+        could not authenticate); for the e-stop, ok means the plant itself confirmed it."""
+        req = StopReset.Request(requester=requester, reason=f"{what} from the screen")
         if what == "estop":     # the plant's own stop too: it works without the hmi
             plant, hmi = await asyncio.gather(self.call(ESTOP_SERVICE, req), self.call(HMI_ESTOP_SERVICE, req))
-            if plant is None and hmi is None:
-                return False, "EMERGENCY STOP NOT CONFIRMED: neither the plant nor the hmi answered"
-            return True, "; ".join(f"{who}: {r.message}" for who, r in (("plant", plant), ("hmi", hmi)) if r)
+            hmi_text = f"hmi: {hmi.message}" if hmi else "the hmi did not answer"
+            if plant is None or not plant.success:
+                return False, (f"the plant did not confirm the stop ({plant.message if plant else 'no answer'}; "
+                               f"{hmi_text})")
+            return True, f"plant: {plant.message}; {hmi_text}"
         if what == "reset":
             plant = await self.call(RESET_SERVICE, req)
             hmi = await self.call(HMI_RESET_SERVICE, req)
@@ -323,7 +331,9 @@ def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready
     Database(db_path).close()     # create/migrate it now, not on the first page
     cfg = Config(db_path=db_path, rules=load_rules(p["rules_file"] or None), password_hash=pw,
                  session_ttl_s=float(p["session_ttl_s"]), display_hz=float(p["display_hz"]),
-                 vendor_dir=find_vendor_dir(p["vendor_dir"]))
+                 vendor_dir=find_vendor_dir(p["vendor_dir"]), host=p["host"],
+                 allowed_hosts=tuple(h for h in p["allowed_hosts"].split(",") if h.strip()),
+                 login_backoff_s=float(p["login_backoff_s"]))
     if tls is None and not is_loopback(p["host"]):
         node.get_logger().warning(f"serving {p['host']} without TLS: the password and the session cookie cross the "
                                   "network in clear (set tls_cert and tls_key)")

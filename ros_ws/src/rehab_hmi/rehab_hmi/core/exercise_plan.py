@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, field
 
 from rehab_hmi.core.profile import Profile
-from rehab_hmi.core.rules import DEG, JOINTS, LEVELS, RuleBook
+from rehab_hmi.core.rules import DEG, JOINTS, LEVELS, MIN_SPEED_DEG_S, RuleBook
 
 G = 9.81  # akdogan2011 eq. 15 with g = 9.81 (docs/papers.md)
 
@@ -185,8 +185,8 @@ def plan_exercise(rules: RuleBook, profile: Profile, req: ExerciseRequest) -> Ex
                           "(akdogan2011 Table 2)")
     limits = rules.safety_limits(req.movement)
     speed = req.speed_deg_s or rules.data["defaults"]["speed_deg_s"][req.movement]
-    if not math.isfinite(speed) or speed <= 0:
-        raise Refusal(f"speed must be positive, got {speed:g} deg/s")
+    if not math.isfinite(speed) or speed < MIN_SPEED_DEG_S:
+        raise Refusal(f"speed must be at least {MIN_SPEED_DEG_S:g} deg/s, got {speed:g} deg/s")
     if speed > limits["speed_deg_s"]:
         raise Refusal(f"speed {speed:g} deg/s is above the safety limit {limits['speed_deg_s']:g} deg/s for "
                       f"{req.movement}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import re
 import secrets
+import unicodedata
 from dataclasses import asdict, dataclass
 
 MASS_RANGE_KG = (20.0, 100.0)
@@ -21,6 +22,10 @@ THIGH_RANGE_M = (0.2, 0.7)
 CALF_RANGE_M = (0.2, 0.8)
 SIDES = ("left", "right")
 ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]{0,31}$")
+NAME_MAX_CHARS = 100
+#: the bidirectional embeddings, overrides and isolates (U+202A-202E, U+2066-2069): in a name they would
+#: flip the text around it on a page or in a terminal
+BIDI_CONTROLS = frozenset(chr(c) for c in (*range(0x202A, 0x202F), *range(0x2066, 0x206A)))
 
 
 class ProfileError(ValueError):
@@ -88,6 +93,9 @@ def make_profile(*, mass_kg, height_m, age_years, muscle_tone, side="right", nam
         raise ProfileError(f"side must be left or right, got {side!r}")
     thigh = _num("thigh length", thigh_length_m, *THIGH_RANGE_M, "m") if thigh_length_m else 0.0
     calf = _num("calf length", calf_length_m, *CALF_RANGE_M, "m") if calf_length_m else 0.0
-    if name and (len(name) > 100 or any(ord(ch) < 32 for ch in name)):
-        raise ProfileError("name must be at most 100 printable characters")
+    if name and (len(name) > NAME_MAX_CHARS or any(unicodedata.category(ch) == "Cc" for ch in name)):
+        raise ProfileError(f"name must be at most {NAME_MAX_CHARS} printable characters")
+    if name and any(ch in BIDI_CONTROLS for ch in name):
+        raise ProfileError("name must not hold a bidirectional override or isolate (U+202A-202E, U+2066-2069): "
+                           "it would flip the text around it")
     return Profile(pid, mass, height, age, tone, side, name or "", thigh, calf)

@@ -165,6 +165,8 @@ def _check_impedance(c: _Checker, path: tuple, movement: str, ranges: dict | Non
                                       f"(Tables 6-7) for {movement}")
 
 
+#: the slowest exercise speed the engine plans (slower, a repetition takes longer than a session) [deg/s]
+MIN_SPEED_DEG_S = 1.0
 TOP_KEYS = ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "impedance_ranges",
             "teach_impedance", "exercises", "hold", "rom_wall", "robototherapy", "session", "defaults", "safety")
 TOP_REQUIRED = ("study", "version", "muscle_tone", "device", "movements", "isotonic_levels", "exercises", "safety",
@@ -364,7 +366,7 @@ def _check_defaults(c: _Checker, moves: dict) -> None:
     c.keys(("defaults",), ("speed_deg_s", "repetitions", "rom_deg"), ("speed_deg_s", "repetitions", "rom_deg"))
     rom = c.get(("device", "rom_deg"))
     for m in moves:
-        c.number(("defaults", "speed_deg_s", m), 0.1, 360)
+        c.number(("defaults", "speed_deg_s", m), MIN_SPEED_DEG_S, 360)
         a, b = (c.number(("defaults", "rom_deg", m, i), *rom[m]) for i in (0, 1))
         if a == b:
             c.fail(("defaults", "rom_deg", m), "the ROM's two angles must differ")

@@ -11,6 +11,13 @@ GET /api/results/{id}/series, POST /api/{estop,pause,stop,reset},
 GET /api/status, GET /ws (the live channel, WebSocket), /login, /logout,
 /static (the page's own files), /vendor/uplot (the charting library,
 installed from npm by scripts/bootstrap; nothing comes from the internet).
+
+The emergency stop (POST /api/estop) is never refused: a stop cannot harm,
+so one that cannot be authenticated (no session, a wrong token, another
+origin) is still sent, recorded as from an unidentified requester with the
+reason; it passes through nothing else the server does (no body it does not
+need, no database, no password check), and its answer says whether the
+plant confirmed it.
 """
 from __future__ import annotations
 
@@ -18,9 +25,11 @@ import asyncio
 import json
 import logging
 from collections.abc import Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
+from urllib.parse import quote
 
 from aiohttp import WSMsgType, web
 
@@ -31,17 +40,37 @@ from rehab_hmi.core.rules import EXERCISES, RuleBook
 from rehab_hmi.web import pages
 from rehab_hmi.web.forms import exercise_form, offer, patient_form, profile_values
 from rehab_hmi.web.live import DISPLAY_HZ, Decimator, LiveState
-from rehab_hmi.web.security import Session, Sessions, csrf_ok, same_origin
+from rehab_hmi.web.security import (
+    DEFAULT_USER,
+    LOGIN_BUSY,
+    LOGIN_WRONG,
+    HostCheck,
+    LoginThrottle,
+    Session,
+    Sessions,
+    clean_user,
+    csrf_ok,
+    escaped,
+    safe_next,
+    same_origin,
+    verify_password,
+)
 
 STATIC = Path(__file__).resolve().parent / "static"
 COOKIE = "rehab_session"
 COMMANDS = ("estop", "pause", "stop", "reset")
+ESTOP_PATH = "/api/estop"
+#: the WebSocket's close code when its session ends (logout, expiry): the page stops reconnecting
+WS_SESSION_ENDED = 4001
 BACKEND = web.AppKey("backend", object)
 CFG = web.AppKey("cfg", object)
 SESSIONS = web.AppKey("sessions", Sessions)
 DECIMATOR = web.AppKey("decimator", Decimator)
-SOCKETS = web.AppKey("sockets", set)
+SOCKETS = web.AppKey("sockets", dict)          # live page's WebSocket -> its session
 BROADCAST = web.AppKey("broadcast", asyncio.Task)
+HOSTS = web.AppKey("hosts", HostCheck)
+THROTTLE = web.AppKey("throttle", LoginThrottle)
+HASHER = web.AppKey("hasher", ThreadPoolExecutor)
 SESSION = web.RequestKey("session", Session)
 #: the screen offers what it can run on the simulated robot (replay and reactive need a stored teaching: CLI)
 WEB_EXERCISES = tuple(x for x in EXERCISES if x not in ("replay", "reactive"))
@@ -55,7 +84,7 @@ class Backend(Protocol):
 
     async def start(self, prof: Profile, spec: ExerciseSpec, user: str) -> tuple[bool, str]: ...
 
-    async def command(self, what: str, user: str) -> tuple[bool, str]: ...
+    async def command(self, what: str, requester: str) -> tuple[bool, str]: ...   # estop: ok = plant confirmed
 
     def series(self, session: dict[str, Any]) -> dict[str, Any] | None: ...
 
@@ -68,14 +97,20 @@ class Config:
     session_ttl_s: float = 900.0
     display_hz: float = DISPLAY_HZ
     vendor_dir: Path | None = None          # node_modules/uplot/dist
+    host: str = "127.0.0.1"                 # the bound address (the Host check accepts it)
+    allowed_hosts: tuple[str, ...] = ()     # further names the Host header may carry
+    login_backoff_s: float = 1.0            # a wrong password's answer waits this, doubled per failure
 
 
 def make_app(backend: Backend, cfg: Config, sessions: Sessions | None = None) -> web.Application:
-    sessions = sessions or Sessions(cfg.session_ttl_s)
+    sessions = Sessions(cfg.session_ttl_s) if sessions is None else sessions
     app = web.Application(middlewares=[_security(cfg, sessions)])
     app[BACKEND], app[CFG], app[SESSIONS] = backend, cfg, sessions
     app[DECIMATOR] = Decimator(backend.live, cfg.display_hz)
-    app[SOCKETS] = set()
+    app[SOCKETS] = {}
+    app[HOSTS] = HostCheck(cfg.host, cfg.allowed_hosts)
+    app[THROTTLE] = LoginThrottle(base_s=cfg.login_backoff_s)
+    app[HASHER] = ThreadPoolExecutor(max_workers=1, thread_name_prefix="password-check")   # one scrypt at a time
     r = app.router
     r.add_get("/", home)
     r.add_get("/login", login_get)
@@ -92,7 +127,8 @@ def make_app(backend: Backend, cfg: Config, sessions: Sessions | None = None) ->
     r.add_get("/results/{sid}", result_get)
     r.add_get("/api/results/{sid}/series", series_get)
     r.add_get("/api/status", status_get)
-    for what in COMMANDS:
+    r.add_post(ESTOP_PATH, estop)
+    for what in COMMANDS[1:]:
         r.add_post(f"/api/{what}", _command_handler(what))
     r.add_get("/ws", live_socket)
     r.add_static("/static", STATIC)
@@ -100,6 +136,8 @@ def make_app(backend: Backend, cfg: Config, sessions: Sessions | None = None) ->
         r.add_static("/vendor/uplot", cfg.vendor_dir)
     app.on_startup.append(_start_broadcast)
     app.on_shutdown.append(_stop_broadcast)
+    app.on_cleanup.append(_stop_hasher)
+    app.on_response_prepare.append(_headers)
     return app
 
 
@@ -115,26 +153,28 @@ def _security(cfg: Config, sessions: Sessions):
     @web.middleware
     async def middleware(request: web.Request, handler):
         path = request.path
+        if path == ESTOP_PATH:              # never refused: the handler identifies who it can
+            return await handler(request)
+        if not request.app[HOSTS](request.host):
+            raise web.HTTPMisdirectedRequest(text=f"this server does not answer to the host {request.host!r} "
+                                                  "(allowed_hosts)")
         public = any(path == p or (p.endswith("/") and path.startswith(p)) for p in PUBLIC)
         sess = sessions.get(request.cookies.get(COOKIE))
         fresh = None
         if sess is None and cfg.password_hash is None and not public:
-            sess = fresh = sessions.open("therapist")     # loopback without a password: no login
+            sess = fresh = sessions.open(DEFAULT_USER)     # loopback without a password: no login
         if not public and sess is None:
             if request.method == "GET" and not path.startswith(("/api/", "/ws")):
-                raise web.HTTPFound(f"/login?next={path}")
+                raise web.HTTPFound(f"/login?next={quote(path, safe='/')}")
             raise web.HTTPUnauthorized(text="log in first (the session is missing or expired)")
         if request.method not in ("GET", "HEAD", "OPTIONS"):
-            if not same_origin(request.headers.get("Origin"), request.headers.get("Referer"), request.host):
+            if not _from_this_page(request):
                 raise web.HTTPForbidden(text="cross-site request refused (Origin is not this server)")
-            if not public:
-                token = request.headers.get("X-CSRF-Token")
-                if token is None:
-                    token = (await request.post()).get("csrf")
-                if not csrf_ok(sess, token):
-                    raise web.HTTPForbidden(text="cross-site request refused (missing or wrong CSRF token)")
-        elif path == "/ws" and not same_origin(request.headers.get("Origin"), None, request.host):
-            raise web.HTTPForbidden(text="cross-site WebSocket refused")
+            if not public and not csrf_ok(sess, await _token(request)):
+                raise web.HTTPForbidden(text="cross-site request refused (missing or wrong CSRF token)")
+        elif path == "/ws" and not (same_origin(request.headers.get("Origin"), None, request.host, request.scheme)
+                                    and csrf_ok(sess, request.query.get("csrf"))):
+            raise web.HTTPForbidden(text="cross-site WebSocket refused (Origin or CSRF token)")
         request[SESSION] = sess
         try:
             resp = await handler(request)
@@ -147,6 +187,30 @@ def _security(cfg: Config, sessions: Sessions):
         return resp
 
     return middleware
+
+
+def _from_this_page(request: web.Request) -> bool:
+    return same_origin(request.headers.get("Origin"), request.headers.get("Referer"), request.host, request.scheme)
+
+
+async def _token(request: web.Request) -> str | None:
+    token = request.headers.get("X-CSRF-Token")
+    if token is None and request.content_type in ("application/x-www-form-urlencoded", "multipart/form-data"):
+        token = (await request.post()).get("csrf")
+    return None if token is None else str(token)
+
+
+async def _headers(request: web.Request, response: web.StreamResponse) -> None:
+    """Every answer: no content sniffing; the API's JSON never cached; HSTS under TLS."""
+    response.headers.setdefault("X-Content-Type-Options", "nosniff")
+    if request.path.startswith("/api/") or response.content_type == "application/json":
+        response.headers["Cache-Control"] = "no-store"
+    if request.secure:
+        response.headers.setdefault("Strict-Transport-Security", "max-age=31536000")
+
+
+async def _stop_hasher(app: web.Application) -> None:
+    app[HASHER].shutdown(wait=False, cancel_futures=True)
 
 
 def _set_cookie(resp: web.StreamResponse, s: Session, secure: bool = False) -> None:
@@ -165,20 +229,28 @@ def _who(request: web.Request) -> tuple[str, str]:
 
 
 async def login_get(request: web.Request) -> web.Response:
-    return _page(pages.login_page(next_url=request.query.get("next", "/patients")))
+    return _page(pages.login_page(next_url=safe_next(request.query.get("next"))))
 
 
 async def login_post(request: web.Request) -> web.Response:
-    from rehab_hmi.web.security import verify_password
-
     cfg: Config = request.app[CFG]
     form = await request.post()
-    nxt = str(form.get("next") or "/patients")
-    if not nxt.startswith("/") or nxt.startswith("//"):
-        nxt = "/patients"
-    user = str(form.get("user") or "therapist").strip()[:64] or "therapist"
-    if cfg.password_hash is not None and not verify_password(str(form.get("password") or ""), cfg.password_hash):
-        return _page(pages.login_page("wrong password", nxt), status=401)
+    nxt = safe_next(form.get("next"))
+    user = clean_user(form.get("user"))
+    if cfg.password_hash is not None:
+        password = str(form.get("password") or "")
+        loop = asyncio.get_running_loop()
+
+        async def check() -> bool:      # scrypt off the event loop, one at a time
+            return await loop.run_in_executor(request.app[HASHER], verify_password, password, cfg.password_hash)
+
+        outcome = await request.app[THROTTLE].attempt(request.remote or "", check)
+        if outcome == LOGIN_BUSY:
+            wait = request.app[THROTTLE].delay_s(request.remote or "")
+            return _page(pages.login_page(f"too many login attempts: wait {wait:.0f} s", nxt), status=429)
+        if outcome == LOGIN_WRONG:
+            log.warning("wrong password for %s from %s", escaped(user), escaped(request.remote or "?"))
+            return _page(pages.login_page("wrong password", nxt), status=401)
     s = request.app[SESSIONS].open(user)
     resp = web.HTTPFound(nxt)
     _set_cookie(resp, s, request.secure)
@@ -186,7 +258,9 @@ async def login_post(request: web.Request) -> web.Response:
 
 
 async def logout(request: web.Request) -> web.Response:
-    request.app[SESSIONS].close(request.cookies.get(COOKIE))
+    ended = request.app[SESSIONS].close(request.cookies.get(COOKIE))
+    if ended is not None:
+        await _close_pages(request.app, lambda s: s is ended, "logged out")
     resp = web.HTTPFound("/login")
     resp.del_cookie(COOKIE, path="/")
     raise resp
@@ -293,14 +367,50 @@ async def live_get(request: web.Request) -> web.Response:
 def _command_handler(what: str) -> Callable[[web.Request], Awaitable[web.Response]]:
     async def handler(request: web.Request) -> web.Response:
         user = request[SESSION].user
-        ok, message = await request.app[BACKEND].command(what, user)
-        log.warning("%s by %s: %s %s", what, user, "ok" if ok else "failed", message)
+        ok, message = await request.app[BACKEND].command(what, f"therapist:{user}")
+        log.warning("%s by %s: %s %s", what, escaped(user), "ok" if ok else "failed", escaped(message))
         if request.headers.get("X-CSRF-Token") is None:     # a plain form post (no script): back to the page
             return _page(pages.layout(what, f'<p id="command-message">{pages.e(message)}</p>',
                                       csrf=request[SESSION].csrf, user=user), 200 if ok else 503)
         return web.json_response({"ok": ok, "message": message}, status=200 if ok else 503)
 
     return handler
+
+
+def _identify(request: web.Request, token: str | None) -> tuple[Session | None, str]:
+    """The session an emergency stop comes from, or None and why it cannot be told."""
+    if not request.app[HOSTS](request.host):
+        return None, f"host {request.host!r} is not this server"
+    if not _from_this_page(request):
+        return None, "not from a page of this server (Origin)"
+    sess = request.app[SESSIONS].get(request.cookies.get(COOKIE))
+    if sess is None:
+        return None, "no session (logged out or expired)"
+    if not csrf_ok(sess, token):
+        return None, "wrong or missing CSRF token"
+    return sess, ""
+
+
+async def estop(request: web.Request) -> web.Response:
+    """The emergency stop: always sent; the requester is the session's user, or recorded as unidentified."""
+    token = request.headers.get("X-CSRF-Token")
+    scripted = token is not None
+    if token is None and request.content_type == "application/x-www-form-urlencoded" \
+            and (request.content_length or 0) <= 4096:
+        token = (await request.post()).get("csrf")
+    sess, why = _identify(request, None if token is None else str(token))
+    client = request.remote or "?"
+    requester = f"therapist:{sess.user}" if sess else f"unidentified:{client} ({why})"
+    ok, message = await request.app[BACKEND].command("estop", requester)
+    if sess is None:
+        message += f" — you were not identified ({why}): recorded as from an unidentified requester at {client}"
+    log.warning("estop by %s: %s %s", escaped(requester), "confirmed" if ok else "NOT CONFIRMED", escaped(message))
+    status = 200 if ok else 503
+    if not scripted:        # a plain form post (no script): a page that says it
+        return _page(pages.layout("estop", f'<p id="command-message">{pages.e(message)}</p>',
+                                  csrf=sess.csrf if sess else None, user=sess.user if sess else None), status)
+    return web.json_response({"ok": ok, "confirmed": ok, "identified": sess is not None, "message": message},
+                             status=status)
 
 
 async def status_get(request: web.Request) -> web.Response:
@@ -360,24 +470,40 @@ def _clean(obj: Any) -> Any:
 
 
 async def live_socket(request: web.Request) -> web.WebSocketResponse:
+    """The live channel. While it is open its session does not expire when idle (the page's e-stop stays
+    identified); it is closed when the session ends (logout, the maximum age)."""
+    sess: Session = request[SESSION]
     ws = web.WebSocketResponse(heartbeat=10.0)
     await ws.prepare(request)
     dec: Decimator = request.app[DECIMATOR]
-    await ws.send_str(_dumps({"type": "history", "frames": list(dec.history)}))
-    request.app[SOCKETS].add(ws)
+    sess.pages += 1
+    request.app[SOCKETS][ws] = sess
     try:
+        await ws.send_str(_dumps({"type": "history", "frames": list(dec.history)}))
         async for msg in ws:
             if msg.type == WSMsgType.ERROR:
                 break
     finally:
-        request.app[SOCKETS].discard(ws)
+        request.app[SOCKETS].pop(ws, None)
+        sess.pages -= 1
+        sess.last_seen = request.app[SESSIONS].clock()      # idle from the moment the page went
     return ws
+
+
+async def _close_pages(app: web.Application, which: Callable[[Session], bool], why: str) -> None:
+    for ws, s in list(app[SOCKETS].items()):
+        if which(s):
+            app[SOCKETS].pop(ws, None)
+            await ws.close(code=WS_SESSION_ENDED, message=why.encode())
 
 
 async def _broadcast(app: web.Application) -> None:
     dec: Decimator = app[DECIMATOR]
+    sessions: Sessions = app[SESSIONS]
     while True:
         await asyncio.sleep(dec.period_s / 4)
+        if any(not sessions.alive(s) for s in app[SOCKETS].values()):
+            await _close_pages(app, lambda s: not sessions.alive(s), "session ended")
         frame = dec.poll()
         if frame is None or not app[SOCKETS]:
             continue
@@ -386,7 +512,7 @@ async def _broadcast(app: web.Application) -> None:
             try:
                 await ws.send_str(text)
             except (ConnectionError, RuntimeError):
-                app[SOCKETS].discard(ws)
+                app[SOCKETS].pop(ws, None)
 
 
 async def _start_broadcast(app: web.Application) -> None:

@@ -7,6 +7,7 @@ back with their reasons (akdogan2011 Table 1, Table 2, the safety limits).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, Refusal, plan_exercise
@@ -23,6 +24,13 @@ _PROFILE_PREFIX = (("patient id", "patient_id"), ("weight", "mass_kg"), ("height
                    ("calf length", "calf_length_m"), ("name", "name"))
 _NUMBERS = {"age_years": "age", "height_m": "height", "mass_kg": "weight", "thigh_length_m": "thigh length",
             "calf_length_m": "calf length"}
+
+
+#: a number as typed: ASCII digits only (no '_' separators, no other scripts' digits), an optional exponent
+DECIMAL_RE = re.compile(r"^[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]{1,3})?$")
+INTEGER_RE = re.compile(r"^[+-]?[0-9]+$")
+#: the longest number a field takes (bounded before it is converted)
+NUMBER_MAX_CHARS = 24
 
 
 @dataclass
@@ -43,11 +51,17 @@ def _number(values: dict[str, str], key: str, label: str, errors: dict[str, str]
         if not optional:
             errors[key] = f"{label} is required"
         return None
-    try:
-        v = int(raw) if integer else float(raw)
-    except ValueError:
-        errors[key] = f"{label} must be {'a whole number' if integer else 'a number'}, got {raw!r}"
+    kind = "a whole number" if integer else "a number"
+    if len(raw) > NUMBER_MAX_CHARS:
+        errors[key] = f"{label} must be {kind} of at most {NUMBER_MAX_CHARS} characters"
         return None
+    if not (INTEGER_RE if integer else DECIMAL_RE).fullmatch(raw):
+        if not integer and raw.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+            errors[key] = f"{label} must be finite"
+        else:
+            errors[key] = f"{label} must be {kind} (digits 0-9), got {raw!r}"
+        return None
+    v = int(raw) if integer else float(raw)
     if not math.isfinite(v):
         errors[key] = f"{label} must be finite"
         return None
@@ -138,6 +152,8 @@ def exercise_form(values: dict[str, str], rules: RuleBook, prof: Profile, exerci
     for key, v in (("speed_deg_s", speed), ("repetitions", reps), ("load_kg", load)):
         if v is not None and v < 0:
             res.errors[key] = f"{key.split('_')[0]} must not be negative"
+        elif v == 0 and key != "load_kg":     # empty means the default; zero is no speed and no repetition
+            res.errors[key] = f"{key.split('_')[0]} must be positive (leave it empty for the default)"
     if res.errors:
         return None, res
     req = ExerciseRequest(vals["exercise"], vals["movement"], vals["level"], (a, b) if a is not None else (),

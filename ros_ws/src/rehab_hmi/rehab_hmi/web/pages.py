@@ -1,7 +1,9 @@
-"""The screen's HTML: one function per page, every value escaped. Every page
-has the same header: the navigation, the plant's safety state (from the live
-channel) and the emergency stop, a form that posts to /api/estop (and is
-sent by script without leaving the page)."""
+"""The screen's HTML: one function per page, every value escaped (and text
+a user typed isolated in ``<bdi>``, so no direction mark in it turns the
+page's own text around). Every page, the login page too, has the same
+header: the navigation, the plant's safety state (from the live channel) and
+the emergency stop, a form that posts to /api/estop (and is sent by script
+without leaving the page)."""
 from __future__ import annotations
 
 import json
@@ -18,20 +20,23 @@ def e(v: Any) -> str:
     return escape("" if v is None else str(v), quote=True)
 
 
+def typed(v: Any) -> str:
+    """Text a user typed (a name), escaped and isolated from the page's direction."""
+    return f"<bdi>{e(v)}</bdi>"
+
+
 def layout(title: str, body: str, *, csrf: str | None, user: str | None, active: str = "",
            scripts: tuple[str, ...] = ()) -> str:
     nav = "".join(f'<a href="{href}" class="{"active" if href == active else ""}">{e(label)}</a>'
                   for href, label in NAV)
-    estop = ""
-    if csrf is not None:
-        estop = (f'<form method="post" action="/api/estop" class="estop-form" id="estop-form">'
-                 f'<input type="hidden" name="csrf" value="{e(csrf)}">'
-                 f'<button type="submit" id="estop" class="estop" title="emergency stop: brakes on, torque off">'
-                 f'EMERGENCY STOP</button></form>'
-                 f'<div class="safety" id="safety-badge" data-state="unknown">plant: <b id="safety-state">–</b> '
-                 f'<span id="safety-reason"></span></div>')
+    estop = (f'<form method="post" action="/api/estop" class="estop-form" id="estop-form">'
+             f'<input type="hidden" name="csrf" value="{e(csrf or "")}">'
+             f'<button type="submit" id="estop" class="estop" title="emergency stop: brakes on, torque off">'
+             f'EMERGENCY STOP</button></form>'
+             f'<div class="safety" id="safety-badge" data-state="unknown">plant: <b id="safety-state">–</b> '
+             f'<span id="safety-reason"></span></div>')
     who = (f'<form method="post" action="/logout" class="logout"><input type="hidden" name="csrf" value="{e(csrf)}">'
-           f'<span>{e(user)}</span> <button type="submit">log out</button></form>') if user and csrf else ""
+           f'<span>{typed(user)}</span> <button type="submit">log out</button></form>') if user and csrf else ""
     js = "".join(f'<script src="{src}"></script>' for src in scripts)
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
@@ -91,7 +96,7 @@ def patient_fields(form: FormResult | None, editing: bool) -> str:
 def patients_page(rows: list[tuple[Profile, str, int]], form: FormResult | None, csrf: str, user: str,
                   notice: str = "", allowed: dict[int, list[str]] | None = None) -> str:
     trs = "".join(
-        f'<tr data-patient="{e(p.patient_id)}"><td>{e(p.patient_id)}</td><td>{e(p.name)}</td><td>{p.age_years:g}</td>'
+        f'<tr data-patient="{e(p.patient_id)}"><td>{e(p.patient_id)}</td><td>{typed(p.name)}</td><td>{p.age_years:g}</td>'
         f'<td>{p.height_m:.2f}</td><td>{p.mass_kg:.1f}</td><td>{p.muscle_tone}</td><td>{e(p.side)}</td><td>{n}</td>'
         f'<td>{e(", ".join((allowed or {}).get(p.muscle_tone, [])))}</td>'
         f'<td><a href="/patients/{e(p.patient_id)}/edit">edit</a> · '
