@@ -52,8 +52,12 @@ def test_with_a_hashed_password_it_serves_and_asks_for_a_login(tmp_path):
         with urllib.request.urlopen(url + "/patients") as r:      # redirected to the login page
             assert r.url.endswith("/login?next=/patients") and 'type="password"' in r.read().decode()
         with pytest.raises(urllib.error.HTTPError) as err:
-            urllib.request.urlopen(urllib.request.Request(url + "/api/estop", b"", method="POST"))
+            urllib.request.urlopen(urllib.request.Request(url + "/api/reset", b"", method="POST"))
         assert err.value.code == 401
+        with pytest.raises(urllib.error.HTTPError) as err:      # the stop is sent all the same: no plant here
+            urllib.request.urlopen(urllib.request.Request(url + "/api/estop", b"", method="POST"))
+        text = err.value.read().decode()
+        assert err.value.code == 503 and "did not confirm" in text and "not identified" in text
     finally:
         proc.terminate()
         proc.wait(30)
@@ -91,3 +95,44 @@ def test_tls_serves_https_with_a_secure_cookie(tmp_path):
         proc.terminate()
         proc.wait(30)
     assert run_web("port:=0", f"db:={tmp_path / 'db2.sqlite'}", f"tls_cert:={cert}").returncode == 2   # no key
+
+
+def test_an_ipv6_host_is_read_as_an_address_not_a_traceback(tmp_path):
+    r = run_web("host:=::", "port:=0", f"db:={tmp_path / 'db.sqlite'}")       # every interface, no password
+    assert r.returncode == 2 and "needs a password" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = run_web("port:=[", f"db:={tmp_path / 'db.sqlite'}")                 # a value rcl cannot read: one line
+    assert r.returncode == 2 and "refused to start" in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_hsts_and_nosniff_under_tls(tmp_path):
+    import re
+    import ssl
+    import time
+    import urllib.request
+
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=localhost",
+                    "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
+    log = tmp_path / "web.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "host:=::1",
+                                 "-p", "port:=0", "-p", f"db:={tmp_path / 'db.sqlite'}", "-p", f"tls_cert:={cert}",
+                                 "-p", f"tls_key:={key}"], stdout=f, stderr=subprocess.STDOUT)
+    try:
+        url = ""
+        for _ in range(300):
+            m = re.search(r"screen: (https://\S+)", log.read_text())
+            if m:
+                url = m.group(1)
+                break
+            time.sleep(0.1)
+        assert url.startswith("https://[::1]:"), log.read_text()
+        ctx = ssl.create_default_context(cafile=str(cert))
+        ctx.check_hostname = False
+        for path in ("patients", "api/status"):
+            with urllib.request.urlopen(url + path, context=ctx) as r:
+                assert r.headers["Strict-Transport-Security"].startswith("max-age=")
+                assert r.headers["X-Content-Type-Options"] == "nosniff"
+    finally:
+        proc.terminate()
+        proc.wait(30)

@@ -299,6 +299,20 @@ class RosBackend:
         return self.launcher.series(session) if self.launcher is not None else None
 
 
+def quote_host_argument(args: list[str] | None) -> list[str] | None:
+    """`-p host:=::1` as a YAML string: rcl reads a parameter override as YAML, and an IPv6 address (``::``,
+    ``::1``, ``fe80::1``) is no YAML scalar, so unquoted it fails before the node exists."""
+    if args is None:
+        return None
+    out = list(args)
+    for i, a in enumerate(out):
+        if i and out[i - 1] in ("-p", "--param") and a.startswith("host:="):
+            value = a[len("host:="):]
+            if ":" in value and not value.startswith(("'", '"')):
+                out[i] = f"host:='{value}'"
+    return out
+
+
 def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready=None) -> int:
     """Run the screen until Ctrl-C/SIGTERM: rclpy spins in a thread, aiohttp in this one. `ready(url)` is
     called with the address once the server listens (default: print it)."""
@@ -306,7 +320,11 @@ def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready
 
     from rehab_hmi.web.app import Config, make_app
 
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=quote_host_argument(args))
+    except RuntimeError as exc:      # rcl's own message: a parameter override it cannot read
+        print(f"web: refused to start: {str(exc).split(', at ')[0]}", file=sys.stderr)
+        return 2
     node = WebBridge()
     p = node.p
     try:
