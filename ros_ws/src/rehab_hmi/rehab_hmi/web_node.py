@@ -71,6 +71,8 @@ from rehab_msgs.srv import StartExercise, StopReset
 #: the screen's subscriptions: newest sample only, never a retransmission that could hold a publisher back
 DISPLAY_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 SERVICE_TIMEOUT_S = 3.0
+#: once the plant confirmed a stop, how long its answer waits for the hmi's (the hmi's call goes on after) [s]
+HMI_ESTOP_GRACE_S = 0.2
 P = Param
 PARAMETERS: list[Param] = [
     P("host", "127.0.0.1", "address to bind; beyond loopback needs password_file"),
@@ -207,6 +209,7 @@ class RosBackend:
         self.current: int | None = None      # the database session of the running exercise
         self.t_start: float | None = None    # its first simulated time
         self.lock = threading.Lock()
+        self.pending: set[asyncio.Future] = set()     # the hmi's stops still on their way
         node.on_results = self.results
 
     def graph(self) -> dict[str, Any]:
@@ -276,9 +279,14 @@ class RosBackend:
         """`what` for `requester` ("therapist:<user>", or "unidentified:<client> (<why>)" for a stop the screen
         could not authenticate); for the e-stop, ok means the plant itself confirmed it."""
         req = StopReset.Request(requester=requester, reason=f"{what} from the screen")
-        if what == "estop":     # the plant's own stop too: it works without the hmi
-            plant, hmi = await asyncio.gather(self.call(ESTOP_SERVICE, req), self.call(HMI_ESTOP_SERVICE, req))
-            hmi_text = f"hmi: {hmi.message}" if hmi else "the hmi did not answer"
+        if what == "estop":     # the plant's own stop too: it works without the hmi, and never waits for it
+            hmi_call = asyncio.ensure_future(self.call(HMI_ESTOP_SERVICE, req))
+            self.pending.add(hmi_call)
+            hmi_call.add_done_callback(self.pending.discard)
+            plant = await self.call(ESTOP_SERVICE, req)
+            await asyncio.wait({hmi_call}, timeout=HMI_ESTOP_GRACE_S)
+            hmi = hmi_call.result() if hmi_call.done() else None
+            hmi_text = f"hmi: {hmi.message}" if hmi else "the hmi has not answered (yet)"
             if plant is None or not plant.success:
                 return False, (f"the plant did not confirm the stop ({plant.message if plant else 'no answer'}; "
                                f"{hmi_text})")
