@@ -104,6 +104,14 @@ def test_the_live_plot_updates(env):
     wait(d, lambda d: float(by_id(d, "st-t").text) > t1 + 0.5 and int(by_id(d, "st-frames").text) > f1 + 10, 60)
     assert len(d.find_elements("css selector", ".plot canvas")) == 3
     assert by_id(d, "safety-state").text == "OK"
+    # the robot in 3D: the plant's own URDF, posed by the same frames as the plots
+    wait(d, lambda d: by_id(d, "robot3d").get_attribute("data-ready") == "1", 60)
+    assert d.execute_script("return rehab.robot3d.drawnPixels()") > 2000
+    t3 = float(by_id(d, "st-t").text)
+    wait(d, lambda d: float(by_id(d, "st-t").text) > t3 + 0.3, 60)      # it moves with the session
+    err = d.execute_script("const f = rehab.last, v = rehab.robot3d; return Math.max(...f.joints.map("
+                           "(j, i) => Math.abs(v.angle(j) - f.q_deg[i] * Math.PI / 180)))")
+    assert err < 1e-9
     screenshot(d, "live")
 
 
@@ -154,6 +162,12 @@ def test_results_from_the_bag_and_the_database(env):
     assert "completed" in by_id(d, "outcome").text
     wait(d, lambda d: len(d.find_elements("css selector", ".plot canvas")) == 2, 30)
     assert "still being recorded" not in by_id(d, "series-note").text
+    # the 3D replay: the URDF the bag recorded, every joint's angle over the exercise
+    wait(d, lambda d: by_id(d, "robot3d").get_attribute("data-ready") == "1", 30)
+    assert int(by_id(d, "robot3d-time").get_attribute("max")) > 100
+    d.execute_script("const s = document.getElementById('robot3d-time'); s.value = Math.floor(s.max / 2);"
+                     "s.dispatchEvent(new Event('input'))")
+    assert d.execute_script("return rehab.robot3d.drawnPixels()") > 2000
     screenshot(d, "session_result")
 
 

@@ -40,8 +40,45 @@ class FakeBackend:
             self.live.update(plant_state="OK")
         return True, f"{what} done"
 
+    urdf: str | None = None               # the robot description the 3D view gets (GET /api/robot)
+    series_data: dict[str, Any] | None = None
+
     def series(self, session):
-        return None
+        return self.series_data
+
+    def robot_description(self):
+        return self.urdf
+
+
+class ThreadedServer:
+    """The app served on 127.0.0.1 (a free port) from an event loop in a thread, for a browser to open."""
+
+    def __init__(self, app) -> None:
+        import threading
+
+        from aiohttp import web
+
+        self.loop = asyncio.new_event_loop()
+        self.runner = web.AppRunner(app)
+        started = threading.Event()
+
+        def run() -> None:
+            asyncio.set_event_loop(self.loop)
+            self.loop.run_until_complete(self.runner.setup())
+            site = web.TCPSite(self.runner, "127.0.0.1", 0)
+            self.loop.run_until_complete(site.start())
+            self.url = f"http://127.0.0.1:{site._server.sockets[0].getsockname()[1]}"   # noqa: SLF001
+            started.set()
+            self.loop.run_forever()
+
+        self.thread = threading.Thread(target=run, name="screen", daemon=True)
+        self.thread.start()
+        assert started.wait(30), "the server did not start"
+
+    def close(self) -> None:
+        asyncio.run_coroutine_threadsafe(self.runner.cleanup(), self.loop).result(30)
+        self.loop.call_soon_threadsafe(self.loop.stop)
+        self.thread.join(30)
 
 
 def run(coro):

@@ -115,6 +115,15 @@ def find_vendor_dir(given: str = "") -> Path | None:
     return None
 
 
+def find_node_modules() -> Path | None:
+    """node_modules above this package holding the 3D view's three.js and urdf-loader (npm), or None."""
+    for d in Path(__file__).resolve().parents:
+        cand = d / "node_modules"
+        if (cand / "three" / "build").is_dir() and (cand / "urdf-loader" / "src").is_dir():
+            return cand
+    return None
+
+
 class WebBridge(Node):
     """The ROS side of the screen: subscriptions into the live state, service clients, results."""
 
@@ -135,6 +144,9 @@ class WebBridge(Node):
         sub(ControlMode, MODE, self.on_mode, LATCHED_QOS)
         sub(SafetyStatus, SAFETY, self.on_safety, SAFETY_QOS)
         sub(String, RESULTS, self.on_results_msg, RESULTS_QOS)
+        self.robot_description: str | None = None      # the 3D view's URDF (latched by the plant)
+        from rehab_contracts.topics import ROBOT_DESCRIPTION  # here, not above: the import block is shared
+        sub(String, ROBOT_DESCRIPTION, self.on_robot_description, LATCHED_QOS)
         self.clients_by_name = {name: self.create_client(srv, name) for srv, name in (
             (StartExercise, START_SERVICE), (StopReset, HMI_ESTOP_SERVICE), (StopReset, HMI_RESET_SERVICE),
             (StopReset, HMI_PAUSE_SERVICE), (StopReset, HMI_STOP_SERVICE), (StopReset, ESTOP_SERVICE),
@@ -189,6 +201,9 @@ class WebBridge(Node):
     def on_safety(self, m: SafetyStatus) -> None:
         who = "hmi" if m.source == "hmi" else "plant"
         self.live.update(**{f"{who}_state": m.state_name, f"{who}_reason": m.reason, f"{who}_source": m.source})
+
+    def on_robot_description(self, m: String) -> None:
+        self.robot_description = m.data or None
 
     def on_results_msg(self, m: String) -> None:
         try:
@@ -306,6 +321,9 @@ class RosBackend:
     def series(self, session: dict[str, Any]) -> dict[str, Any] | None:
         return self.launcher.series(session) if self.launcher is not None else None
 
+    def robot_description(self) -> str | None:
+        return self.node.robot_description
+
 
 def quote_host_argument(args: list[str] | None) -> list[str] | None:
     """`-p host:=::1` as a YAML string: rcl reads a parameter override as YAML, and an IPv6 address (``::``,
@@ -357,7 +375,7 @@ def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready
     Database(db_path).close()     # create/migrate it now, not on the first page
     cfg = Config(db_path=db_path, rules=load_rules(p["rules_file"] or None), password_hash=pw,
                  session_ttl_s=float(p["session_ttl_s"]), display_hz=float(p["display_hz"]),
-                 vendor_dir=find_vendor_dir(p["vendor_dir"]), host=p["host"],
+                 vendor_dir=find_vendor_dir(p["vendor_dir"]), host=p["host"], modules_dir=find_node_modules(),
                  allowed_hosts=tuple(h for h in p["allowed_hosts"].split(",") if h.strip()),
                  login_backoff_s=float(p["login_backoff_s"]))
     if tls is None and not is_loopback(p["host"]):
@@ -365,6 +383,8 @@ def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready
                                   "network in clear (set tls_cert and tls_key)")
     if cfg.vendor_dir is None:
         node.get_logger().warning("uPlot not found (scripts/bootstrap runs npm ci): the pages will have no plots")
+    if cfg.modules_dir is None:
+        node.get_logger().warning("three.js / urdf-loader not found (scripts/bootstrap runs npm ci): no 3D view")
     backend = RosBackend(node, db_path, launcher)
     executor = SingleThreadedExecutor()
     executor.add_node(node)

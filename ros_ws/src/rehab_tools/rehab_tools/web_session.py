@@ -123,4 +123,19 @@ class GraphLauncher:
         tau = np.interp(t, s.cmd_t, s.tau[:, j]) if s.cmd_t.size else np.full(t.shape, np.nan)
         return {"joint": joint, "t": t.tolist(), "q_deg": np.degrees(s.q[idx, j]).tolist(),
                 "qd_deg": np.degrees(qd).tolist(), "tf": t.tolist(), "force_n": tau.tolist(), "sensor": "torque [N m]",
+                # the 3D replay: every joint's angle at the same samples, and the URDF the bag recorded
+                "joints": list(s.joint_names), "q_all_deg": np.degrees(s.q[idx, :]).T.tolist(),
+                "urdf": robot_description_of(bag),
                 "note": "" if window else "the whole bag (no exercise window recorded)"}
+
+
+def robot_description_of(bag: str | Path) -> str | None:
+    """The last /robot_description a bag recorded (the plant latches it), or None."""
+    from rehab_bag.reader import BagStream
+    from rehab_contracts.topics import ROBOT_DESCRIPTION
+
+    urdf = None
+    with BagStream(bag) as stream:
+        for _topic, _t, msg in stream.decoded([ROBOT_DESCRIPTION]):
+            urdf = msg.data
+    return urdf

@@ -8,9 +8,11 @@ the database, sessions, CSRF, the live channel's decimation — is here.
 Routes: GET /patients, POST /patients, GET|POST /patients/{id}/edit,
 GET|POST /session/new, GET /live, GET /results, GET /results/{id},
 GET /api/results/{id}/series, POST /api/{estop,pause,stop,reset},
-GET /api/status, GET /ws (the live channel, WebSocket), /login, /logout,
-/static (the page's own files), /vendor/uplot (the charting library,
-installed from npm by scripts/bootstrap; nothing comes from the internet).
+GET /api/status, GET /api/robot (the URDF), GET /ws (the live channel,
+WebSocket), /login, /logout, /static (the page's own files), /vendor/uplot
+(the charting library), /vendor/three, /vendor/three-jsm and
+/vendor/urdf-loader (the 3D view's ES modules), installed from npm by
+scripts/bootstrap; nothing comes from the internet.
 
 The emergency stop (POST /api/estop) is never refused: a stop cannot harm,
 so one that cannot be authenticated (no session, a wrong token, another
@@ -59,6 +61,9 @@ from rehab_hmi.web.security import (
 STATIC = Path(__file__).resolve().parent / "static"
 COOKIE = "rehab_session"
 COMMANDS = ("estop", "pause", "stop", "reset")
+#: the 3D view's libraries: URL prefix -> directory under node_modules (pages.IMPORTMAP names them)
+VENDOR_MODULES = (("/vendor/three", "three/build"), ("/vendor/three-jsm", "three/examples/jsm"),
+                  ("/vendor/urdf-loader", "urdf-loader/src"))
 ESTOP_PATH = "/api/estop"
 #: the WebSocket's close code when its session ends (logout, expiry): the page stops reconnecting
 WS_SESSION_ENDED = 4001
@@ -88,6 +93,8 @@ class Backend(Protocol):
 
     def series(self, session: dict[str, Any]) -> dict[str, Any] | None: ...
 
+    def robot_description(self) -> str | None: ...     # the URDF the plant publishes, once it has
+
 
 @dataclass
 class Config:
@@ -97,6 +104,7 @@ class Config:
     session_ttl_s: float = 900.0
     display_hz: float = DISPLAY_HZ
     vendor_dir: Path | None = None          # node_modules/uplot/dist
+    modules_dir: Path | None = None         # node_modules: three (build, examples/jsm) and urdf-loader (src)
     host: str = "127.0.0.1"                 # the bound address (the Host check accepts it)
     allowed_hosts: tuple[str, ...] = ()     # further names the Host header may carry
     login_backoff_s: float = 1.0            # a wrong password's answer waits this, doubled per failure
@@ -134,6 +142,10 @@ def make_app(backend: Backend, cfg: Config, sessions: Sessions | None = None) ->
     r.add_static("/static", STATIC)
     if cfg.vendor_dir is not None and Path(cfg.vendor_dir).is_dir():
         r.add_static("/vendor/uplot", cfg.vendor_dir)
+    for prefix, sub in VENDOR_MODULES:
+        if cfg.modules_dir is not None and (Path(cfg.modules_dir) / sub).is_dir():
+            r.add_static(prefix, Path(cfg.modules_dir) / sub)
+    r.add_get("/api/robot", robot_get)
     app.on_startup.append(_start_broadcast)
     app.on_shutdown.append(_stop_broadcast)
     app.on_cleanup.append(_stop_hasher)
@@ -219,7 +231,8 @@ def _set_cookie(resp: web.StreamResponse, s: Session, secure: bool = False) -> N
 
 def _page(text: str, status: int = 200) -> web.Response:
     return web.Response(text=text, content_type="text/html", status=status,
-                        headers={"Content-Security-Policy": "default-src 'self'; style-src 'self' 'unsafe-inline'",
+                        headers={"Content-Security-Policy": "default-src 'self'; style-src 'self' 'unsafe-inline'; "
+                                                            f"script-src 'self' {pages.IMPORTMAP_CSP}",
                                  "X-Frame-Options": "DENY", "Cache-Control": "no-store"})
 
 
@@ -413,6 +426,13 @@ async def estop(request: web.Request) -> web.Response:
                              status=status)
 
 
+async def robot_get(request: web.Request) -> web.Response:
+    urdf = request.app[BACKEND].robot_description()
+    if not urdf:
+        return web.json_response({"note": "no robot description yet"}, status=404)
+    return web.json_response({"urdf": urdf})
+
+
 async def status_get(request: web.Request) -> web.Response:
     _v, values = request.app[BACKEND].live.snapshot()
     return web.json_response({"graph": request.app[BACKEND].graph(), "live": values}, dumps=_dumps)
@@ -479,7 +499,10 @@ async def live_socket(request: web.Request) -> web.WebSocketResponse:
     sess.pages += 1
     request.app[SOCKETS][ws] = sess
     try:
-        await ws.send_str(_dumps({"type": "history", "frames": list(dec.history)}))
+        try:
+            await ws.send_str(_dumps({"type": "history", "frames": list(dec.history)}))
+        except (ConnectionError, RuntimeError):      # the page went before its history
+            return ws
         async for msg in ws:
             if msg.type == WSMsgType.ERROR:
                 break

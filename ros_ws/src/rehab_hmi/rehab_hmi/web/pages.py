@@ -6,6 +6,8 @@ the emergency stop, a form that posts to /api/estop (and is sent by script
 without leaving the page)."""
 from __future__ import annotations
 
+import base64
+import hashlib
 import json
 from html import escape
 from typing import Any
@@ -13,6 +15,11 @@ from typing import Any
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.web.forms import FormResult, Offer
 
+#: where the 3D view's ES modules come from (app.py serves these directories of node_modules)
+IMPORTMAP = json.dumps({"imports": {"three": "/vendor/three/three.module.js", "three/examples/jsm/": "/vendor/three-jsm/",
+                                    "urdf-loader": "/vendor/urdf-loader/URDFLoader.js"}})
+#: the Content-Security-Policy's source for the one inline script, the import map
+IMPORTMAP_CSP = "'sha256-" + base64.b64encode(hashlib.sha256(IMPORTMAP.encode()).digest()).decode() + "'"
 NAV = (("/patients", "Patients"), ("/session/new", "New session"), ("/live", "Live"), ("/results", "Results"))
 
 
@@ -26,7 +33,7 @@ def typed(v: Any) -> str:
 
 
 def layout(title: str, body: str, *, csrf: str | None, user: str | None, active: str = "",
-           scripts: tuple[str, ...] = ()) -> str:
+           scripts: tuple[str, ...] = (), robot3d: bool = False) -> str:
     nav = "".join(f'<a href="{href}" class="{"active" if href == active else ""}">{e(label)}</a>'
                   for href, label in NAV)
     estop = (f'<form method="post" action="/api/estop" class="estop-form" id="estop-form">'
@@ -38,6 +45,8 @@ def layout(title: str, body: str, *, csrf: str | None, user: str | None, active:
     who = (f'<form method="post" action="/logout" class="logout"><input type="hidden" name="csrf" value="{e(csrf)}">'
            f'<span>{typed(user)}</span> <button type="submit">log out</button></form>') if user and csrf else ""
     js = "".join(f'<script src="{src}"></script>' for src in scripts)
+    if robot3d:
+        js += f'<script type="importmap">{IMPORTMAP}</script><script type="module" src="/static/robot3d.js"></script>'
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
 <title>{e(title)} — rehab</title><link rel="stylesheet" href="/vendor/uplot/uPlot.min.css">
@@ -165,8 +174,11 @@ def live_page(csrf: str, user: str, graph: dict[str, Any]) -> str:
 <span>phase <b id="st-phase">–</b></span><span>repetition <b id="st-rep">–</b></span><span>law <b id="st-law">–</b></span>
 <span>method <b id="st-method">–</b></span><span>PSTIL ρ <b id="st-rho">–</b> level <b id="st-level">–</b></span>
 <span>frames <b id="st-frames">0</b></span></div>
-<div id="plot-angles" class="plot"></div><div id="plot-forces" class="plot"></div><div id="plot-torques" class="plot"></div>"""
-    return layout("Live session", body, csrf=csrf, user=user, active="/live", scripts=("/static/live.js",))
+<div class="live-grid"><div class="robot3d-card"><div id="robot3d" class="robot3d"></div><p id="robot3d-note" class="note"></p></div>
+<div class="plots"><div id="plot-angles" class="plot"></div><div id="plot-forces" class="plot"></div>
+<div id="plot-torques" class="plot"></div></div></div>"""
+    return layout("Live session", body, csrf=csrf, user=user, active="/live", scripts=("/static/live.js",),
+                  robot3d=True)
 
 
 def _num(v: Any, fmt: str = ".1f") -> str:
@@ -219,5 +231,10 @@ def session_result_page(s: dict[str, Any], csrf: str, user: str) -> str:
 <tr><td>repetitions</td><td>{e(s.get('repetitions'))}</td></tr><tr><td>bag</td><td>{e(s.get('bag_path'))}</td></tr>
 </table><h2>Metrics</h2><table class="kv">{metrics}</table><h2>Stops</h2><ul>{stops or '<li>none</li>'}</ul>
 <h2>From the bag</h2><p id="series-note"></p><div id="plot-session-angle" class="plot" data-session="{s['id']}"></div>
-<div id="plot-session-force" class="plot"></div>"""
-    return layout(f"Session {s['id']}", body, csrf=csrf, user=user, active="/results", scripts=("/static/results.js",))
+<div id="plot-session-force" class="plot"></div>
+<h2>The robot, replayed</h2><div class="robot3d-card"><div id="robot3d" class="robot3d" data-replay="1"></div>
+<div class="replay"><button type="button" id="robot3d-play">play</button>
+<input type="range" id="robot3d-time" min="0" max="0" value="0"> <span id="robot3d-t"></span></div>
+<p id="robot3d-note" class="note"></p></div>"""
+    return layout(f"Session {s['id']}", body, csrf=csrf, user=user, active="/results", scripts=("/static/results.js",),
+                  robot3d=True)

@@ -7,6 +7,7 @@ const rehab = {
   csrf: document.body.dataset.csrf,
   handlers: [],
   marks: {},        // performance.now() of the last command sent and of each safety state first shown
+  last: null,       // the newest frame of the live channel
   onFrame(f) { this.handlers.push(f); },
   show(text, kind, sticky) {
     const el = document.getElementById("command-result");
@@ -55,7 +56,11 @@ const rehab = {
     ws.onmessage = (ev) => {
       const msg = JSON.parse(ev.data);
       const frames = msg.type === "history" ? msg.frames : [msg.frame];
-      for (const f of frames) { this.safety(f); for (const h of this.handlers) h(f, msg.type === "history"); }
+      for (const f of frames) {
+        this.last = f;
+        this.safety(f);
+        for (const h of this.handlers) h(f, msg.type === "history");
+      }
     };
     ws.onclose = (ev) => {
       if (ev.code === 4001) {     // the session ended (logout, expiry): no live data until a new login

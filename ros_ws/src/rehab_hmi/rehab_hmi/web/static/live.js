@@ -5,7 +5,7 @@
   const SPAN_S = 10, MAX = 600;
   const colors = ["#1f77b4", "#ff7f0e", "#2ca02c"];
   let plots = null, data = null, joints = null, frames = 0;
-  const width = () => Math.min(1100, document.querySelector("main").clientWidth - 20);
+  const width = () => Math.min(1100, (document.querySelector(".plots") || document.querySelector("main")).clientWidth - 20);
   function make(id, title, unit, labels, dashes) {
     const series = [{ label: "t [s]" }].concat(labels.map((l, i) => ({
       label: l, stroke: colors[Math.floor(i / (dashes ? 2 : 1)) % 3], width: 1.5, points: { show: false },

@@ -17,8 +17,10 @@
   }
   const one = document.getElementById("plot-session-angle");
   if (one) {
-    fetch("/api/results/" + one.dataset.session + "/series", { credentials: "same-origin" })
-      .then((r) => r.json()).then((d) => {
+    // shared with the 3D replay (robot3d.js): the bag is read once
+    window.rehabSeries = fetch("/api/results/" + one.dataset.session + "/series", { credentials: "same-origin" })
+      .then((r) => r.json());
+    window.rehabSeries.then((d) => {
         const note = document.getElementById("series-note");
         if (!d.t) { note.textContent = d.note || "no bag data"; return; }
         note.textContent = d.note || "";
