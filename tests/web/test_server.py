@@ -237,6 +237,8 @@ def test_the_live_channel_sends_history_then_decimated_frames(tmp_path, rules):
                     backend.live.update(t=k * 1e-3, q_deg=[10.0 + k * 1e-3], plant_state="OK")
                     await asyncio.sleep(1e-3)
 
+            loop = asyncio.get_running_loop()
+            t0 = loop.time()
             task = asyncio.create_task(feed())
             frames = []
             while not task.done():
@@ -246,8 +248,10 @@ def test_the_live_channel_sends_history_then_decimated_frames(tmp_path, rules):
                     break
                 frames.append(json.loads(msg.data)["frame"])
             await task
+            elapsed_s = loop.time() - t0          # the feed's 1000 sleeps of 1 ms take longer on a loaded machine
             await ws.close()
-            assert 5 <= len(frames) <= 40, len(frames)     # ~30 Hz, never the 1 kHz stream
+            # at most one frame per display period of the time it took, never the 1 kHz stream
+            assert 5 <= len(frames) <= 30.0 * elapsed_s + 2 and len(frames) < 1000 / 10, (len(frames), elapsed_s)
             ts = [f["t"] for f in frames]
             assert ts == sorted(ts)
             print(f"live channel: {backend.live.received} updates -> {len(frames)} frames")
