@@ -149,3 +149,14 @@ def test_meshes_the_page_cannot_fetch_become_simple_link_geometry(served, browse
     assert np.allclose(got, fk(MESHES, names, q, "tip"), atol=1e-6), got
     assert d.execute_script("return rehab.robot3d.drawnPixels()") > 1000       # the rods and balls are drawn
     screenshot(d, "robot3d_meshes")
+
+
+def test_the_live_view_waits_for_the_plants_description(served, browser):
+    server, backend, _cfg = served
+    backend.urdf = None                                    # no plant yet
+    d = browser
+    d.get(server.url + "/live")
+    wait(d, lambda d: "waiting" in d.execute_script("return document.getElementById('robot3d-note').textContent"))
+    backend.urdf = LEG                                     # the plant comes up
+    wait(d, ready)
+    assert d.execute_script("return rehab.robot3d.angle('knee_flexion')") == 0.0

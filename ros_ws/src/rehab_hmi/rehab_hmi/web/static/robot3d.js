@@ -157,8 +157,14 @@ async function start() {
     series = await window.rehabSeries;
     urdf = series && series.urdf;
   } else {
-    const r = await fetch("/api/robot", { credentials: "same-origin", cache: "no-store" });
-    if (r.ok) urdf = (await r.json()).urdf;
+    // the plant latches its description once it runs: ask until there is one
+    for (;;) {
+      const r = await fetch("/api/robot", { credentials: "same-origin", cache: "no-store" });
+      if (r.ok) { urdf = (await r.json()).urdf; break; }
+      if (r.status !== 404) break;
+      note("no robot description yet (no plant in the graph): waiting for one");
+      await new Promise((ok) => setTimeout(ok, 2000));
+    }
   }
   if (!urdf) { note(replay ? "no robot description in this session's bag" : "no robot description yet (no plant in the graph)"); return; }
   const view = new RobotView(el, urdf);
