@@ -12,7 +12,7 @@ import pytest
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.zhang2011_model import planar_jacobian, solve_2x2
 from rehab_control.core.laws.base import LawInput
-from rehab_control.core.laws.pid_gravity import PIDGravityLaw
+from rehab_control.core.laws.pid_gravity import PIDGravityLaw, PIDGravitySettings
 from rehab_control.core.pstil.pstil_features import SlidingFeatures
 from rehab_control.core.reference_guard import ReferenceGuard
 from rehab_hw_sim.core.integrator import rk4_step, rk4_step_floats
@@ -90,7 +90,7 @@ def _pid_arrays(law, integral, x):
 
 
 def test_pid_on_floats_is_the_array_form_to_the_bit():
-    law = PIDGravityLaw(LEG, kp=[3000.0], ki=[500.0], kv=[15.0], integral_limit=[0.2])   # saturates often
+    law = PIDGravityLaw(LEG, PIDGravitySettings(kp=(3000.0,), ki=(500.0,), kv=(15.0,), integral_limit=(0.2,)))   # saturates often
     integral = np.zeros(2)
     rng = np.random.default_rng(6)
     for k in range(300):

@@ -13,7 +13,7 @@ from rehab_contracts.limb_split import split_model
 from rehab_contracts.motion_profile import Path
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawInput
-from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw
+from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw, LimbImpedanceSettings
 from rehab_hw_sim.core.limb_motion import THERAPIST_HAND, MotionConfig
 from rehab_hw_sim.core.limb_sensors import LimbForceSensors
 from rehab_hw_sim.core.patient_motion import PatientConfig, PatientMotion
@@ -113,8 +113,10 @@ def test_patient_and_therapist_share_one_motion_config():
 
 
 def law(**kw) -> LimbImpedanceLaw:
-    base = dict(mass=[0.5, 0.5, 0.9], damping=[150, 150, 0.0], stiffness=[3000, 3000, 0.0], joint=2)
-    return LimbImpedanceLaw(SPLIT, **{**base, **kw})
+    """The law with the settings of `kw` (the li_ fields without their prefix)."""
+    base = dict(impedance_mass=(0.5, 0.5, 0.9), impedance_damping=(150, 150, 0.0),
+                impedance_stiffness=(3000, 3000, 0.0), li_joint=2)
+    return LimbImpedanceLaw(SPLIT, LimbImpedanceSettings(**base, **{"li_" + k: v for k, v in kw.items()}))
 
 
 def x_at(q, v=None, tau_ext=None, qd=None):

@@ -9,15 +9,15 @@ import pytest
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.circle_trajectory import FootCircle
-from rehab_control.core.controller_core import ControllerCore
+from rehab_control.core.controller_core import ControllerCore, ControllerSettings
 from rehab_control.core.laws import LAWS, LawInput
-from rehab_control.core.laws.admittance_pid import AdmittancePIDLaw
-from rehab_control.core.laws.computed_torque import ComputedTorqueLaw
-from rehab_control.core.laws.impedance import ImpedanceLaw
-from rehab_control.core.laws.pd import PDLaw
-from rehab_control.core.laws.pid_gravity import PIDGravityLaw
+from rehab_control.core.laws.admittance_pid import AdmittancePIDLaw, AdmittancePIDSettings
+from rehab_control.core.laws.computed_torque import ComputedTorqueLaw, ComputedTorqueSettings
+from rehab_control.core.laws.impedance import ImpedanceLaw, ImpedanceSettings
+from rehab_control.core.laws.pd import PDLaw, PDSettings
+from rehab_control.core.laws.pid_gravity import PIDGravityLaw, PIDGravitySettings
 from rehab_control.core.laws.rbf_computed_torque import RBFComputedTorqueLaw, lyapunov_p
-from rehab_control.core.laws.slotine_li_rbf import SlotineLiRBFLaw
+from rehab_control.core.laws.slotine_li_rbf import SlotineLiRBFLaw, SlotineLiRBFSettings
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 
 URDF = Path(__file__).resolve().parents[2] / "ros_ws" / "src" / "rehab_hw_sim" / "urdf"
@@ -42,7 +42,7 @@ def track_circle(law: str, seconds: float, nominal: bool, **params) -> np.ndarra
     sim = PlantSimulation(LEG, PlantConfig(mass_scale=scale, coriolis_scale=scale, gravity_scale=scale,
                                            viscous_friction=friction, patient_share=0.0, pedal_frame="",
                                            encoder_resolution_rad=0.0, initial_positions=tuple(q0)))
-    core = ControllerCore(LEG, law, params)
+    core = ControllerCore.named(LEG, law, params, ControllerSettings(compensate_voluntary=False))
     n = int(seconds * 1000)
     err = np.zeros((n, 2))
     for k in range(n):
@@ -56,7 +56,7 @@ def track_circle(law: str, seconds: float, nominal: bool, **params) -> np.ndarra
 
 # ---------------------------------------------------------------- known answers
 def test_computed_torque_is_inverse_dynamics_of_the_corrected_acceleration():
-    law = ComputedTorqueLaw(LEG, 16, 8)
+    law = ComputedTorqueLaw(LEG, ComputedTorqueSettings(kp=(16.0,), kv=(8.0,)))
     qd = Q + np.array([0.01, -0.02])
     ad = np.array([0.5, 1.0])
     a = ad - 8 * (V - 0) - 16 * (Q - qd)
@@ -65,7 +65,7 @@ def test_computed_torque_is_inverse_dynamics_of_the_corrected_acceleration():
 
 def test_rbf_law_with_zero_weights_equals_computed_torque_and_p_solves_lyapunov():
     rbf = RBFComputedTorqueLaw(LEG)
-    ct = ComputedTorqueLaw(LEG, 16, 8)
+    ct = ComputedTorqueLaw(LEG, ComputedTorqueSettings(kp=(16.0,), kv=(8.0,)))
     x = x_at(qd=Q + 0.01)
     assert np.allclose(rbf.compute(x), ct.compute(x), atol=1e-12)  # W starts at zero
     kp, kv = np.full(2, 16.0), np.full(2, 8.0)
@@ -82,9 +82,9 @@ def test_rbf_law_with_zero_weights_equals_computed_torque_and_p_solves_lyapunov(
 
 def test_pd_and_pid_known_answers_and_anti_windup():
     e = np.array([0.01, -0.02])
-    pd = PDLaw(LEG, [100, 50], [10, 5])
+    pd = PDLaw(LEG, PDSettings(kp=(100, 50), kv=(10, 5)))
     assert np.allclose(pd.compute(x_at(qd=Q - e)), -np.array([100, 50]) * e - np.array([10, 5]) * V)
-    pid = PIDGravityLaw(LEG, 300, 0.5, 1.5, integral_limit=0.05)
+    pid = PIDGravityLaw(LEG, PIDGravitySettings(kp=(300,), ki=(0.5,), kv=(1.5,), integral_limit=(0.05,)))
     first = pid.compute(x_at(qd=Q - e))
     assert np.allclose(first, -300 * e - 0.5 * e * 1e-3 - 1.5 * V + LEG.gravity(Q))
     for _ in range(100000):  # a long constant error: the integral stops at its limit
@@ -92,15 +92,16 @@ def test_pd_and_pid_known_answers_and_anti_windup():
     assert np.allclose(np.abs(pid.integral), 0.05)
     # saturation: a huge integral gain drives the output past the effort limit,
     # and the integral stops growing in that direction
-    sat = PIDGravityLaw(LEG, 0, 1e6, 0, integral_limit=10.0)
+    sat = PIDGravityLaw(LEG, PIDGravitySettings(kp=(0,), ki=(1e6,), kv=(0,), integral_limit=(10.0,)))
     for _ in range(50):
         sat.compute(x_at(qd=Q - np.array([1.0, 1.0]), v=np.zeros(2)))
     assert np.all(np.abs(sat.ki * sat.integral) < 2 * LEG.effort_limit + np.abs(LEG.gravity(Q)))
 
 
 def test_admittance_yields_in_the_direction_of_the_push():
-    law = AdmittancePIDLaw(LEG, 300, 0.5, 1.5, mass=1.0, damping=20.0, stiffness=100.0)
-    none = PIDGravityLaw(LEG, 300, 0.5, 1.5)
+    law = AdmittancePIDLaw(LEG, AdmittancePIDSettings(kp=(300,), ki=(0.5,), kv=(1.5,), impedance_mass=(1.0,),
+                                                    impedance_damping=(20.0,), impedance_stiffness=(100.0,)))
+    none = PIDGravityLaw(LEG, PIDGravitySettings(kp=(300,), ki=(0.5,), kv=(1.5,)))
     x0 = x_at(v=np.zeros(2))
     assert np.allclose(law.compute(LawInput(**{**x0.__dict__, "tau_ext": np.zeros(2)})), none.compute(x0))
     push = np.array([5.0, -3.0])  # the limb pushes (joint-space torque of the force)
@@ -114,7 +115,8 @@ def test_admittance_yields_in_the_direction_of_the_push():
 def test_impedance_yields_in_the_direction_of_the_push():
     """On the nominal plant, a constant push of the limb displaces the leg
     by Kd^-1 tau_ext in the push's direction."""
-    law = ImpedanceLaw(LEG, mass=2.0, damping=40.0, stiffness=200.0)
+    law = ImpedanceLaw(LEG, ImpedanceSettings(impedance_mass=(2.0,), impedance_damping=(40.0,),
+                                              impedance_stiffness=(200.0,)))
     sim = PlantSimulation(LEG, PlantConfig(mass_scale=1, coriolis_scale=1, gravity_scale=1, viscous_friction=0,
                                            patient_share=0, pedal_frame="", encoder_resolution_rad=0,
                                            initial_positions=tuple(Q)))
@@ -128,7 +130,7 @@ def test_impedance_yields_in_the_direction_of_the_push():
 
 def test_slotine_li_regressor_has_the_papers_shape():
     four = RobotModel.from_urdf_string(LEG.urdf)  # any model: the shape depends on n and N only
-    law = SlotineLiRBFLaw(four, rbf_count=80, rbf_min=[-1, -1], rbf_max=[1, 1])
+    law = SlotineLiRBFLaw(four, SlotineLiRBFSettings(sl_rbf_count=80, sl_rbf_min=(-1, -1), sl_rbf_max=(1, 1)))
     y = law.regressor(np.zeros(2), np.ones(2), np.full(2, 2.0))
     assert y.shape == (2, 2 * 2 + 2 * 80)
     assert np.allclose(y[:, :2], np.diag([2.0, 2.0])) and np.allclose(y[:, 2:4], np.eye(2))
@@ -144,7 +146,8 @@ def test_slotine_li_adaptation_drives_the_error_down_on_the_wrist():
     sim = PlantSimulation(nominal.with_payload("hand_load", 1.0),
                           PlantConfig(mass_scale=1, coriolis_scale=1, gravity_scale=1, viscous_friction=0.02,
                                       patient_share=0, pedal_frame="", initial_positions=(0.0,)))
-    law = SlotineLiRBFLaw(nominal, lam=10, kd=0.1, gamma_a=0.05, gamma_v=0.05, gamma_rbf=0.5, rbf_sigma=0.03)
+    law = SlotineLiRBFLaw(nominal, SlotineLiRBFSettings(sl_lambda=(10,), sl_kd=(0.1,), sl_gamma_a=0.05, sl_gamma_v=0.05,
+                                                         sl_gamma_rbf=0.5, sl_rbf_sigma=0.03))
     sine = JointSine()
     err = []
     for k in range(6000):
@@ -176,7 +179,7 @@ def test_rbf_compensation_beats_plain_computed_torque_on_the_real_plant():
 
 
 def test_bad_gains_are_refused_and_the_previous_law_kept():
-    core = ControllerCore(LEG, "computed_torque")
+    core = ControllerCore(LEG, settings=ControllerSettings(compensate_voluntary=False))
     for bad in ({"kp": [float("nan")]}, {"kp": [-1.0]}, {"kp": [1.0, 2.0, 3.0]},
                 {"impedance_mass": [1.0, 1.0, 1.0]}, {"impedance_mass": [0.0]}):
         with pytest.raises(ValueError):

@@ -62,7 +62,7 @@ def expected_effort(k, law_cls=ComputedTorqueLaw, kp=16.0, kv=8.0, ref=None, for
     q, v = q_of(k), v_of(k)
     qd, vd, ad = ref_of(k) if ref is None else ref
     x = LawInput(t=k * 1e-3, q=q, v=v, qd=qd, vd=vd, ad=ad, dt=1e-3)
-    tau = law_cls(MODEL, kp=kp, kv=kv).compute(x)
+    tau = law_cls(MODEL, law_cls.Settings(kp=tuple(np.atleast_1d(kp)), kv=tuple(np.atleast_1d(kv)))).compute(x)
     if force is None:
         return tau
     tau_vol, _, _, _ = estimate_voluntary_torque(MODEL, "foot", q, force, 15.2, 12.51)

@@ -48,6 +48,51 @@ class Param:
                 ]
         return d
 
+    def coerce(self, value: Any) -> Any:
+        """`value` as the declared type (raises ValueError naming the parameter).
+
+        The declared default gives the type: a bool takes only true/false; a
+        float any real number (an int becomes the float); an int an integral
+        number (80.0 is 80; 80.5, inf and NaN are refused); a string a string;
+        a list a list (or one number, taken as a one-element list) of numbers,
+        or of strings when the default's are."""
+        default = self.default
+        if hasattr(value, "tolist"):
+            value = value.tolist()
+        if isinstance(default, list):
+            items = list(value) if isinstance(value, (list, tuple)) else [value]
+            if default and isinstance(default[0], str):
+                if not all(isinstance(v, str) for v in items):
+                    raise ValueError(f"parameter {self.name}={value!r} must be a list of strings")
+                return items
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in items):
+                raise ValueError(f"parameter {self.name}={value!r} must be a list of numbers")
+            return [float(v) for v in items]
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"parameter {self.name}={value!r} must be true or false")
+            return value
+        if isinstance(default, (int, float)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"parameter {self.name}={value!r} must be a number")
+            if isinstance(default, float):
+                return float(value)
+            if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
+                raise ValueError(f"parameter {self.name}={value!r} must be a whole number")
+            return int(value)
+        if isinstance(default, str) and not isinstance(value, str):
+            raise ValueError(f"parameter {self.name}={value!r} must be a string")
+        return value
+
+    def accept(self, value: Any) -> Any:
+        """`value` as declared and inside the declared range, else ValueError
+        with the reason (:meth:`coerce`, then :meth:`check`)."""
+        value = self.coerce(value)
+        reason = self.check(value)
+        if reason:
+            raise ValueError(f"parameter {reason}")
+        return value
+
     def check(self, value: Any) -> str | None:
         """Reason why `value` is not acceptable, or None."""
         values = value if isinstance(value, (list, tuple)) else [value]
@@ -129,9 +174,10 @@ def _as_declared(p: Param, value: Any) -> Any:
 
 
 def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]], str | None] | None = None):
-    """An on-set-parameters callback that rejects out-of-range values with a
-    reason (shown by ``ros2 param set``) and hands accepted ones to
-    `on_change` (which may itself return a rejection reason)."""
+    """An on-set-parameters callback that rejects a value of the wrong type,
+    out of range or not finite with a reason (shown by ``ros2 param set``;
+    :meth:`Param.accept`) and hands accepted ones to `on_change` (which may
+    itself return a rejection reason)."""
     from rcl_interfaces.msg import SetParametersResult
 
     table = {p.name: p for p in params}
@@ -144,17 +190,10 @@ def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]
                 continue
             if spec.read_only:
                 return SetParametersResult(successful=False, reason=f"{prm.name} is read-only")
-            value = prm.value
-            if hasattr(value, "tolist"):
-                value = value.tolist()
             try:
-                value = _as_declared(spec, value)
+                changes[prm.name] = spec.accept(prm.value)
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
-            reason = spec.check(value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            changes[prm.name] = value
         if on_change is not None and changes:
             reason = on_change(changes)
             if reason:
@@ -209,3 +248,43 @@ def settings_from(cls: type[T], values: Mapping[str, Any], **overrides: Any) -> 
             value = int(value)
         kwargs[f.name] = value
     return cls(**kwargs, **overrides)
+
+
+def accept_values(table: Mapping[str, Param], values: Mapping[str, Any]) -> dict[str, Any]:
+    """Every value of `values` checked against its declaration in `table`
+    (:meth:`Param.accept`); an undeclared name raises ValueError too."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        spec = table.get(name)
+        if spec is None:
+            raise ValueError(f"unknown parameter '{name}'")
+        out[name] = spec.accept(value)
+    return out
+
+
+def merged_params(classes: Sequence[type]) -> list[Param]:
+    """The parameters of several settings dataclasses, each name once (in
+    first-seen order). Two classes may share a field only with the same
+    declaration (the shared mixin's): anything else raises ValueError."""
+    table: dict[str, Param] = {}
+    for cls in classes:
+        for p in params_of(cls):
+            if p.name in table and table[p.name] != p:
+                raise ValueError(f"{cls.__name__} declares '{p.name}' differently: {p} vs {table[p.name]}")
+            table.setdefault(p.name, p)
+    return list(table.values())
+
+
+class CheckedSettings:
+    """Base of a settings dataclass whose :func:`setting` fields are checked
+    against their own declarations when it is built (type, range,
+    finiteness: :meth:`Param.accept`), so no path builds one out of range.
+    A subclass with its own ``__post_init__`` calls ``super().__post_init__()``."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            if _PARAM not in f.metadata:
+                continue
+            description, lo, hi, choices, name = f.metadata[_PARAM]
+            default = list(f.default) if isinstance(f.default, tuple) else f.default
+            Param(name or f.name, default, description, lo, hi, choices=choices).accept(getattr(self, f.name))

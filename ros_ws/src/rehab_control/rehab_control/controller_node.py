@@ -13,9 +13,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_contracts.codes import SafetyState
+from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters, parameter_guard
+from rehab_contracts.params import Param, declare_parameters, parameter_guard, params_of, settings_from
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -31,31 +32,23 @@ from rehab_contracts.topics import (
     SAFETY,
     WRENCH_PREFIX,
 )
-from rehab_contracts.zhang2011_model import DEFAULT_PARAMS as LEG
-from rehab_control.core.controller_core import ControllerCore
-from rehab_control.core.laws import LAWS
-from rehab_control.core.laws.parameters import LAW_PARAMETERS
+from rehab_control.core.controller_core import ControllerCore, ControllerSettings
+from rehab_control.core.laws import LAW_PARAMETERS, LAW_TABLE, LAWS
+from rehab_control.mode_changes import mode_changes
 from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand
 
-P = Param
-NODE_PARAMETERS: list[Param] = [
-    P("law", "computed_torque", "control law", choices=tuple(sorted(LAWS))),
-    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
-    P("compensate_voluntary", True,
-      "estimate the patient's voluntary torque from the force sensor and supply only the rest (zhang2011 eqs. 6-7)"),
-    P("wrench_topic", WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and impedance laws; "
-      "empty = none"),
-    P("sensor_frame", "foot", "URDF frame of that force sensor"),
-    P("thigh_mass_kg", LEG.m1, "m_t of zhang2011 eq. 6 (not given: m1)", 0.0, 200.0),
-    P("crus_mass_kg", LEG.m2, "m_c of zhang2011 eq. 6 (not given: m2)", 0.0, 200.0),
-    P("wait_subscribers", 1, "hold the first command until /rehab/command has this many matched subscribers "
-      "(plant, recorder): no command of a session is lost", 0, 100),
+LAW = Param("law", "computed_torque", "control law", choices=tuple(sorted(LAWS)))
+WRENCH_TOPIC = Param("wrench_topic", WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and "
+                     "impedance laws; empty = none")
+#: the node's table: its own rows, the controller core's settings and every law's settings fields
+PARAMETERS: list[Param] = [
+    LAW, RATE_HZ, WRENCH_TOPIC,
+    wait_subscribers("the first command", COMMAND, "plant, recorder: no command of a session is lost"),
+    *params_of(ControllerSettings),
+    *LAW_PARAMETERS,
 ]
-# Every law's parameters (core/laws/parameters.py), declared on the node too.
-LAW_NODE_PARAMETERS: list[Param] = [P(p.name, p.default, p.description, p.min, p.max) for p in LAW_PARAMETERS]
-PARAMETERS: list[Param] = NODE_PARAMETERS + LAW_NODE_PARAMETERS
-LAW_KEYS = {p.name for p in LAW_PARAMETERS}
+CORE_KEYS = {p.name for p in params_of(ControllerSettings)}
 
 
 #: plant safety states in which the controller freezes its integrators and adaptation
@@ -140,51 +133,41 @@ class ControllerNode(RehabNode):
 
     @staticmethod
     def make_core(model: RobotModel, p: dict) -> ControllerCore:
-        return ControllerCore.from_params(model, p)
+        return ControllerCore.from_table(model, p)
 
     def on_parameters(self, changes: dict) -> str | None:
+        """Parameters set at run time (already checked against their
+        declarations by the guard): re-tune or switch the law, or change
+        the settings around it; a refusal keeps everything as it was."""
         p = {**self.p, **changes}
         if self.core is None:
             self.p = p
             return None
         try:
-            self.core.select(p["law"], {k: p[k] for k in LAW_KEYS})
+            settings = settings_from(ControllerSettings, p) if CORE_KEYS & set(changes) else None
+            if "law" in changes or LAW_TABLE.keys() & set(changes):
+                self.core.select(p["law"], {k: v for k, v in changes.items() if k in LAW_TABLE})
         except ValueError as exc:
             return str(exc)
-        for key in ("compensate_voluntary", "sensor_frame", "thigh_mass_kg", "crus_mass_kg"):
-            setattr(self.core, key, p[key])
+        if settings is not None:
+            self.core.configure(settings)
         self.p = p
         return None
 
     def on_mode(self, msg: ControlMode) -> None:
-        """A mode message switches the law and re-tunes it; a bad one is
-        rejected with a diagnostic and the previous law kept."""
+        """A mode message switches the law and re-tunes it. It is checked
+        against the same declarations as the node's parameters (type, range,
+        finiteness, names matched to values, joints) before anything is
+        used: a bad one is rejected with one WARN and the previous law kept."""
         if msg.law and msg.law not in LAWS:
-            self.diag.report(WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {sorted(LAWS)}")
+            self.diag.report(WARN, "rejected mode", f"unknown law '{msg.law}'; laws are {sorted(LAWS)}; law kept")
             return
         if self.core is None:
             self.pending_mode = msg  # latched: it is not sent again, apply it once the model is there
             return
-        n = len(self.names)
-        changes: dict = {}
-        for field_name, key in (("kp", "kp"), ("ki", "ki"), ("kv", "kv"), ("impedance_mass", "impedance_mass"),
-                                ("impedance_damping", "impedance_damping"),
-                                ("impedance_stiffness", "impedance_stiffness")):
-            values = [float(v) for v in getattr(msg, field_name)]
-            if not values:
-                continue
-            if len(values) not in (1, n) or not all(np.isfinite(values)) or any(v < 0 for v in values):
-                self.diag.report(WARN, "rejected mode",
-                                 f"{field_name} {values}: needs 1 or {n} finite non-negative values; law kept")
-                return
-            changes[key] = values
-        for name, value in zip(msg.parameter_names, msg.parameter_values, strict=False):
-            if name not in LAW_KEYS:
-                self.diag.report(WARN, "rejected mode", f"unknown law parameter '{name}'; law kept")
-                return
-            changes[name] = [float(value)] if isinstance(self.p[name], list) else float(value)
         name = msg.law or self.core.law_name
         try:
+            changes = mode_changes(msg, self.names)
             self.core.select(name, changes)
         except ValueError as exc:
             self.diag.report(WARN, "rejected mode", f"{exc}; law kept")

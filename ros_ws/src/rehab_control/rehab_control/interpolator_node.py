@@ -32,57 +32,30 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_contracts.codes import SafetyState
+from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters, params_of
+from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
 from rehab_contracts.topics import JOINT_STATES, PLAN, PSTIL, REFERENCE, ROBOT_DESCRIPTION, SAFETY
-from rehab_control.core.interpolation.plan import METHODS, PlanError, make_plan
-from rehab_control.core.interpolation.plan_stream import PlanSettings
-from rehab_control.core.reference_stream import build_stream, plan_settings
+from rehab_control.core.interpolation.plan import PlanError, make_plan
+from rehab_control.core.reference_stream import STREAM_PARAMETERS, StreamSettings, make_stream
 from rehab_control.core.resumable_stream import ResumableStream
 from rehab_msgs.msg import ExercisePlan, PstilState, Reference, SafetyStatus
 
 P = Param
+#: the node's table: the shared rows, its own two and every field of the stream's settings
 PARAMETERS: list[Param] = [
-    P("source", "circle", "reference source: circle (zhang2011), plan (via points) or sine (pehlivan2013)",
-      choices=("circle", "plan", "sine")),
-    P("sine_amplitude_rad", 0.3, "sine source: amplitude [rad] (pehlivan2013: 0.3)", 0.0, 10.0),
-    P("sine_frequency_hz", 0.95, "sine source: frequency [Hz] (pehlivan2013: 0.95)", 1e-3, 100.0),
-    P("sine_offset_rad", 0.0, "sine source: centre [rad]", -10.0, 10.0),
-    P("sine_joint", 0, "sine source: index of the joint that moves", 0, 100),
-    P("rate_hz", 1000.0, "plant rate [Hz]", 10.0, 10000.0),
-    P("circle_center_x", 0.63, "foot circle centre, horizontal [m] (zhang2011: 0.63)", -5.0, 5.0),
-    P("circle_center_y", 0.0, "foot circle centre, vertical [m] (zhang2011: 0; the paper misprints 0.63)",
-      -5.0, 5.0),
-    P("circle_radius", 0.1, "foot circle radius [m] (zhang2011: 0.1)", 0.0, 5.0),
-    P("circle_period_s", 4.0, "foot circle period [s] (zhang2011: 4)", 0.01, 1000.0),
-    P("end_frame", "foot", "URDF frame that follows the circle"),
-    P("max_velocity", [0.0], "maximum reference speed per joint [rad/s] = max step per period * rate "
-      "(pehlivan2013 eq. 11); [0] = the URDF's velocity limits"),
-    P("limit_margin_rad", 0.0, "keep references this far inside the joint limits [rad]", 0.0, 1.0),
-    P("wait_subscribers", 1, "hold the first reference until /rehab/reference has this many matched "
-      "subscribers (controller, plant, evaluator, recorder)", 0, 100),
-    # plan source
-    P("method", "lspb", "plan method (when the plan does not name one): lspb, linear, pulse_linear (pan2013 "
-      "eq. 3), cubic, quintic, dynamic (pan2013)", choices=METHODS),
-    P("plan_positions", [], "via points of the parameter plan, flattened (K x joints) [rad]; [] = none until "
-      "an ExercisePlan arrives"),
-    P("plan_times_s", [], "time from start of each via point [s] (first 0); [] = from plan_speed"),
-    P("plan_speed", 0.0, "joint speed for a plan without times [rad/s]", 0.0, 1e3),
-    P("plan_blend_time_s", 0.0, "LSPB blend time of the parameter plan [s]; 0 = lspb_blend_time_s", 0.0, 1e3),
-    P("plan_repetitions", 1, "repetitions of the parameter plan (it must end where it starts)", 1, 1000000),
-    P("plan_id", "", "id of the parameter plan (in every reference)"),
-    P("plan_rom_min", [], "range of motion the parameter plan must stay in, per joint [rad]; [] = joint limits"),
-    P("plan_rom_max", [], "range of motion, upper ends [rad]; [] = joint limits"),
+    RATE_HZ,
+    wait_subscribers("the first reference", REFERENCE, "controller, plant, evaluator, recorder"),
     P("resume_blend_s", 0.5, "after the plant's reset: the reference restarts from where the limb is and blends "
       "onto the stream over this long [s]", 0.0, 60.0),
     P("pstil_timeout_s", 0.5, "dynamic: wall time to wait for a late PSTIL before keeping the last level", 0.001,
       60.0),
-    *params_of(PlanSettings),
+    *STREAM_PARAMETERS,
 ]
 
 
@@ -91,7 +64,7 @@ class InterpolatorNode(RehabNode):
         super().__init__("interpolator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
         self.p = declare_parameters(self, PARAMETERS)
-        plan_settings(self.p)  # raises ValueError for inconsistent settings: refuse to start
+        self.settings = StreamSettings.from_values(self.p)  # ValueError for inconsistent settings: refuse to start
         self.rate_hz = float(self.p["rate_hz"])
         self.dt = period_ns(self.rate_hz) * 1e-9
         self.model: RobotModel | None = None
@@ -134,7 +107,7 @@ class InterpolatorNode(RehabNode):
     def on_description(self, msg: String) -> None:
         try:
             model = RobotModel.from_urdf_string(msg.data)
-            stream = ResumableStream(build_stream(model, self.p, self.dt), self.dt, self.p["resume_blend_s"])
+            stream = ResumableStream(make_stream(model, self.settings, self.dt), self.dt, self.p["resume_blend_s"])
         except Exception as exc:  # noqa: BLE001 - a bad description is rejected, not fatal
             self.diag.report(ERROR, "rejected configuration", str(exc))
             return
@@ -155,7 +128,7 @@ class InterpolatorNode(RehabNode):
                              f"'{self.p['source']}', not 'plan'")
             return
         try:
-            method = msg.method or self.p["method"]
+            method = msg.method or self.settings.parameter_plan.method
             last = self.stream.guard.last
             plan = make_plan(
                 list(msg.joint_names), self.model.joint_names, [list(w.positions) for w in msg.waypoints],
@@ -167,7 +140,8 @@ class InterpolatorNode(RehabNode):
                 if all(w.accelerations for w in msg.waypoints) and msg.waypoints else None,
                 blend_time_s=float(msg.blend_time), repetitions=int(msg.repetitions), plan_id=msg.plan_id,
                 rom_min=list(msg.rom_min), rom_max=list(msg.rom_max),
-                start_position=None if last is None else last.copy())
+                start_position=None if last is None else last.copy(),
+                max_duration_s=self.settings.plan.max_plan_duration_s)
             start = max(self.published_up_to + 1, step_of(msg.header.stamp, self.rate_hz))
             self.stream.set_plan(plan, start - self.stream.offset)  # the stream's own time
         except (PlanError, ValueError) as exc:
@@ -214,12 +188,19 @@ class InterpolatorNode(RehabNode):
             self.last_pstil_step = k
             for old in [s for s in self.pstil if s < k]:
                 del self.pstil[old]
-        q_actual = None
-        if list(msg.name) == self.model.joint_names and len(msg.position) == self.model.nq:
-            q_actual = np.asarray(msg.position, dtype=float)
+        q_actual = self.measured_position(msg)
         if self.published_up_to < k:
             self.publish(k, q_actual)
         self.publish(k + 1, q_actual, pstil)
+
+    def measured_position(self, msg: JointState) -> np.ndarray | None:
+        """The state's positions in the robot's joint order (None when it does
+        not name every joint once or a position is not finite)."""
+        names = list(msg.name)
+        if sorted(names) != sorted(self.model.joint_names) or len(msg.position) != len(names):
+            return None
+        q = np.asarray([msg.position[names.index(j)] for j in self.model.joint_names], dtype=float)
+        return q if np.all(np.isfinite(q)) else None
 
     def publish(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> None:
         try:

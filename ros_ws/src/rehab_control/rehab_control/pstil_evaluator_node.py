@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters, params_of, settings_from
@@ -25,11 +26,9 @@ from rehab_contracts.topics import JOINT_STATES, PSTIL, REFERENCE
 from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
 from rehab_msgs.msg import PstilState, Reference
 
-P = Param
 PARAMETERS: list[Param] = [
-    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
-    P("wait_subscribers", 1, "hold the first PSTIL until /rehab/pstil has this many matched subscribers "
-      "(interpolator, recorder)", 0, 100),
+    RATE_HZ,
+    wait_subscribers("the first PSTIL", PSTIL, "interpolator, recorder"),
     *params_of(PstilSettings),
 ]
 

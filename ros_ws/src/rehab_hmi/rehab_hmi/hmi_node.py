@@ -35,6 +35,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
+from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
@@ -63,7 +64,7 @@ from rehab_msgs.srv import StartExercise, StopReset
 P = Param
 PARAMETERS: list[Param] = [
     P("rules_file", "", "rule file (YAML); empty = the shipped rules/akdogan2011.yaml"),
-    P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
+    RATE_HZ,
     P("patient_id", "patient", "pseudonymous patient id"),
     P("mass_kg", 80.0, "patient weight [kg] (the device takes up to 100 kg)", 1.0, 500.0),
     P("height_m", 1.8, "patient height [m]", 0.1, 3.0),
@@ -86,8 +87,7 @@ PARAMETERS: list[Param] = [
     P("tare", True, "tare the force sensors (/rehab/tare) before the session"),
     P("idle_hold", False, "with no exercise, hold the limb where it is (its position is the reference) until "
       "/rehab/hmi/start_exercise starts one: several exercises in one graph"),
-    P("wait_subscribers", 2, "hold the first reference until /rehab/reference has this many matched subscribers",
-      0, 100),
+    wait_subscribers("the first reference", REFERENCE, default=2),
 ]
 START_SERVICE = "/rehab/hmi/start_exercise"
 HMI_ESTOP_SERVICE = "/rehab/hmi/emergency_stop"

@@ -1,7 +1,9 @@
 """The plant's parameters: one table, declared up front (``rehab params plant``)."""
 from __future__ import annotations
 
+from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.params import Param, params_of
+from rehab_contracts.topics import JOINT_STATES
 from rehab_hw_sim.core.simulation import PlantConfig
 
 P = Param
@@ -9,7 +11,7 @@ PARAMETERS: list[Param] = [
     P("robot", "zhang2011_leg", "built-in robot name (urdf/<robot>.urdf of rehab_hw_sim) or a URDF file path"),
     P("mode", "lockstep", "lockstep: step when the command arrives; realtime: step on the wall clock",
       choices=("lockstep", "realtime")),
-    P("rate_hz", 1000.0, "control and simulation rate [Hz]", 10.0, 10000.0),
+    RATE_HZ,
     P("duration_s", 0.0, "stop stepping after this much simulated time [s]; 0 = run until stopped", 0.0, 1e6),
     P("exit_when_finished", True, "the process exits when duration_s is reached"),
     P("wrench_sensor", "pedal", "sensor name: the wrench goes to /rehab/wrench/<name>"),
@@ -20,8 +22,7 @@ PARAMETERS: list[Param] = [
       "with its hold torque (counted; a dead commander is detected from the graph at once)", 0.001, 600.0),
     P("reset_ramp_s", 0.5, "after a reset, the torque moves from the hold torque to the commander's over this "
       "long (bumpless re-entry) [s]", 0.0, 10.0),
-    P("wait_subscribers", 1, "start stepping (both modes) once /joint_states has this many matched subscribers",
-      0, 100),
+    wait_subscribers("step 0 (both modes)", JOINT_STATES),
     P("start_timeout_s", 30.0, "lockstep: start anyway (with an ERROR) after this long waiting for the graph; "
       "also how long step 0 waits for its command", 0.001, 600.0),
     P("start_grace_s", 0.3, "wall time between the graph being ready and step 0 (discovery settles)", 0.0, 10.0),

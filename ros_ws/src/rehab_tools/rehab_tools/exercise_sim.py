@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.controller_core import ControllerCore
+from rehab_control.core.controller_core import ControllerCore, ControllerSettings
+from rehab_control.core.laws import PIDGravitySettings
 from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, plan_exercise
 from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import Profile
@@ -80,8 +81,8 @@ def simulate(rules: RuleBook, profile: Profile, request: ExerciseRequest, scenar
     model = RobotModel.from_urdf_string(urdf)
     q0 = spec.start_pose()
     plant = PhysiotherobotPlant(model, scenario, q0, rules.data["device"]["mechanism_friction_nm_s_rad"], seed, dt)
-    core = ControllerCore(RobotModel.from_urdf_string(urdf), "pid_gravity", compensate_voluntary=False,
-                          sensor_frame=SENSOR_FRAME[spec.sensor])
+    core = ControllerCore(RobotModel.from_urdf_string(urdf), PIDGravitySettings(),
+                          ControllerSettings(compensate_voluntary=False, sensor_frame=SENSOR_FRAME[spec.sensor]))
     session = ExerciseSession(spec, RobotModel.from_urdf_string(urdf), dt, teaching, taught_max_force_n)
     plant.tare()
     session.supervisor.tared = True

@@ -91,7 +91,7 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
     # The controller and the interpolator load the URDF the plant publishes:
     # their own model instance, as in the graph.
     ctrl_model = RobotModel.from_urdf_string(model.urdf)
-    core = ControllerCore.from_params(ctrl_model, cp)
+    core = ControllerCore.from_table(ctrl_model, cp)
     stream = build_stream(RobotModel.from_urdf_string(model.urdf), ip, 1.0 / float(ip["rate_hz"]))
     ctrl_dt = 1.0 / float(cp["rate_hz"])
     uses_force = bool(cp["wrench_topic"]) and bool(pp["pedal_frame"])

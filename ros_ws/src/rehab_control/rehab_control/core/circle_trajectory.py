@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rehab_contracts.params import CheckedSettings, setting
+from rehab_contracts.zhang2011_model import DEFAULT_PARAMS as LEG
 from rehab_contracts.zhang2011_model import (
     inverse_kinematics_floats,
     planar_jacobian_dot_times_qdot_floats,
@@ -20,23 +22,28 @@ from rehab_contracts.zhang2011_model import (
 )
 
 
-@dataclass
-class FootCircle:
+@dataclass(frozen=True)
+class FootCircle(CheckedSettings):
     """Foot circle of zhang2011: centre (0.63, 0) m, radius 0.1 m, period 4 s.
 
     The paper prints y = 0.63 + 0.1 sin(0.5πt) but says the centre is
     (0.63, 0); (0.63, 0.63) is out of reach, so center_y = 0 (docs/papers.md).
-    Joint references follow the knee-negative IK branch (zhang2011 IK).
+    Joint references follow the knee-negative IK branch (zhang2011 IK). The
+    ``circle_*`` fields are the interpolator's parameters; the link lengths
+    come from the robot (default: zhang2011's leg, LegParams).
     """
 
-    center_x: float = 0.63
-    center_y: float = 0.0
-    radius: float = 0.1
-    period_s: float = 4.0
-    a1: float = 0.42
-    a2: float = 0.41
+    center_x: float = setting(0.63, "foot circle centre, horizontal [m] (zhang2011: 0.63)", -5.0, 5.0,
+                              name="circle_center_x")
+    center_y: float = setting(0.0, "foot circle centre, vertical [m] (zhang2011: 0; the paper misprints 0.63)",
+                              -5.0, 5.0, name="circle_center_y")
+    radius: float = setting(0.1, "foot circle radius [m] (zhang2011: 0.1)", 0.0, 5.0, name="circle_radius")
+    period_s: float = setting(4.0, "foot circle period [s] (zhang2011: 4)", 0.01, 1000.0, name="circle_period_s")
+    a1: float = LEG.a1
+    a2: float = LEG.a2
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not (math.isfinite(self.period_s) and self.period_s > 0.0):
             raise ValueError(f"period_s must be finite and > 0, got {self.period_s}")
         if not (math.isfinite(self.radius) and self.radius >= 0.0):

@@ -7,16 +7,35 @@ graph run and an in-process run of the same study give the same torques.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from rehab_contracts.common_params import crus_mass_kg, thigh_mass_kg
+from rehab_contracts.params import CheckedSettings, accept_values, setting, settings_from
 from rehab_contracts.robot_model import RobotModel
-from rehab_contracts.zhang2011_model import DEFAULT_PARAMS as LEG
-from rehab_control.core.laws import LAWS, LawInput
-from rehab_control.core.laws.parameters import DEFAULTS
+from rehab_control.core.laws import LAW_PARAMETERS, LAW_TABLE, LAWS, LawInput, law_class, law_settings, settings_values
+from rehab_control.core.laws.computed_torque import ComputedTorqueSettings
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
+
+#: a law's settings class -> the law (each law has its own class)
+LAW_OF_SETTINGS: dict[type, type] = {law.Settings: law for law in LAWS.values()}
+
+
+@dataclass(frozen=True)
+class ControllerSettings(CheckedSettings):
+    """What the controller does around the law (node parameters of the same names)."""
+
+    compensate_voluntary: bool = setting(
+        True, "estimate the patient's voluntary torque from the force sensor and supply only the rest "
+        "(zhang2011 eqs. 6-7)")
+    sensor_frame: str = setting("foot", "URDF frame of that force sensor")
+    thigh_mass_kg: float = thigh_mass_kg()
+    crus_mass_kg: float = crus_mass_kg()
+    switch_blend_s: float = setting(0.1, "bumpless switch: the torque difference at a law switch decays with "
+                                    "this time constant [s]", 0.0, 10.0)
 
 
 @dataclass
@@ -39,59 +58,95 @@ class ControllerCore:
     beyond the new law's own change from one step to the next. Integrators
     and adaptive weights of the new law start from zero (its ``reset``)."""
 
-    def __init__(self, model: RobotModel, law: str = "computed_torque", params: dict[str, Any] | None = None,
-                 compensate_voluntary: bool = False, sensor_frame: str = "foot",
-                 thigh_mass_kg: float = LEG.m1, crus_mass_kg: float = LEG.m2) -> None:
+    def __init__(self, model: RobotModel, law: Any = None, settings: ControllerSettings | None = None) -> None:
+        """`law`: a law's settings (``LAWS[name].Settings``, e.g.
+        ``PIDGravitySettings(kp=(300.0,))``); None = computed torque with its defaults."""
         self.model = model
-        self.params = {**DEFAULTS, **(params or {})}
-        self.compensate_voluntary = compensate_voluntary
-        self.sensor_frame = sensor_frame
-        self.thigh_mass_kg = thigh_mass_kg
-        self.crus_mass_kg = crus_mass_kg
-        self.law = self.build(law, self.params)
+        self.settings = settings or ControllerSettings()
+        law = law if law is not None else ComputedTorqueSettings()
+        #: the current value of every law parameter by name: a switch to another
+        #: law takes the values set so far (as the node's parameters do)
+        self.values: dict[str, Any] = {p.name: p.default for p in LAW_PARAMETERS}
+        self.law = self.build(law)
+        self.values.update(settings_values(law))
         self.last_tau: np.ndarray | None = None
         self.blend: np.ndarray | None = None
         self.blend_t0 = 0.0
         self.switch_pending = False
 
     @classmethod
-    def from_params(cls, model: RobotModel, p: dict[str, Any]) -> "ControllerCore":
-        """From the controller node's parameter table (names as there)."""
-        return cls(model, p["law"], {k: p[k] for k in DEFAULTS}, p["compensate_voluntary"], p["sensor_frame"],
-                   p["thigh_mass_kg"], p["crus_mass_kg"])
+    def named(cls, model: RobotModel, name: str, values: Mapping[str, Any] | None = None,
+              settings: ControllerSettings | None = None) -> ControllerCore:
+        """Law `name` with parameter values by name (a node's table, a
+        mode's changes: checked against the declarations; others' names kept
+        for later switches). Raises ValueError."""
+        values = {k: v for k, v in (values or {}).items() if k in LAW_TABLE}
+        core = cls(model, law_settings(name, values), settings)
+        core.values.update(accept_values(LAW_TABLE, values))
+        return core
 
-    def build(self, name: str, params: dict[str, Any]):
-        if name not in LAWS:
-            raise ValueError(f"unknown law '{name}'; laws are {sorted(LAWS)}")
-        return LAWS[name].from_params(self.model, params)
+    def build(self, settings: Any):
+        law = LAW_OF_SETTINGS.get(type(settings))
+        if law is None:
+            raise ValueError(f"{type(settings).__name__} is not the settings of a law of {sorted(LAWS)}")
+        return law(self.model, settings)
+
+    @classmethod
+    def from_table(cls, model: RobotModel, values: Mapping[str, Any]) -> ControllerCore:
+        """From the controller node's parameter values by name (``law``, the
+        :class:`ControllerSettings` fields and the law parameters)."""
+        return cls.named(model, values["law"], values, settings_from(ControllerSettings, values))
 
     @property
     def law_name(self) -> str:
         return self.law.name
 
-    def select(self, name: str, changes: dict[str, Any] | None = None) -> None:
-        """Switch to (or re-tune) a law; raises ValueError and keeps the old
-        law when the name or a parameter is invalid."""
-        params = {**self.params, **(changes or {})}
-        law = self.build(name, params)
-        if name != self.law.name and self.last_tau is not None:
+    @property
+    def compensate_voluntary(self) -> bool:
+        return self.settings.compensate_voluntary
+
+    @property
+    def sensor_frame(self) -> str:
+        return self.settings.sensor_frame
+
+    def configure(self, settings: ControllerSettings) -> None:
+        """New settings around the law (the law and its state stay)."""
+        self.settings = settings
+
+    def apply(self, settings: Any) -> None:
+        """Switch to (or re-tune) the law of `settings`; raises ValueError and
+        keeps the old law when the settings do not suit this robot."""
+        law = self.build(settings)
+        if law.name != self.law.name and self.last_tau is not None:
             self.switch_pending = True
-        elif name == self.law.name:
+        elif law.name == self.law.name:
             law.carry_over(self.law)  # re-tuning keeps what an adaptive law learnt
-        self.law, self.params = law, params
+        self.law = law
+        self.values.update(settings_values(settings))
+
+    def select(self, name: str, changes: Mapping[str, Any] | None = None) -> None:
+        """Switch to (or re-tune) law `name` with parameter changes by name
+        (any law's: kept for later switches). Every value is checked against
+        its declaration (type, range, finite); raises ValueError and keeps
+        the old law and values when one is not acceptable."""
+        law_class(name)
+        checked = accept_values(LAW_TABLE, changes or {})
+        self.apply(law_settings(name, {**self.values, **checked}))
+        self.values.update(checked)
 
     def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, qd: np.ndarray, vd: np.ndarray,
              ad: np.ndarray, force: np.ndarray | None = None) -> ControlOutput:
         tau_ext = None
-        if force is not None and self.sensor_frame and self.law.uses_force:
-            jac = self.model.frame_jacobian(q, self.sensor_frame)[:3]
+        frame = self.settings.sensor_frame
+        if force is not None and frame and self.law.uses_force:
+            jac = self.model.frame_jacobian(q, frame)[:3]
             tau_ext = jac.T @ force
         tau_law = self.law.compute(LawInput(t=t, q=q, v=v, qd=qd, vd=vd, ad=ad, dt=dt, tau_ext=tau_ext))
-        compensate = self.compensate_voluntary and force is not None
+        compensate = self.settings.compensate_voluntary and force is not None
         out = ControlOutput(tau=tau_law, tau_law=tau_law, tau_voluntary=None if compensate else np.zeros(tau_law.shape))
         if compensate:
             tau_vol, f_vol, fs, pressing = estimate_voluntary_torque(
-                self.model, self.sensor_frame, q, force, self.thigh_mass_kg, self.crus_mass_kg)
+                self.model, frame, q, force, self.settings.thigh_mass_kg, self.settings.crus_mass_kg)
             out.tau_voluntary, out.voluntary_force = tau_vol, f_vol
             out.static_force, out.pressing_force = float(fs), float(pressing)
             out.mode = interaction_mode(pressing, fs)
@@ -101,7 +156,7 @@ class ControllerCore:
             self.blend_t0 = t
             self.switch_pending = False
         if self.blend is not None:
-            tc = self.params["switch_blend_s"]
+            tc = self.settings.switch_blend_s
             decay = math.exp(-(t - self.blend_t0) / tc) if tc > 0 else 0.0
             if decay < 1e-6:
                 self.blend = None
@@ -109,3 +164,4 @@ class ControllerCore:
                 out.tau = out.tau + self.blend * decay
         self.last_tau = out.tau
         return out
+

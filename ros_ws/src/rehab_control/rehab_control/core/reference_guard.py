@@ -11,6 +11,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rehab_contracts.params import CheckedSettings, setting
+
+
+@dataclass(frozen=True)
+class GuardSettings(CheckedSettings):
+    """What bounds every reference: the joint limits less a margin, and a step
+    ceiling per period (pehlivan2013 eq. 11) from a maximum speed."""
+
+    max_velocity: tuple[float, ...] = setting(
+        (0.0,), "maximum reference speed per joint [rad/s] = max step per period * rate (pehlivan2013 eq. 11); "
+        "[0] = the URDF's velocity limits")
+    limit_margin_rad: float = setting(0.0, "keep references this far inside the joint limits [rad]", 0.0, 1.0)
+
+    def guard(self, model, dt: float) -> ReferenceGuard:
+        """The guard of `model` at period `dt`."""
+        vmax = list(self.max_velocity)
+        vmax = np.asarray(model.velocity_limit if (len(vmax) == 1 and vmax[0] == 0) else vmax, dtype=float)
+        m = self.limit_margin_rad
+        return ReferenceGuard(model.lower + m, model.upper - m, vmax * dt)
+
 
 @dataclass
 class ReferenceGuard:

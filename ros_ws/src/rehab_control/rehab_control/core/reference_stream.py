@@ -12,14 +12,19 @@ quintic or pan2013's dynamic strategy; ``core/interpolation``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
 from rehab_contracts.codes import Method
+from rehab_contracts.params import CheckedSettings, Param, merged_params, setting, settings_from
 from rehab_control.core.circle_trajectory import FootCircle
-from rehab_control.core.reference_guard import ReferenceGuard
+from rehab_control.core.interpolation.plan import PlanParameters
+from rehab_control.core.interpolation.plan_stream import PlanSettings, PlanSource
+from rehab_control.core.reference_guard import GuardSettings, ReferenceGuard
 from rehab_control.core.reference_sample import ReferenceSample
 from rehab_control.core.sine_trajectory import JointSine
 
@@ -33,6 +38,36 @@ class ReferenceStream(Protocol):
         step k-1 (the dynamic strategy uses it; see plan_stream)."""
 
 
+@dataclass(frozen=True)
+class SourceSettings(CheckedSettings):
+    """Which reference the interpolator streams."""
+
+    source: str = setting("circle", "reference source: circle (zhang2011), plan (via points) or sine "
+                          "(pehlivan2013)", choices=("circle", "plan", "sine"))
+    end_frame: str = setting("foot", "URDF frame that follows the circle")
+
+
+@dataclass(frozen=True)
+class StreamSettings:
+    """Everything a stream is built from, one settings dataclass per part
+    (their fields are the interpolator's parameters: :data:`STREAM_PARAMETERS`)."""
+
+    source: SourceSettings = field(default_factory=SourceSettings)
+    guard: GuardSettings = field(default_factory=GuardSettings)
+    circle: FootCircle = field(default_factory=FootCircle)
+    sine: JointSine = field(default_factory=JointSine)
+    plan: PlanSettings = field(default_factory=PlanSettings)
+    parameter_plan: PlanParameters = field(default_factory=PlanParameters)
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> StreamSettings:
+        """From parameter values by name (missing ones keep their defaults)."""
+        return cls(**{f.name: settings_from(f.default_factory, values)  # type: ignore[misc]
+                      for f in dataclasses.fields(cls)})
+
+
+#: the interpolator's parameters that shape its stream
+STREAM_PARAMETERS: list[Param] = merged_params([f.default_factory for f in dataclasses.fields(StreamSettings)])
 
 
 @dataclass
@@ -53,7 +88,8 @@ class CircleStream:
 
 @dataclass
 class SineStream:
-    """A sinusoid on one joint (pehlivan2013's wrist flexion/extension)."""
+    """A sinusoid on one joint (pehlivan2013's wrist flexion/extension); every
+    other joint holds the start pose, the first measured position it is given."""
 
     sine: JointSine
     guard: ReferenceGuard
@@ -61,71 +97,40 @@ class SineStream:
     plan_id: str = "sine"
 
     def sample(self, k: int, q_actual: np.ndarray | None = None, pstil=None) -> ReferenceSample:
+        if not self.sine.hold and q_actual is not None:
+            self.sine = dataclasses.replace(self.sine, hold=tuple(float(x) for x in q_actual))
         q, qd, qdd = self.sine.sample(k * self.dt)
         q, qd, qdd, clamped = self.guard.apply(q, qd, qdd)
         return ReferenceSample(k, q, qd, qdd, Method.ANALYTIC, clamped)
 
 
-def make_guard(model, max_velocity, limit_margin_rad: float, dt: float) -> ReferenceGuard:
-    """Joint limits (less a margin) and the per-period step ceiling from
-    `max_velocity` ([0] = the URDF's velocity limits)."""
-    vmax = list(max_velocity)
-    vmax = np.asarray(model.velocity_limit if (len(vmax) == 1 and vmax[0] == 0) else vmax, dtype=float)
-    return ReferenceGuard(model.lower + limit_margin_rad, model.upper - limit_margin_rad, vmax * dt)
+def build_stream(model, values: Mapping[str, Any], dt: float) -> ReferenceStream:
+    """The interpolator's stream from its parameter values by name (raises ValueError)."""
+    return make_stream(model, StreamSettings.from_values(values), dt)
 
 
-def build_stream(model, p: dict, dt: float) -> ReferenceStream:
-    """The interpolator's stream from its parameters (raises ValueError)."""
-    if p["source"] == "plan":
-        return build_plan_source(model, p, dt)
-    if p["source"] == "sine":
-        sine = JointSine(n_joints=model.nq, joint=int(p.get("sine_joint", 0)),
-                         amplitude_rad=float(p["sine_amplitude_rad"]), frequency_hz=float(p["sine_frequency_hz"]),
-                         offset_rad=float(p.get("sine_offset_rad", 0.0)))
-        guard = make_guard(model, p["max_velocity"], p["limit_margin_rad"], dt)
-        for t in np.linspace(0.0, 1.0 / sine.frequency_hz, 64):  # a plan outside the range is refused
-            reason = guard.check_positions(sine.sample(float(t))[0])
-            if reason:
-                raise ValueError(f"the sine leaves the joint range: {reason}")
+def make_stream(model, settings: StreamSettings, dt: float) -> ReferenceStream:
+    """The stream of `settings` for `model` at period `dt` (raises ValueError)."""
+    guard = settings.guard.guard(model, dt)
+    source = settings.source.source
+    if source == "plan":
+        plan_source = PlanSource(guard, dt, settings.plan, n=model.nq)
+        plan = settings.parameter_plan.make(model.joint_names, settings.plan.max_plan_duration_s)
+        if plan is not None:
+            plan_source.set_plan(plan, 0)
+        return plan_source
+    if source == "sine":
+        sine = dataclasses.replace(settings.sine, n_joints=model.nq)
+        j = sine.joint
+        for t in np.linspace(0.0, 1.0 / sine.frequency_hz, 64):  # a sine outside the range is refused
+            q = sine.sample(float(t))[0][j]
+            if not guard.lower[j] - 1e-12 <= q <= guard.upper[j] + 1e-12:
+                raise ValueError(f"the sine leaves the joint range: {q:.4g} rad on joint {j} outside "
+                                 f"[{guard.lower[j]:.4g}, {guard.upper[j]:.4g}]")
         return SineStream(sine, guard, dt)
-    if p["source"] != "circle":
-        raise ValueError(f"unknown reference source '{p['source']}'")
-    lengths = model.link_lengths(p["end_frame"])
+    lengths = model.link_lengths(settings.source.end_frame)
     if model.nq != 2 or len(lengths) < 2:
         raise ValueError(f"the circle source needs a planar 2-link robot, this one has {model.nq} joints")
-    circle = FootCircle(center_x=p["circle_center_x"], center_y=p["circle_center_y"], radius=p["circle_radius"],
-                        period_s=p["circle_period_s"], a1=lengths[0], a2=lengths[1])
+    circle = dataclasses.replace(settings.circle, a1=lengths[0], a2=lengths[1])
     circle.sample(0.0)  # raises if the circle is out of reach
-    return CircleStream(circle, make_guard(model, p["max_velocity"], p["limit_margin_rad"], dt), dt)
-
-
-def plan_settings(p: dict):
-    """The interpolator parameters that shape plans (PlanSettings; missing ones keep its defaults)."""
-    from rehab_contracts.params import settings_from
-    from rehab_control.core.interpolation.plan_stream import PlanSettings
-
-    return settings_from(PlanSettings, p)
-
-
-def build_plan_source(model, p: dict, dt: float):
-    """The ``plan`` source: the plan of the ``plan_*`` parameters (if any) from
-    step 0; an ExercisePlan on /rehab/plan replaces it (interpolator node).
-    Raises ValueError (PlanError) for an invalid parameter plan."""
-    from rehab_control.core.interpolation.plan import make_plan
-    from rehab_control.core.interpolation.plan_stream import PlanSource
-
-    source = PlanSource(make_guard(model, p["max_velocity"], p["limit_margin_rad"], dt), dt, plan_settings(p),
-                        n=model.nq)
-    flat = [float(x) for x in p.get("plan_positions", [])]
-    if flat:
-        names = list(p.get("plan_joint_names") or []) or list(model.joint_names)
-        n = len(names)
-        if len(flat) % n:
-            raise ValueError(f"plan_positions has {len(flat)} values, not a multiple of the {n} joints")
-        plan = make_plan(names, model.joint_names, np.reshape(flat, (-1, n)), list(p.get("plan_times_s", [])),
-                         method=p["method"], speed=float(p.get("plan_speed", 0.0)),
-                         blend_time_s=float(p.get("plan_blend_time_s", 0.0)),
-                         repetitions=int(p.get("plan_repetitions", 1)), plan_id=str(p.get("plan_id", "")),
-                         rom_min=p.get("plan_rom_min", []), rom_max=p.get("plan_rom_max", []))
-        source.set_plan(plan, 0)
-    return source
+    return CircleStream(circle, guard, dt)

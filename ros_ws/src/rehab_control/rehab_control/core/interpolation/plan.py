@@ -7,6 +7,10 @@ parameters give one); :func:`make_plan` turns its fields into a
 
 - via points outside the joint limits (less the guard's margin) or outside
   the plan's own range of motion (``rom_min``/``rom_max``): unreachable;
+- a plan longer than its bound (``max_duration_s``, repetitions included):
+  the checks sample every control period of it, so its length is bounded
+  before anything is allocated (a waypoint at t = 2e9 s is refused, not a
+  14.6 TiB array);
 - NaN/inf anywhere, fewer than two via points, zero or negative segment
   durations (or no durations and no speed);
 - a trajectory that, sampled at the control period, leaves the limits
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rehab_contracts.codes import INTERPOLATION_METHODS
+from rehab_contracts.params import CheckedSettings, setting
 
 #: what a plan may ask for: an interpolation method, or the dynamic switcher (pan2013)
 METHODS = INTERPOLATION_METHODS + ("dynamic",)
@@ -168,7 +173,8 @@ def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], posi
               velocities: Sequence[Sequence[float]] | None = None,
               accelerations: Sequence[Sequence[float]] | None = None, blend_time_s: float = 0.0,
               repetitions: int = 1, plan_id: str = "", rom_min: Sequence[float] = (),
-              rom_max: Sequence[float] = (), start_position: Sequence[float] | None = None) -> Plan:
+              rom_max: Sequence[float] = (), start_position: Sequence[float] | None = None,
+              max_duration_s: float = math.inf) -> Plan:
     """A :class:`Plan` from plain fields (an ExercisePlan's, or parameters).
 
     ``joint_names`` order the columns of ``positions``; they are reordered to
@@ -195,19 +201,25 @@ def make_plan(joint_names: Sequence[str], model_joint_names: Sequence[str], posi
         raise PlanError(f"blend time must be finite and >= 0, got {blend_time_s}")
     reps = max(1, int(repetitions))
     rep_duration = float(t[-1])
+    check_duration(rep_duration * reps, max_duration_s)
     t, pos, vel, acc = _repeat(t, pos, vel, acc, reps)
     return Plan(list(model_joint_names), t, pos, method, vel, acc, float(blend_time_s), reps, rep_duration,
                 plan_id, _rom(rom_min, "rom_min", n, order), _rom(rom_max, "rom_max", n, order))
 
 
-def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray, dt: float,
-               trajectories: dict[str, "object"], pulse_delta: np.ndarray | None = None) -> None:
-    """Raise :class:`PlanError` unless every via point is reachable and every
-    sampled trajectory of ``trajectories`` (method name -> object with
-    ``evaluate(t) -> (q, qd, qdd)``) stays in the limits with steps of at most
-    ``max_step`` per period ``dt`` (pehlivan2013 eq. 11). ``pulse_delta``
-    (per step of the plan, shape (N, n)) is pulse linear's δ_k, which can add
-    up to 2 δ_k to one step when the pulse changes sign."""
+def check_duration(duration_s: float, max_duration_s: float) -> None:
+    """Raise :class:`PlanError` when a plan lasts longer than its bound."""
+    if not duration_s <= max_duration_s:
+        raise PlanError(f"the plan lasts {duration_s:.6g} s, longer than the {max_duration_s:g} s a plan may "
+                        "last (max_plan_duration_s)")
+
+
+def check_extent(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_duration_s: float) -> tuple[np.ndarray,
+                                                                                                   np.ndarray]:
+    """Raise :class:`PlanError` unless the plan is short enough and every
+    via point is inside the limits and the plan's range of motion: checked
+    before any trajectory is built or sampled. Returns the range (lo, hi)."""
+    check_duration(plan.duration_s, max_duration_s)
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     if plan.rom_min is not None:
         lo = np.maximum(lo, plan.rom_min)
@@ -218,6 +230,19 @@ def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.nd
         i, j = (int(x[0]) for x in np.nonzero(out))
         raise PlanError(f"via point {i} of joint {plan.joint_names[j]} at {plan.positions[i, j]:.4g} rad is "
                         f"unreachable: outside [{lo[j]:.4g}, {hi[j]:.4g}] rad")
+    return lo, hi
+
+
+def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray, dt: float,
+               trajectories: dict[str, "object"], pulse_delta: np.ndarray | None = None) -> None:
+    """Raise :class:`PlanError` unless every via point is reachable and every
+    sampled trajectory of ``trajectories`` (method name -> object with
+    ``evaluate(t) -> (q, qd, qdd)``) stays in the limits with steps of at most
+    ``max_step`` per period ``dt`` (pehlivan2013 eq. 11). ``pulse_delta``
+    (per step of the plan, shape (N, n)) is pulse linear's δ_k, which can add
+    up to 2 δ_k to one step when the pulse changes sign. The plan's extent
+    (:func:`check_extent`) is checked first."""
+    lo, hi = check_extent(plan, lower, upper, math.inf)
     steps = int(math.floor(plan.duration_s / dt + 1e-9)) + 1
     t = np.arange(steps) * dt
     t = np.append(t, plan.duration_s) if t[-1] < plan.duration_s else t
@@ -240,3 +265,40 @@ def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.nd
             raise PlanError(f"the {name} trajectory steps {worst[j]:.4g} rad in one period on joint "
                             f"{plan.joint_names[j]}, above the maximum {max_step[j]:.4g} rad "
                             f"({max_step[j] / dt:.4g} rad/s; pehlivan2013 eq. 11)")
+
+
+@dataclass(frozen=True)
+class PlanParameters(CheckedSettings):
+    """The plan the interpolator's ``plan_*`` parameters give (an ExercisePlan
+    on /rehab/plan replaces it), and the method of a plan that names none."""
+
+    method: str = setting("lspb", "plan method (when the plan does not name one): lspb, linear, pulse_linear "
+                          "(pan2013 eq. 3), cubic, quintic, dynamic (pan2013)", choices=METHODS)
+    plan_positions: tuple[float, ...] = setting((), "via points of the parameter plan, flattened (K x joints) "
+                                                "[rad]; [] = none until an ExercisePlan arrives")
+    plan_times_s: tuple[float, ...] = setting((), "time from start of each via point [s] (first 0); [] = from "
+                                              "plan_speed")
+    plan_speed: float = setting(0.0, "joint speed for a plan without times [rad/s]", 0.0, 1e3)
+    plan_blend_time_s: float = setting(0.0, "LSPB blend time of the parameter plan [s]; 0 = lspb_blend_time_s",
+                                       0.0, 1e3)
+    plan_repetitions: int = setting(1, "repetitions of the parameter plan (it must end where it starts)",
+                                    1, 1000000)
+    plan_id: str = setting("", "id of the parameter plan (in every reference)")
+    plan_rom_min: tuple[float, ...] = setting((), "range of motion the parameter plan must stay in, per joint "
+                                              "[rad]; [] = joint limits")
+    plan_rom_max: tuple[float, ...] = setting((), "range of motion, upper ends [rad]; [] = joint limits")
+
+    def make(self, model_joint_names: Sequence[str], max_duration_s: float = math.inf) -> Plan | None:
+        """The parameter plan in the robot's joint order, or None when it
+        has no via points (raises PlanError)."""
+        if not self.plan_positions:
+            return None
+        n = len(model_joint_names)
+        if len(self.plan_positions) % n:
+            raise PlanError(f"plan_positions has {len(self.plan_positions)} values, not a multiple of the {n} "
+                            "joints")
+        return make_plan(model_joint_names, model_joint_names, np.reshape(self.plan_positions, (-1, n)),
+                         list(self.plan_times_s), method=self.method, speed=self.plan_speed,
+                         blend_time_s=self.plan_blend_time_s, repetitions=self.plan_repetitions,
+                         plan_id=self.plan_id, rom_min=self.plan_rom_min, rom_max=self.plan_rom_max,
+                         max_duration_s=max_duration_s)

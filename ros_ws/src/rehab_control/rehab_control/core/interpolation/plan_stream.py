@@ -27,11 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from rehab_contracts.codes import METHOD_CODES, Method
-from rehab_contracts.params import setting
+from rehab_contracts.params import CheckedSettings, setting
 from rehab_control.core.interpolation.dynamic_switcher import BumplessOffset, MethodSwitcher
 from rehab_control.core.interpolation.linear import linear
 from rehab_control.core.interpolation.lspb import lspb
-from rehab_control.core.interpolation.plan import Plan, PlanError, check_plan
+from rehab_control.core.interpolation.plan import Plan, PlanError, check_extent, check_plan
 from rehab_control.core.interpolation.pulse_linear import PulseLinear
 from rehab_control.core.interpolation.pulse_readings import CONTROL as PULSE_CONTROL
 from rehab_control.core.interpolation.pulse_readings import READINGS, PulseReading
@@ -42,8 +42,8 @@ from rehab_control.core.reference_sample import ReferenceSample
 CHUNK = 4096
 
 
-@dataclass
-class PlanSettings:
+@dataclass(frozen=True)
+class PlanSettings(CheckedSettings):
     """The interpolator's parameters that shape a plan's trajectory (the
     interpolator node declares these fields as its parameters)."""
 
@@ -65,8 +65,11 @@ class PlanSettings:
                                  "'Readings'): the pulse as a fixed offset from the actual position or an "
                                  "increment that accumulates, per control step or per held interpolation point",
                                  choices=READINGS)
+    max_plan_duration_s: float = setting(1800.0, "a plan (repetitions included) lasts at most this long [s]: "
+                                         "it is checked at every control period before it runs", 1.0, 86400.0)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if len(self.dynamic_methods) != 3:
             raise ValueError("parameter dynamic_methods needs three methods (no, small, large disturbance)")
 
@@ -108,6 +111,7 @@ class PlanStream:
     # ------------------------------------------------------------------ plan
     def load(self, plan: Plan, start_step: int = 0) -> None:
         """Check and take a new plan (raises PlanError and keeps the old one)."""
+        check_extent(plan, self.guard.lower, self.guard.upper, self.settings.max_plan_duration_s)
         trajs = build_trajectories(plan, self.settings, self.dt)
         pulse = trajs.get("pulse_linear")
         delta = None

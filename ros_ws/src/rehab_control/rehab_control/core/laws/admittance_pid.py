@@ -13,29 +13,38 @@ give Md, Dd, Kd: they are parameters (choose them on a calibration case).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import ImpedanceGains, PIDGains
 from rehab_control.core.laws.pid_gravity import PIDGravityLaw
+
+
+@dataclass(frozen=True)
+class AdmittancePIDSettings(PIDGains, ImpedanceGains):
+    """The PID of pan2013 eq. 5 and the admittance Md, Dd, Kd of eq. 4 (not given by the paper)."""
 
 
 class AdmittancePIDLaw(LawBase):
     name = "admittance_pid"
+    Settings = AdmittancePIDSettings
 
     uses_force = True  # the controller waits for the wrench of every step
 
-    def __init__(self, model: RobotModel, kp=D["kp"], ki=D["ki"], kv=D["kv"], integral_limit=D["integral_limit"],
-                 mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"]) -> None:
+    def __init__(self, model: RobotModel, settings: AdmittancePIDSettings | None = None) -> None:
+        s = settings or AdmittancePIDSettings()
+        self.settings = s
         self.model = model
         n = model.nq
-        self.pid = PIDGravityLaw(model, kp, ki, kv, integral_limit)
-        self.md = gain_vector(mass, n, "impedance_mass")
+        self.pid = PIDGravityLaw(model, s)
+        self.md = gain_vector(s.impedance_mass, n, "impedance_mass")
         if np.any(self.md <= 0):
             raise ValueError("impedance_mass must be positive")
-        self.dd = gain_vector(damping, n, "impedance_damping")
-        self.stiffness = gain_vector(stiffness, n, "impedance_stiffness")
+        self.dd = gain_vector(s.impedance_damping, n, "impedance_damping")
+        self.stiffness = gain_vector(s.impedance_stiffness, n, "impedance_stiffness")
         self._dq = [0.0] * n
         self._dv = [0.0] * n
 
@@ -48,11 +57,6 @@ class AdmittancePIDLaw(LawBase):
     def dv(self) -> np.ndarray:
         """Δq̇ of eq. 4 per joint [rad/s] (a copy)."""
         return np.array(self._dv)
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "AdmittancePIDLaw":
-        return cls(model, p["kp"], p["ki"], p["kv"], p["integral_limit"], p["impedance_mass"],
-                   p["impedance_damping"], p["impedance_stiffness"])
 
     def compute(self, x: LawInput) -> np.ndarray:
         q, qd, v, vd = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd)]

@@ -7,24 +7,30 @@ M0, V0 q̇ and G0 come from the nominal Pinocchio model (the URDF on
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import PDGains
+
+
+@dataclass(frozen=True)
+class ComputedTorqueSettings(PDGains):
+    """Kp and Kv of zhang2011 eq. 8 (16 and 8)."""
 
 
 class ComputedTorqueLaw(LawBase):
     name = "computed_torque"
+    Settings = ComputedTorqueSettings
 
-    def __init__(self, model: RobotModel, kp=D["kp"], kv=D["kv"]) -> None:
+    def __init__(self, model: RobotModel, settings: ComputedTorqueSettings | None = None) -> None:
+        s = settings or ComputedTorqueSettings()
+        self.settings = s
         self.model = model
-        self.kp = gain_vector(kp, model.nq, "kp")
-        self.kv = gain_vector(kv, model.nq, "kv")
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "ComputedTorqueLaw":
-        return cls(model, p["kp"], p["kv"])
+        self.kp = gain_vector(s.kp, model.nq, "kp")
+        self.kv = gain_vector(s.kv, model.nq, "kv")
 
     def compute(self, x: LawInput) -> np.ndarray:
         e = x.q - x.qd

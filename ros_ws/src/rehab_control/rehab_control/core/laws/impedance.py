@@ -14,30 +14,36 @@ convert as Kd_SI = Kd · r² · 180/π [N m/rad] (done at the HMI boundary).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import ImpedanceGains
+
+
+@dataclass(frozen=True)
+class ImpedanceSettings(ImpedanceGains):
+    """Md, Dd, Kd of Hogan's law (akdogan2011 gives them per exercise; the HMI sets them)."""
 
 
 class ImpedanceLaw(LawBase):
     name = "impedance"
+    Settings = ImpedanceSettings
 
     uses_force = True  # the controller waits for the wrench of every step
 
-    def __init__(self, model: RobotModel, mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"]) -> None:
+    def __init__(self, model: RobotModel, settings: ImpedanceSettings | None = None) -> None:
+        s = settings or ImpedanceSettings()
+        self.settings = s
         self.model = model
         n = model.nq
-        self.md = gain_vector(mass, n, "impedance_mass")
+        self.md = gain_vector(s.impedance_mass, n, "impedance_mass")
         if np.any(self.md <= 0):
             raise ValueError("impedance_mass must be positive")
-        self.dd = gain_vector(damping, n, "impedance_damping")
-        self.stiffness = gain_vector(stiffness, n, "impedance_stiffness")
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "ImpedanceLaw":
-        return cls(model, p["impedance_mass"], p["impedance_damping"], p["impedance_stiffness"])
+        self.dd = gain_vector(s.impedance_damping, n, "impedance_damping")
+        self.stiffness = gain_vector(s.impedance_stiffness, n, "impedance_stiffness")
 
     def compute(self, x: LawInput) -> np.ndarray:
         tau_f = -(np.zeros_like(x.q) if x.tau_ext is None else x.tau_ext)

@@ -49,32 +49,66 @@ converted by the HMI (rehab_hmi.core.rules).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from rehab_contracts.limb_split import split_model
+from rehab_contracts.params import setting
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import ImpedanceGains
+
+
+@dataclass(frozen=True)
+class LimbImpedanceSettings(ImpedanceGains):
+    """The impedance and akdogan2011's exercise-mode terms (rehab_hmi's rules set them per exercise)."""
+
+    li_joint: float = setting(-1.0, "limb_impedance: index of the exercise joint (-1 = none)", -1.0, 100.0)
+    li_limb_gravity: float = setting(0.0, "limb_impedance: share of the limb's weight the robot carries on the "
+                                     "exercise joint (rules: limb_gravity)", 0.0, 1.0)
+    li_friction_comp: float = setting(0.0, "limb_impedance: viscous friction compensated [N m s/rad]", 0.0, 1e4)
+    li_load_torque: float = setting(0.0, "limb_impedance: constant torque on the limb, exercise joint [N m] "
+                                    "(isometric: F_g l_calf)", -1e4, 1e4)
+    li_rom_min: float = setting(-1000.0, "limb_impedance: ROM wall, lower [rad]", -1e3, 1e3)
+    li_rom_max: float = setting(1000.0, "limb_impedance: ROM wall, upper [rad]", -1e3, 1e3)
+    li_wall_stiffness: float = setting(0.0, "limb_impedance: ROM wall stiffness [N m/rad]", 0.0, 1e7)
+    li_wall_damping: float = setting(0.0, "limb_impedance: ROM wall damping [N m s/rad]", 0.0, 1e6)
+    li_iso_speed: float = setting(0.0, "limb_impedance: isokinetic set speed [rad/s] (0 = off)", 0.0, 100.0)
+    li_iso_gain: float = setting(400.0, "limb_impedance: isokinetic resistance per rad/s above the set speed "
+                                 "[N m s/rad]", 0.0, 1e6)
+    li_force_filter_s: float = setting(0.01, "limb_impedance: time constant of the sensed-torque filter [s]",
+                                       0.0, 1.0)
+    li_force_gain: float = setting(1.0, "limb_impedance: gain on the sensed torque in the impedance", 0.0, 10.0)
+    li_iso_cancel: float = setting(1.0, "limb_impedance: share of the sensed push cancelled above the isokinetic "
+                                   "speed", 0.0, 1.0)
+    li_calf_estimate: float = setting(0.0, "limb_impedance: 1 = add the unsensed calf sensor's share from the "
+                                      "limb model (hip exercises sense the thigh only)", 0.0, 1.0)
 
 
 class LimbImpedanceLaw(LawBase):
     name = "limb_impedance"
+    Settings = LimbImpedanceSettings
 
     uses_force = True
 
-    def __init__(self, model: RobotModel, mass=D["impedance_mass"], damping=D["impedance_damping"], stiffness=D["impedance_stiffness"], joint: int = -1,
-                 limb_gravity: float =D["li_limb_gravity"], friction_comp: float =D["li_friction_comp"], load_torque: float =D["li_load_torque"],
-                 rom_min: float =D["li_rom_min"], rom_max: float =D["li_rom_max"], wall_stiffness: float =D["li_wall_stiffness"], wall_damping: float =D["li_wall_damping"],
-                 iso_speed: float =D["li_iso_speed"], iso_gain: float =D["li_iso_gain"], force_filter_s: float =D["li_force_filter_s"],
-                 force_gain: float =D["li_force_gain"], calf_estimate: float =D["li_calf_estimate"], iso_cancel: float =D["li_iso_cancel"]) -> None:
+    def __init__(self, model: RobotModel, settings: LimbImpedanceSettings | None = None) -> None:
+        s = settings or LimbImpedanceSettings()
+        self.settings = s
+        joint, limb_gravity, friction_comp, load_torque = s.li_joint, s.li_limb_gravity, s.li_friction_comp, \
+            s.li_load_torque
+        rom_min, rom_max, wall_stiffness, wall_damping = s.li_rom_min, s.li_rom_max, s.li_wall_stiffness, \
+            s.li_wall_damping
+        iso_speed, iso_gain, force_filter_s, force_gain = s.li_iso_speed, s.li_iso_gain, s.li_force_filter_s, \
+            s.li_force_gain
+        calf_estimate, iso_cancel = s.li_calf_estimate, s.li_iso_cancel
         self.model = model
         n = model.nq
-        self.md = gain_vector(mass, n, "impedance_mass")
+        self.md = gain_vector(s.impedance_mass, n, "impedance_mass")
         if np.any(self.md <= 0):
             raise ValueError("impedance_mass must be positive")
-        self.dd = gain_vector(damping, n, "impedance_damping")
-        self.stiffness = gain_vector(stiffness, n, "impedance_stiffness")
+        self.dd = gain_vector(s.impedance_damping, n, "impedance_damping")
+        self.stiffness = gain_vector(s.impedance_stiffness, n, "impedance_stiffness")
         self.robot, self.limb, self.has_limb = split_model(model)
         self.joint = int(round(joint))
         if not -1 <= self.joint < n:
@@ -100,14 +134,6 @@ class LimbImpedanceLaw(LawBase):
         if self.calf_estimate and ("knee_flexion" not in model.joint_names or not model.model.existFrame("calf_sensor")):
             raise ValueError("li_calf_estimate needs a knee_flexion joint and a calf_sensor frame")
         self.filtered: np.ndarray | None = None
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "LimbImpedanceLaw":
-        return cls(model, p["impedance_mass"], p["impedance_damping"], p["impedance_stiffness"], p["li_joint"],
-                   p["li_limb_gravity"], p["li_friction_comp"], p["li_load_torque"], p["li_rom_min"], p["li_rom_max"],
-                   p["li_wall_stiffness"], p["li_wall_damping"], p["li_iso_speed"], p["li_iso_gain"],
-                   p["li_force_filter_s"], p["li_force_gain"], p["li_calf_estimate"],
-                   p["li_iso_cancel"])
 
     def compute(self, x: LawInput) -> np.ndarray:
         n = self.model.nq

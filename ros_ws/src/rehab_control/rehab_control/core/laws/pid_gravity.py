@@ -11,23 +11,33 @@ numpy's per-call cost is the cost).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import PIDGains
+
+
+@dataclass(frozen=True)
+class PIDGravitySettings(PIDGains):
+    """Kp, Ki, Kd of pan2013 eq. 5 and the anti-windup bound."""
 
 
 class PIDGravityLaw(LawBase):
     name = "pid_gravity"
+    Settings = PIDGravitySettings
 
-    def __init__(self, model: RobotModel, kp=D["kp"], ki=D["ki"], kv=D["kv"], integral_limit=D["integral_limit"]) -> None:
+    def __init__(self, model: RobotModel, settings: PIDGains | None = None) -> None:
+        s = settings or PIDGravitySettings()
+        self.settings = s
         self.model = model
         n = model.nq
-        self.kp = gain_vector(kp, n, "kp")
-        self.ki = gain_vector(ki, n, "ki")
-        self.kv = gain_vector(kv, n, "kv")
-        self.integral_limit = gain_vector(integral_limit, n, "integral_limit")
+        self.kp = gain_vector(s.kp, n, "kp")
+        self.ki = gain_vector(s.ki, n, "ki")
+        self.kv = gain_vector(s.kv, n, "kv")
+        self.integral_limit = gain_vector(s.integral_limit, n, "integral_limit")
         self._integral = [0.0] * n
 
     @property
@@ -38,10 +48,6 @@ class PIDGravityLaw(LawBase):
     @integral.setter
     def integral(self, value: np.ndarray) -> None:
         self._integral = np.asarray(value, dtype=float).reshape(self.kp.size).tolist()
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "PIDGravityLaw":
-        return cls(model, p["kp"], p["ki"], p["kv"], p["integral_limit"])
 
     def compute(self, x: LawInput) -> np.ndarray:
         q, qd, v, vd = [np.asarray(a, dtype=float).tolist() for a in (x.q, x.qd, x.v, x.vd)]

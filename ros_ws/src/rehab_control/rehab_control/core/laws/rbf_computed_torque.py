@@ -26,14 +26,16 @@ states and 4 neurons a numpy call costs more than the arithmetic it does.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from operator import mul
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from rehab_contracts.params import setting
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+from rehab_control.core.laws.gains import PDGains
 
 
 def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
@@ -45,15 +47,32 @@ def lyapunov_p(kp: np.ndarray, kv: np.ndarray, q: float) -> np.ndarray:
     return 0.5 * (p + p.T)
 
 
+@dataclass(frozen=True)
+class RBFComputedTorqueSettings(PDGains):
+    """Kp, Kv of eq. 16 and the RBF network of zhang2011 eqs. 14-20."""
+
+    rbf_centers: tuple[float, ...] = setting((-4.0, -2.0, 0.0, 2.0), "zhang2011 RBF centres c_j (each [c_j]*2n)",
+                                             -1e3, 1e3)
+    rbf_width: float = setting(5.0, "zhang2011 RBF width b_j", 1e-6, 1e6)
+    rbf_gamma: float = setting(100.0, "zhang2011 adaptation gain gamma", 0.0, 1e9)
+    rbf_k1: float = setting(0.001, "zhang2011 leakage k1", 0.0, 1e3)
+    rbf_q: float = setting(60.0, "zhang2011 Lyapunov Q = q I", 1e-9, 1e9)
+    rbf_weight_bound: float = setting(1000.0, "bound on every RBF weight (on top of the k1 leakage)", 1e-9, 1e12)
+
+
 class RBFComputedTorqueLaw(LawBase):
     name = "computed_torque_rbf"
+    Settings = RBFComputedTorqueSettings
 
-    def __init__(self, model: RobotModel, kp=D["kp"], kv=D["kv"], centers=D["rbf_centers"], width=D["rbf_width"],
-                 gamma=D["rbf_gamma"], k1=D["rbf_k1"], q=D["rbf_q"], weight_bound=D["rbf_weight_bound"]) -> None:
+    def __init__(self, model: RobotModel, settings: RBFComputedTorqueSettings | None = None) -> None:
+        s = settings or RBFComputedTorqueSettings()
+        self.settings = s
+        centers, width, gamma, k1, q, weight_bound = (s.rbf_centers, s.rbf_width, s.rbf_gamma, s.rbf_k1, s.rbf_q,
+                                                      s.rbf_weight_bound)
         self.model = model
         n = model.nq
-        self.kp = gain_vector(kp, n, "kp")
-        self.kv = gain_vector(kv, n, "kv")
+        self.kp = gain_vector(s.kp, n, "kp")
+        self.kv = gain_vector(s.kv, n, "kv")
         c = np.asarray(centers, dtype=float).reshape(-1)
         if c.size == 0:
             raise ValueError("rbf_centers needs at least one centre")
@@ -74,11 +93,6 @@ class RBFComputedTorqueLaw(LawBase):
         self._pb_cols = self.PB.T.tolist()           # column i of P B
         self._w = [[0.0] * c.size for _ in range(n)]  # Ŵᵀ: row i = joint i, one weight per neuron
         self._f_hat = [0.0] * n
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "RBFComputedTorqueLaw":
-        return cls(model, p["kp"], p["kv"], p["rbf_centers"], p["rbf_width"], p["rbf_gamma"], p["rbf_k1"],
-                   p["rbf_q"], p["rbf_weight_bound"])
 
     @property
     def W(self) -> np.ndarray:

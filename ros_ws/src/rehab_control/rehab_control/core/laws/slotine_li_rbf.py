@@ -25,12 +25,31 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from rehab_contracts.params import CheckedSettings, setting
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
-from rehab_control.core.laws.parameters import DEFAULTS as D  # every default once, in the table
+
+
+@dataclass(frozen=True)
+class SlotineLiRBFSettings(CheckedSettings):
+    """Λ, K_D, Γ⁻¹ and the RBF grid of pehlivan2013 eqs. 16-29 (the paper gives N = 80 only)."""
+
+    sl_lambda: tuple[float, ...] = setting((10.0,), "Slotine-Li Λ per joint [1/s] (pehlivan2013: not given)",
+                                           0.0, 1e4)
+    sl_kd: tuple[float, ...] = setting((1.0,), "Slotine-Li K_D per joint [N m s/rad] (pehlivan2013: not given)",
+                                       0.0, 1e6)
+    sl_gamma_a: float = setting(0.1, "Slotine-Li Γ⁻¹ of the inertia-like block I_a", 0.0, 1e9)
+    sl_gamma_v: float = setting(0.1, "Slotine-Li Γ⁻¹ of the velocity-like block I_v", 0.0, 1e9)
+    sl_gamma_rbf: float = setting(5.0, "Slotine-Li Γ⁻¹ of the patient RBF block", 0.0, 1e9)
+    sl_rbf_count: int = setting(80, "Gaussian RBFs per DOF (pehlivan2013: 80)", 1, 100000)
+    sl_rbf_sigma: float = setting(0.05, "RBF smoothing constant σ [rad] (pehlivan2013: not given)", 1e-6, 1e3)
+    sl_rbf_min: tuple[float, ...] = setting((-0.4,), "RBF centres from (per joint) [rad]", -1e3, 1e3)
+    sl_rbf_max: tuple[float, ...] = setting((0.4,), "RBF centres to (per joint) [rad]", -1e3, 1e3)
+    sl_theta_bound: float = setting(1000.0, "bound on every adapted parameter", 1e-9, 1e12)
 
 
 def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
@@ -47,9 +66,14 @@ def rbf_grid(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
 
 class SlotineLiRBFLaw(LawBase):
     name = "slotine_li_rbf"
+    Settings = SlotineLiRBFSettings
 
-    def __init__(self, model: RobotModel, lam=D["sl_lambda"], kd=D["sl_kd"], gamma_a=D["sl_gamma_a"], gamma_v=D["sl_gamma_v"], gamma_rbf=D["sl_gamma_rbf"],
-                 rbf_count=D["sl_rbf_count"], rbf_sigma=D["sl_rbf_sigma"], rbf_min=D["sl_rbf_min"], rbf_max=D["sl_rbf_max"], theta_bound=D["sl_theta_bound"]) -> None:
+    def __init__(self, model: RobotModel, settings: SlotineLiRBFSettings | None = None) -> None:
+        s = settings or SlotineLiRBFSettings()
+        self.settings = s
+        lam, kd, gamma_a, gamma_v, gamma_rbf = s.sl_lambda, s.sl_kd, s.sl_gamma_a, s.sl_gamma_v, s.sl_gamma_rbf
+        rbf_count, rbf_sigma, rbf_min, rbf_max = s.sl_rbf_count, s.sl_rbf_sigma, s.sl_rbf_min, s.sl_rbf_max
+        theta_bound = s.sl_theta_bound
         self.model = model
         n = model.nq
         self.n = n
@@ -73,11 +97,6 @@ class SlotineLiRBFLaw(LawBase):
         self.gamma_inv = np.concatenate([np.full(n, ga), np.full(n, gv), np.full(n * self.n_rbf, gr)])
         self.theta_bound = float(theta_bound)
         self.theta = np.zeros(2 * n + n * self.n_rbf)
-
-    @classmethod
-    def from_params(cls, model: RobotModel, p) -> "SlotineLiRBFLaw":
-        return cls(model, p["sl_lambda"], p["sl_kd"], p["sl_gamma_a"], p["sl_gamma_v"], p["sl_gamma_rbf"],
-                   p["sl_rbf_count"], p["sl_rbf_sigma"], p["sl_rbf_min"], p["sl_rbf_max"], p["sl_theta_bound"])
 
     @property
     def regressor_width(self) -> int:
