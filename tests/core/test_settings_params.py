@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
+from types import SimpleNamespace
 
 import pytest
 
-from rehab_contracts.params import Param, params_of, setting, settings_from
+from rehab_contracts.common_params import RATE_HZ
+from rehab_contracts.params import Param, parameter_guard, params_of, setting, settings_from
+from rehab_control.core.controller_core import ControllerSettings
 from rehab_control.core.interpolation.plan_stream import PlanSettings
+from rehab_control.core.laws import LAWS
 from rehab_control.core.pstil.evaluator import PstilSettings
+from rehab_control.core.reference_stream import StreamSettings
 from rehab_hw_sim.core.simulation import PlantConfig
 
 
@@ -39,11 +45,20 @@ def test_settings_from_round_trips_and_converts():
     assert settings_from(Demo, values, gain=9.0, internal=0.5).gain == 9.0
 
 
-@pytest.mark.parametrize("module, settings", [
-    ("rehab_control.interpolator_node", PlanSettings),
+#: every node table built from settings dataclasses, with those dataclasses
+#: (the hmi's table has no settings dataclass: its rows are its own)
+NODE_SETTINGS = [
+    ("rehab_control.controller_node", ControllerSettings),
+    *[("rehab_control.controller_node", law.Settings) for law in LAWS.values()],
+    *[("rehab_control.interpolator_node", f.default_factory) for f in dataclasses.fields(StreamSettings)],
     ("rehab_control.pstil_evaluator_node", PstilSettings),
     ("rehab_hw_sim.plant_parameters", PlantConfig),
-])
+]
+LOOP_TABLES = ["rehab_control.controller_node", "rehab_control.interpolator_node",
+               "rehab_control.pstil_evaluator_node", "rehab_hw_sim.plant_parameters", "rehab_hmi.hmi_node"]
+
+
+@pytest.mark.parametrize("module, settings", NODE_SETTINGS, ids=lambda x: getattr(x, "__name__", x))
 def test_node_tables_take_the_settings_fields(module, settings):
     """Every setting field is a parameter of the node with the field's default,
     the table names no parameter twice, and the declared defaults give back
@@ -57,10 +72,45 @@ def test_node_tables_take_the_settings_fields(module, settings):
     for p in fields:
         assert by_name[p.name] == p
     defaults = {p.name: p.default for p in table}
-    built = settings_from(settings, defaults)
-    for f in dataclasses.fields(settings):
-        if any(p.name == f.name for p in fields):
-            assert getattr(built, f.name) == f.default
+    assert settings_from(settings, defaults) == settings()
+
+
+@pytest.mark.parametrize("module", LOOP_TABLES)
+def test_the_shared_rows_are_the_shared_declaration(module):
+    """rate_hz and wait_subscribers: declared once (rehab_contracts.common_params)."""
+    by_name = {p.name: p for p in importlib.import_module(module).PARAMETERS}
+    assert by_name["rate_hz"] is RATE_HZ
+    w = by_name["wait_subscribers"]
+    assert (w.min, w.max, w.description.startswith("hold ")) == (0, 100, True)
+
+
+def bad_values(p: Param) -> list[object]:
+    """Values a numeric declaration refuses."""
+    out: list[object] = [math.nan, math.inf, "x"]
+    if p.max is not None:
+        out.append(p.max * 10 + 1.0 if p.max > 0 else p.max + 1.0)
+    if p.min is not None:
+        out.append(p.min * 10 - 1.0 if p.min < 0 else p.min - 1.0)
+    return [[v] if isinstance(p.default, list) else v for v in out]
+
+
+NUMERIC_ROWS = [(m, p) for m in LOOP_TABLES for p in importlib.import_module(m).PARAMETERS
+                if not p.read_only and not isinstance(p.default, (bool, str))
+                and (not isinstance(p.default, list) or not p.default or not isinstance(p.default[0], str))]
+
+
+@pytest.mark.parametrize("module, p", NUMERIC_ROWS, ids=lambda x: getattr(x, "name", x))
+def test_a_parameter_set_at_run_time_is_checked_against_its_declaration(module, p):
+    """``ros2 param set`` goes through parameter_guard: wrong type, NaN, inf
+    and out-of-range values are refused with the parameter's name; the
+    default is taken."""
+    seen: list[dict] = []
+    guard = parameter_guard(importlib.import_module(module).PARAMETERS, lambda c: seen.append(c))
+    for value in bad_values(p):
+        result = guard([SimpleNamespace(name=p.name, value=value)])
+        assert not result.successful and p.name in result.reason, (value, result.reason)
+    assert not seen
+    assert guard([SimpleNamespace(name=p.name, value=p.default)]).successful and seen
 
 
 def test_inconsistent_settings_are_refused():

@@ -38,3 +38,24 @@ def test_sine_stream_follows_the_sine_and_refuses_a_plan_outside_the_range():
     slow = build_stream(model, {**P, "max_velocity": [0.5]}, 1e-3)
     qs = [slow.sample(k).q[0] for k in range(300)]
     assert np.max(np.abs(np.diff(qs))) <= 0.5e-3 + 1e-12
+
+
+def test_the_other_joints_hold_the_start_pose():
+    """The sine moves one joint; every other joint stays where the robot
+    started (the first measured position), not at 0."""
+    leg = RobotModel.from_urdf_file(WRIST.parent / "zhang2011_leg.urdf")
+    start = np.array([0.49, -0.99])
+    stream = build_stream(leg, {**P, "sine_joint": 0, "sine_offset_rad": 0.49, "sine_amplitude_rad": 0.1}, 1e-3)
+    first = stream.sample(0, start)
+    assert first.q.tolist() == pytest.approx([0.49, -0.99])
+    for k in range(1, 701):
+        r = stream.sample(k, start + 0.2)          # later measurements do not move the held pose
+        assert r.q[1] == pytest.approx(-0.99, abs=1e-12)
+        assert r.qd[1] == 0.0 and r.qdd[1] == 0.0
+        assert r.q[0] == pytest.approx(0.49 + 0.1 * math.sin(2 * math.pi * 0.95 * k * 1e-3), abs=1e-12)
+
+
+def test_the_hold_pose_needs_one_value_per_joint():
+    with pytest.raises(ValueError, match="hold"):
+        JointSine(n_joints=2, hold=(0.1,))
+    assert JointSine(n_joints=2, joint=1, hold=(0.3, 0.0)).sample(0.0)[0].tolist() == [0.3, 0.0]

@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from rehab_contracts.params import params_of
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp
@@ -29,7 +30,7 @@ from rehab_contracts.topics import (
 )
 from rehab_contracts.zhang2011_model import static_pedal_force
 from rehab_control.controller_node import ControllerNode
-from rehab_control.core.laws import ComputedTorqueLaw, LawInput, PDGravityLaw
+from rehab_control.core.laws import LAW_PARAMETERS, LAWS, ComputedTorqueLaw, LawInput, PDGravityLaw
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque
 from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Reference
 
@@ -455,3 +456,81 @@ def test_bad_mode_messages_are_rejected_and_the_law_kept(harness, mode, expect):
     cmd = rig.step(0)
     assert cmd.law == "computed_torque"
     assert_effort(cmd, expected_effort(0, force=force_of(0)))
+
+
+# ---------------------------------------------------------------- every declared law parameter, generated
+def law_of(p) -> str:
+    """A law whose settings declare `p`."""
+    return next(name for name, law in sorted(LAWS.items()) if p.name in {q.name for q in params_of(law.Settings)})
+
+
+def refused_numbers(p) -> list[float]:
+    """Numbers the declaration of `p` refuses (a mode carries float64 values)."""
+    out = [math.nan, math.inf, -math.inf]
+    if p.max is not None:
+        out.append(p.max * 10 + 1.0 if p.max > 0 else p.max + 1.0)
+    if p.min is not None:
+        out.append(p.min * 10 - 1.0 if p.min < 0 else p.min - 1.0)
+    if isinstance(p.default, int) and not isinstance(p.default, bool):
+        out.append(float(p.default) + 0.5)
+    return out
+
+
+def bad_modes() -> list[tuple[ControlMode, str]]:
+    """Every law parameter by name with every value its declaration refuses,
+    the arrays of the message out of range, and malformed messages."""
+    out = [(ControlMode(law=law_of(p), parameter_names=[p.name], parameter_values=[v]), p.name)
+           for p in LAW_PARAMETERS for v in refused_numbers(p)]
+    out += [(ControlMode(law="pd_gravity", kp=[1e12, 1.0]), "kp"),                    # declared max 1e7
+            (ControlMode(law="computed_torque_rbf", parameter_names=["rbf_centers"],
+                         parameter_values=[math.nan]), "rbf_centers"),
+            (ControlMode(law="slotine_li_rbf", parameter_names=["sl_rbf_count"],
+                         parameter_values=[math.inf]), "sl_rbf_count"),                # was an OverflowError
+            (ControlMode(law="pd_gravity", parameter_names=["kp", "kv"], parameter_values=[1.0]), "values"),
+            (ControlMode(law="pd_gravity", parameter_names=["kp"], parameter_values=[1.0, 2.0]), "values"),
+            (ControlMode(law="pd_gravity", kp=[1.0], parameter_names=["kp"], parameter_values=[2.0]), "twice"),
+            (ControlMode(law="pd_gravity", joint_names=["hip_flexion", "ankle"], kp=[1.0, 2.0]), "joint_names")]
+    return out
+
+
+def test_every_bad_mode_is_rejected_with_one_warning_and_the_old_law_goes_on(harness):
+    """Generated from the declarations: each refused value of each law
+    parameter on /rehab/mode gives one WARN naming it, and the commands keep
+    coming from the previous law with its gains."""
+    rig = Rig(harness)
+    assert_effort(rig.step(0), expected_effort(0, force=force_of(0)))
+    for i, (mode, name) in enumerate(bad_modes()):
+        rig.pub_mode.publish(mode)
+        assert harness.spin_until(lambda i=i: len(rig.diag("rejected mode")) > i, timeout=5.0), (name, mode)
+        d = rig.diag("rejected mode")[i]
+        assert d.level == DiagnosticStatus.WARN and name in d.message and "law kept" in d.message, d.message
+        assert rig.node.law.name == "computed_torque"
+    harness.spin_for(0.05)
+    assert len(rig.diag("rejected mode")) == len(bad_modes())      # one warning per message
+    for k in (1, 2, 3):
+        cmd = rig.step(k)
+        assert cmd.law == "computed_torque"
+        assert_effort(cmd, expected_effort(k, force=force_of(k)))
+
+
+def test_a_mode_with_the_joints_in_another_order_is_applied_in_the_robots_order(harness):
+    rig = Rig(harness)
+    rig.pub_mode.publish(ControlMode(law="pd_gravity", joint_names=NAMES[::-1], kp=[40.0, 50.0], kv=[4.0, 5.0]))
+    assert harness.spin_until(lambda: rig.node.law.name == "pd_gravity")
+    assert_effort(rig.step(0), expected_effort(0, PDGravityLaw, kp=[50.0, 40.0], kv=[5.0, 4.0], force=force_of(0)))
+    assert not rig.diag("rejected mode")
+
+
+def test_every_law_parameter_set_at_run_time_is_checked(harness):
+    """ros2 param set: a refused value of any law parameter leaves the law running."""
+    rig = Rig(harness)
+    for p in LAW_PARAMETERS:
+        for v in refused_numbers(p):
+            value = [v] if isinstance(p.default, list) else v
+            if isinstance(p.default, int) and math.isfinite(v) and float(v).is_integer():
+                value = int(v)
+            elif isinstance(p.default, int):
+                continue            # an int parameter cannot carry NaN or a fraction through rclpy
+            result = rig.node.set_parameters([Parameter(p.name, value=value)])[0]
+            assert not result.successful and p.name in result.reason, (p.name, v, result.reason)
+    assert_effort(rig.step(0), expected_effort(0, force=force_of(0)))

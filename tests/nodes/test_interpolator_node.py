@@ -5,17 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from node_harness import LEG_URDF, params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectoryPoint
 
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS
 from rehab_contracts.stamps import ns_to_stamp
 from rehab_contracts.topics import DIAGNOSTICS, JOINT_STATES, REFERENCE, ROBOT_DESCRIPTION
+from rehab_contracts.topics import PLAN as PLAN_TOPIC
 from rehab_control.core.circle_trajectory import FootCircle
 from rehab_control.interpolator_node import InterpolatorNode
-from rehab_msgs.msg import Reference
+from rehab_msgs.msg import ExercisePlan, Reference
 
 NAMES = ["hip_flexion", "knee_flexion"]
 
@@ -176,3 +179,45 @@ def test_unknown_end_frame_is_rejected(harness):
     rig.state(0)
     harness.spin_for(0.1)
     assert not rig.refs
+
+
+PLAN = dict(source="plan", method="lspb", plan_positions=[0.49, -0.99, 0.6, -0.9, 0.49, -0.99],
+            plan_times_s=[0.0, 2.0, 4.0])
+
+
+def plan_msg(times: list[float], positions: list[list[float]], repetitions: int = 1) -> ExercisePlan:
+    m = ExercisePlan(plan_id="huge", method="linear", joint_names=list(NAMES), repetitions=repetitions)
+    for q, t in zip(positions, times, strict=True):
+        m.waypoints.append(JointTrajectoryPoint(positions=q, time_from_start=Duration(
+            sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))))
+    return m
+
+
+@pytest.mark.parametrize("msg, reason", [
+    (plan_msg([0.0, 2e9], [[0.49, -0.99], [0.6, -0.9]]), "longer than"),          # was a 14.6 TiB array
+    (plan_msg([0.0, 2.0, 4.0], [[0.49, -0.99], [0.6, -0.9], [0.49, -0.99]], repetitions=4_000_000), "longer than"),
+    (plan_msg([0.0, 2.0], [[0.49, -0.99], [0.6, 0.5]]), "unreachable"),            # knee beyond its limit
+])
+def test_an_unbounded_or_unreachable_plan_is_rejected_and_the_stream_goes_on(harness, msg, reason):
+    rig = Rig(harness, **PLAN)
+    pub = rig.io.create_publisher(ExercisePlan, PLAN_TOPIC, LATCHED_QOS)
+    assert harness.spin_until(lambda: rig.node.stream is not None)
+    rig.state(0)
+    rig.wait_refs(2)
+    pub.publish(msg)
+    assert harness.spin_until(lambda: rig.diag("rejected plan"), timeout=10.0)
+    d = rig.diag("rejected plan")[0]
+    assert d.level == DiagnosticStatus.WARN and reason in d.message, d.message
+    for k in range(1, 6):
+        rig.state(k)
+    refs = rig.wait_refs(7)
+    assert all(r.plan_id == "plan_lspb" for r in refs)    # the parameter plan goes on
+
+
+def test_the_sine_holds_the_other_joints_at_the_first_measured_pose(harness):
+    rig = Rig(harness, source="sine", sine_joint=0, sine_offset_rad=0.49, sine_amplitude_rad=0.1)
+    for k in range(5):
+        rig.state(k)            # the leg stands at (0.49, -0.99)
+    refs = rig.wait_refs(6)
+    assert all(r.position[1] == pytest.approx(-0.99, abs=1e-12) for r in refs)
+    assert refs[0].position[0] == pytest.approx(0.49, abs=1e-12)
