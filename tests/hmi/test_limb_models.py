@@ -116,7 +116,7 @@ def law(**kw) -> LimbImpedanceLaw:
     """The law with the settings of `kw` (the li_ fields without their prefix)."""
     base = dict(impedance_mass=(0.5, 0.5, 0.9), impedance_damping=(150, 150, 0.0),
                 impedance_stiffness=(3000, 3000, 0.0), li_joint=2)
-    return LimbImpedanceLaw(SPLIT, LimbImpedanceSettings(**base, **{"li_" + k: v for k, v in kw.items()}))
+    return LimbImpedanceLaw(SPLIT, LimbImpedanceSettings(**{**base, **{"li_" + k: v for k, v in kw.items()}}))
 
 
 def x_at(q, v=None, tau_ext=None, qd=None):
