@@ -534,3 +534,11 @@ def test_every_law_parameter_set_at_run_time_is_checked(harness):
             result = rig.node.set_parameters([Parameter(p.name, value=value)])[0]
             assert not result.successful and p.name in result.reason, (p.name, v, result.reason)
     assert_effort(rig.step(0), expected_effort(0, force=force_of(0)))
+
+
+def test_parameters_read_at_start_are_refused_at_run_time(harness):
+    rig = Rig(harness)
+    for name, value in (("rate_hz", 500.0), ("wrench_topic", ""), ("wait_subscribers", 0)):
+        result = rig.node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and name in result.reason and "restart" in result.reason
+    assert_effort(rig.step(0), expected_effort(0, force=force_of(0)))

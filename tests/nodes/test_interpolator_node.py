@@ -8,6 +8,7 @@ import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from node_harness import LEG_URDF, params
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -221,3 +222,17 @@ def test_the_sine_holds_the_other_joints_at_the_first_measured_pose(harness):
     refs = rig.wait_refs(6)
     assert all(r.position[1] == pytest.approx(-0.99, abs=1e-12) for r in refs)
     assert refs[0].position[0] == pytest.approx(0.49, abs=1e-12)
+
+
+def test_parameters_set_at_run_time_are_checked_then_refused(harness):
+    """The interpolator reads its parameters when it starts: a bad value is
+    refused with what is wrong with it, a good one with the restart it needs;
+    the stream goes on unchanged."""
+    rig = Rig(harness)
+    bad = rig.node.set_parameters([Parameter("circle_radius", value=float("nan"))])[0]
+    assert not bad.successful and "circle_radius" in bad.reason and "finite" in bad.reason
+    later = rig.node.set_parameters([Parameter("circle_radius", value=0.05)])[0]
+    assert not later.successful and "restart" in later.reason
+    assert rig.node.get_parameter("circle_radius").value == 0.1
+    rig.state(0)
+    assert_circle(rig.wait_refs(2)[1], 1)

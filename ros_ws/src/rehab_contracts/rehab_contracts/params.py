@@ -203,6 +203,19 @@ def parameter_guard(params: Sequence[Param], on_change: Callable[[dict[str, Any]
     return callback
 
 
+def start_only(changes: Mapping[str, Any]) -> str:
+    """The refusal of a change to parameters a node reads once, at start."""
+    return (f"{', '.join(sorted(changes))}: read when the node starts; restart it with the new value "
+            "(the running value stays)")
+
+
+def start_only_guard(params: Sequence[Param]):
+    """:func:`parameter_guard` of a node that reads its parameters once: a
+    value is still checked against its declaration (the reason says what is
+    wrong with it), then every change is refused with :func:`start_only`."""
+    return parameter_guard(params, start_only)
+
+
 _PARAM = "rehab_param"   # key of a settings field's metadata
 T = TypeVar("T")
 

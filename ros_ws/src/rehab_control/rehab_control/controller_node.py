@@ -16,7 +16,7 @@ from rehab_contracts.codes import SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters, parameter_guard, params_of, settings_from
+from rehab_contracts.params import Param, declare_parameters, parameter_guard, params_of, settings_from, start_only
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -49,6 +49,8 @@ PARAMETERS: list[Param] = [
     *LAW_PARAMETERS,
 ]
 CORE_KEYS = {p.name for p in params_of(ControllerSettings)}
+#: read once when the node starts (their subscriptions, gate and step ids are built from them)
+START_KEYS = {RATE_HZ.name, WRENCH_TOPIC.name, "wait_subscribers"}
 
 
 #: plant safety states in which the controller freezes its integrators and adaptation
@@ -139,6 +141,9 @@ class ControllerNode(RehabNode):
         """Parameters set at run time (already checked against their
         declarations by the guard): re-tune or switch the law, or change
         the settings around it; a refusal keeps everything as it was."""
+        fixed = {k: v for k, v in changes.items() if k in START_KEYS}
+        if fixed:
+            return start_only(fixed)
         p = {**self.p, **changes}
         if self.core is None:
             self.p = p

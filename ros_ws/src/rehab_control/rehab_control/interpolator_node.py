@@ -35,7 +35,7 @@ from rehab_contracts.codes import SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters
+from rehab_contracts.params import Param, declare_parameters, start_only_guard
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -64,6 +64,7 @@ class InterpolatorNode(RehabNode):
         super().__init__("interpolator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
         self.p = declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(start_only_guard(PARAMETERS))
         self.settings = StreamSettings.from_values(self.p)  # ValueError for inconsistent settings: refuse to start
         self.rate_hz = float(self.p["rate_hz"])
         self.dt = period_ns(self.rate_hz) * 1e-9

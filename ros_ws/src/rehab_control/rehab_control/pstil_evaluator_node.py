@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
 from rehab_contracts.node_main import run_node
-from rehab_contracts.params import Param, declare_parameters, params_of, settings_from
+from rehab_contracts.params import Param, declare_parameters, params_of, settings_from, start_only_guard
 from rehab_contracts.qos import LOOP_DEPTH
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
@@ -38,6 +38,7 @@ class PstilEvaluatorNode(RehabNode):
         super().__init__("pstil_evaluator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
         self.p = declare_parameters(self, PARAMETERS)
+        self.add_on_set_parameters_callback(start_only_guard(PARAMETERS))
         self.settings = settings_from(PstilSettings, self.p)
         PstilEvaluator(1, self.settings)  # raises ValueError for inconsistent settings: refuse to start
         self.rate_hz = float(self.p["rate_hz"])
