@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from declared_values import accepted_value, refused_values
 
 from rehab_contracts.params import Param, params_of
 from rehab_contracts.robot_model import RobotModel
@@ -27,39 +28,6 @@ FORCE = np.array([2.0, 0.0, -5.0])
 def fields() -> list[tuple[str, Param]]:
     """(law, declaration) of every settings field of every law."""
     return [(name, p) for name, law in sorted(LAWS.items()) for p in params_of(law.Settings)]
-
-
-def scalar_default(p: Param) -> float:
-    return float(p.default[0]) if isinstance(p.default, list) else float(p.default)
-
-
-def bad_values(p: Param) -> list[tuple[str, object]]:
-    """Values the declaration refuses: out of range, not finite, wrong type."""
-    out: list[tuple[str, object]] = [("nan", math.nan), ("inf", math.inf), ("-inf", -math.inf),
-                                     ("string", "16"), ("bool", True)]
-    if p.max is not None:
-        out.append(("above max", p.max * 10 + 1.0 if p.max > 0 else p.max + 1.0))
-    if p.min is not None:
-        out.append(("below min", p.min * 10 - 1.0 if p.min < 0 else p.min - 1.0))
-    if isinstance(p.default, int) and not isinstance(p.default, bool):
-        out.append(("fraction", scalar_default(p) + 0.5))
-    if isinstance(p.default, list):  # a bad element among good ones
-        out = [(what, [scalar_default(p), v]) for what, v in out] + [("one of the values", [scalar_default(p),
-                                                                                             math.nan])]
-    return out
-
-
-def good_value(p: Param) -> object:
-    """An in-range value other than the default."""
-    d = scalar_default(p)
-    lo, hi = p.min, p.max
-    v = 0.5 * d if d != 0 else lo + 0.25 * (hi - lo)
-    assert lo <= v <= hi and v != d, (p.name, v)
-    if isinstance(p.default, int) and not isinstance(p.default, bool):
-        v = int(v)
-    if isinstance(p.default, list):
-        return [0.5 * float(x) if x != 0 else v for x in p.default]
-    return v
 
 
 def core() -> ControllerCore:
@@ -81,7 +49,7 @@ def test_every_law_has_settings_with_declared_fields():
 
 @pytest.mark.parametrize("law, p", fields(), ids=lambda x: x if isinstance(x, str) else x.name)
 def test_a_bad_value_is_refused_and_the_previous_law_kept(law, p):
-    for what, value in bad_values(p):
+    for what, value in refused_values(p):
         c = core()
         before = torque(c)
         with pytest.raises(ValueError, match=p.name):
@@ -100,7 +68,7 @@ def test_a_bad_value_is_refused_and_the_previous_law_kept(law, p):
 @pytest.mark.parametrize("law, p", fields(), ids=lambda x: x if isinstance(x, str) else x.name)
 def test_an_in_range_value_is_taken(law, p):
     c = core()
-    value = good_value(p)
+    value = accepted_value(p)
     c.select(law, {p.name: value})
     assert c.law_name == law
     got = getattr(c.law.settings, p.name)

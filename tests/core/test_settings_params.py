@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import math
 from types import SimpleNamespace
 
 import pytest
+from declared_values import refused_numbers
 
 from rehab_contracts.common_params import RATE_HZ
 from rehab_contracts.params import Param, parameter_guard, params_of, setting, settings_from
@@ -84,16 +84,6 @@ def test_the_shared_rows_are_the_shared_declaration(module):
     assert (w.min, w.max, w.description.startswith("hold ")) == (0, 100, True)
 
 
-def bad_values(p: Param) -> list[object]:
-    """Values a numeric declaration refuses."""
-    out: list[object] = [math.nan, math.inf, "x"]
-    if p.max is not None:
-        out.append(p.max * 10 + 1.0 if p.max > 0 else p.max + 1.0)
-    if p.min is not None:
-        out.append(p.min * 10 - 1.0 if p.min < 0 else p.min - 1.0)
-    return [[v] if isinstance(p.default, list) else v for v in out]
-
-
 NUMERIC_ROWS = [(m, p) for m in LOOP_TABLES for p in importlib.import_module(m).PARAMETERS
                 if not p.read_only and not isinstance(p.default, (bool, str))
                 and (not isinstance(p.default, list) or not p.default or not isinstance(p.default[0], str))]
@@ -106,7 +96,7 @@ def test_a_parameter_set_at_run_time_is_checked_against_its_declaration(module, 
     default is taken."""
     seen: list[dict] = []
     guard = parameter_guard(importlib.import_module(module).PARAMETERS, lambda c: seen.append(c))
-    for value in bad_values(p):
+    for value in [[v] if isinstance(p.default, list) else v for v in refused_numbers(p)] + ["x"]:
         result = guard([SimpleNamespace(name=p.name, value=value)])
         assert not result.successful and p.name in result.reason, (value, result.reason)
     assert not seen

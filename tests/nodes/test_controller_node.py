@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from declared_values import refused_numbers
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from node_harness import LEG_URDF, params
@@ -462,18 +463,6 @@ def test_bad_mode_messages_are_rejected_and_the_law_kept(harness, mode, expect):
 def law_of(p) -> str:
     """A law whose settings declare `p`."""
     return next(name for name, law in sorted(LAWS.items()) if p.name in {q.name for q in params_of(law.Settings)})
-
-
-def refused_numbers(p) -> list[float]:
-    """Numbers the declaration of `p` refuses (a mode carries float64 values)."""
-    out = [math.nan, math.inf, -math.inf]
-    if p.max is not None:
-        out.append(p.max * 10 + 1.0 if p.max > 0 else p.max + 1.0)
-    if p.min is not None:
-        out.append(p.min * 10 - 1.0 if p.min < 0 else p.min - 1.0)
-    if isinstance(p.default, int) and not isinstance(p.default, bool):
-        out.append(float(p.default) + 0.5)
-    return out
 
 
 def bad_modes() -> list[tuple[ControlMode, str]]:
