@@ -16,12 +16,18 @@ import numpy as np
 from rehab_contracts.common_params import crus_mass_kg, thigh_mass_kg
 from rehab_contracts.params import CheckedSettings, accept_values, setting, settings_from
 from rehab_contracts.robot_model import RobotModel
-from rehab_control.core.laws import LAW_PARAMETERS, LAW_TABLE, LAWS, LawInput, law_class, law_settings, settings_values
+from rehab_control.core.laws import (
+    LAW_PARAMETERS,
+    LAW_TABLE,
+    LawInput,
+    LawSettings,
+    law_class,
+    law_for,
+    law_settings,
+    settings_values,
+)
 from rehab_control.core.laws.computed_torque import ComputedTorqueSettings
 from rehab_control.core.voluntary_estimator import estimate_voluntary_torque, interaction_mode
-
-#: a law's settings class -> the law (each law has its own class)
-LAW_OF_SETTINGS: dict[type, type] = {law.Settings: law for law in LAWS.values()}
 
 
 @dataclass(frozen=True)
@@ -58,7 +64,8 @@ class ControllerCore:
     beyond the new law's own change from one step to the next. Integrators
     and adaptive weights of the new law start from zero (its ``reset``)."""
 
-    def __init__(self, model: RobotModel, law: Any = None, settings: ControllerSettings | None = None) -> None:
+    def __init__(self, model: RobotModel, law: LawSettings | None = None,
+                 settings: ControllerSettings | None = None) -> None:
         """`law`: a law's settings (``LAWS[name].Settings``, e.g.
         ``PIDGravitySettings(kp=(300.0,))``); None = computed torque with its defaults."""
         self.model = model
@@ -85,11 +92,9 @@ class ControllerCore:
         core.values.update(accept_values(LAW_TABLE, values))
         return core
 
-    def build(self, settings: Any):
-        law = LAW_OF_SETTINGS.get(type(settings))
-        if law is None:
-            raise ValueError(f"{type(settings).__name__} is not the settings of a law of {sorted(LAWS)}")
-        return law(self.model, settings)
+    def build(self, settings: LawSettings):
+        """The law of `settings` on this robot (ValueError when they do not suit it)."""
+        return law_for(settings)(self.model, settings)
 
     @classmethod
     def from_table(cls, model: RobotModel, values: Mapping[str, Any]) -> ControllerCore:
@@ -113,7 +118,7 @@ class ControllerCore:
         """New settings around the law (the law and its state stay)."""
         self.settings = settings
 
-    def apply(self, settings: Any) -> None:
+    def apply(self, settings: LawSettings) -> None:
         """Switch to (or re-tune) the law of `settings`; raises ValueError and
         keeps the old law when the settings do not suit this robot."""
         law = self.build(settings)

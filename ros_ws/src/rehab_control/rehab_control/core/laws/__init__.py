@@ -18,6 +18,7 @@ from rehab_contracts.params import Param, accept_values, merged_params
 from rehab_control.core.laws.admittance_pid import AdmittancePIDLaw, AdmittancePIDSettings
 from rehab_control.core.laws.base import ControlLaw, LawInput
 from rehab_control.core.laws.computed_torque import ComputedTorqueLaw, ComputedTorqueSettings
+from rehab_control.core.laws.gains import LawSettings
 from rehab_control.core.laws.impedance import ImpedanceLaw, ImpedanceSettings
 from rehab_control.core.laws.limb_impedance import LimbImpedanceLaw, LimbImpedanceSettings
 from rehab_control.core.laws.pd import PDLaw, PDSettings
@@ -44,7 +45,15 @@ def law_class(name: str) -> type:
     return LAWS[name]
 
 
-def law_settings(name: str, values: Mapping[str, Any]) -> Any:
+def law_for(settings: LawSettings) -> type:
+    """The law `settings` are the settings of (each law has its own class)."""
+    for law in LAWS.values():
+        if type(settings) is law.Settings:
+            return law
+    raise ValueError(f"{type(settings).__name__} is not the settings of a law of {sorted(LAWS)}")
+
+
+def law_settings(name: str, values: Mapping[str, Any]) -> LawSettings:
     """The settings of law `name` from parameter values by name (any law's
     names; those of other laws are kept by the caller, not used here).
 
@@ -61,13 +70,13 @@ def law_settings(name: str, values: Mapping[str, Any]) -> Any:
     return cls(**kwargs)
 
 
-def settings_values(settings: Any) -> dict[str, Any]:
+def settings_values(settings: LawSettings) -> dict[str, Any]:
     """The parameter values of a law's settings, by name (tuples as lists)."""
     return {f.name: list(v) if isinstance(v := getattr(settings, f.name), tuple) else v
             for f in dataclasses.fields(settings) if f.name in LAW_TABLE}
 
 
-__all__ = ["ControlLaw", "LawInput", "LAWS", "LAW_PARAMETERS", "LAW_TABLE", "law_class", "law_settings",
+__all__ = ["ControlLaw", "LawInput", "LawSettings", "LAWS", "LAW_PARAMETERS", "LAW_TABLE", "law_class", "law_for", "law_settings",
            "settings_values", "ComputedTorqueLaw", "RBFComputedTorqueLaw", "PDGravityLaw", "PIDGravityLaw",
            "AdmittancePIDLaw", "ImpedanceLaw", "SlotineLiRBFLaw", "PDLaw", "LimbImpedanceLaw",
            "ComputedTorqueSettings", "RBFComputedTorqueSettings", "PDGravitySettings", "PIDGravitySettings",

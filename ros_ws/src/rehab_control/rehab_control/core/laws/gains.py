@@ -13,8 +13,12 @@ from dataclasses import dataclass
 from rehab_contracts.params import CheckedSettings, setting
 
 
+class LawSettings(CheckedSettings):
+    """Base of every law's settings dataclass (``LAWS[name].Settings``)."""
+
+
 @dataclass(frozen=True)
-class PDGains(CheckedSettings):
+class PDGains(LawSettings):
     """Proportional and derivative gains (zhang2011 eq. 8: Kp 16, Kv 8)."""
 
     kp: tuple[float, ...] = setting((16.0,), "proportional gain per joint (one value: all joints) "
@@ -31,7 +35,7 @@ class PIDGains(PDGains):
 
 
 @dataclass(frozen=True)
-class ImpedanceGains(CheckedSettings):
+class ImpedanceGains(LawSettings):
     """The target impedance Md, Dd, Kd per joint (impedance, admittance, limb impedance)."""
 
     impedance_mass: tuple[float, ...] = setting((1.0,), "impedance/admittance Md per joint [kg m^2]", 1e-6, 1e6)

@@ -29,13 +29,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rehab_contracts.params import CheckedSettings, setting
+from rehab_contracts.params import setting
 from rehab_contracts.robot_model import RobotModel
 from rehab_control.core.laws.base import LawBase, LawInput, gain_vector
+from rehab_control.core.laws.gains import LawSettings
 
 
 @dataclass(frozen=True)
-class SlotineLiRBFSettings(CheckedSettings):
+class SlotineLiRBFSettings(LawSettings):
     """Λ, K_D, Γ⁻¹ and the RBF grid of pehlivan2013 eqs. 16-29 (the paper gives N = 80 only)."""
 
     sl_lambda: tuple[float, ...] = setting((10.0,), "Slotine-Li Λ per joint [1/s] (pehlivan2013: not given)",
