@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 from types import SimpleNamespace
 
 import pytest
 from declared_values import refused_numbers
 
 from rehab_contracts.common_params import RATE_HZ
-from rehab_contracts.params import Param, parameter_guard, params_of, setting, settings_from
+from rehab_contracts.params import CheckedSettings, Param, parameter_guard, params_of, setting, settings_from
 from rehab_control.core.controller_core import ControllerSettings
 from rehab_control.core.interpolation.plan_stream import PlanSettings
 from rehab_control.core.laws import LAWS
@@ -108,3 +109,35 @@ def test_inconsistent_settings_are_refused():
         settings_from(PlanSettings, {"dynamic_methods": ["lspb", "linear"]})
     with pytest.raises(ValueError, match="pedal_bias_n"):
         settings_from(PlantConfig, {"pedal_bias_n": [1.0]})
+
+
+def test_a_value_is_taken_as_its_declared_type_or_refused():
+    count = Param("count", 80, "a count", 1, 1000)
+    assert count.accept(80.0) == 80 and isinstance(count.accept(80.0), int)
+    for bad in (80.5, math.inf, math.nan, True, "80", 0, 2000):
+        with pytest.raises(ValueError, match="count"):
+            count.accept(bad)
+    gain = Param("gain", [16.0], "a gain per joint", 0.0, 1e7)
+    assert gain.accept(3) == [3.0] and gain.accept((1, 2.5)) == [1.0, 2.5]
+    for bad in ([1.0, math.nan], [1e12], ["1"], [False]):
+        with pytest.raises(ValueError, match="gain"):
+            gain.accept(bad)
+    names = Param("methods", ["lspb"], "methods", choices=("lspb", "linear"))
+    assert names.accept(("linear",)) == ["linear"]
+    with pytest.raises(ValueError, match="methods"):
+        names.accept([1.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class Checked(CheckedSettings):
+    gain: float = setting(2.5, "a gain", 0.0, 10.0)
+    pair: tuple[float, ...] = setting((1.0,), "a pair", -1.0, 1.0)
+
+
+def test_checked_settings_refuse_a_bad_field_however_they_are_built():
+    assert Checked(gain=3).gain == 3
+    for kwargs in ({"gain": 11.0}, {"gain": math.nan}, {"gain": "2"}, {"pair": (0.5, 2.0)}):
+        with pytest.raises(ValueError, match=next(iter(kwargs))):
+            Checked(**kwargs)
+    with pytest.raises(ValueError, match="gain"):
+        settings_from(Checked, {"gain": -1.0})
