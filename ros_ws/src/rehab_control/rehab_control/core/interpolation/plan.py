@@ -233,6 +233,44 @@ def check_extent(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_duration_
     return lo, hi
 
 
+#: samples a plan's check evaluates at once (its memory stays bounded however long the plan is)
+CHECK_CHUNK = 65536
+
+
+def _scan(traj, duration_s: float, steps: int, dt: float, lo: np.ndarray, hi: np.ndarray,
+          pulse_delta: np.ndarray | None, name: str):
+    """One trajectory sampled at every period (and at its end), chunk by
+    chunk: its first sample outside [lo, hi] as (t, q, joint) or None, and
+    its largest step per joint (plus pulse linear's 2 δ_k). Raises
+    PlanError when a sample is not finite."""
+    n = lo.size
+    worst = np.zeros(n)
+    outside = None
+    finite = True
+    prev = None
+    for start in range(0, steps, CHECK_CHUNK):
+        t = np.arange(start, min(start + CHECK_CHUNK, steps)) * dt
+        if start + CHECK_CHUNK >= steps and t[-1] < duration_s:
+            t = np.append(t, duration_s)
+        q, _, _ = traj.evaluate(t)
+        finite = finite and bool(np.all(np.isfinite(q)))
+        bad = (q < lo - 1e-9) | (q > hi + 1e-9)
+        if outside is None and np.any(bad):
+            i, j = (int(x[0]) for x in np.nonzero(bad))
+            outside = (float(t[i]), float(q[i, j]), j)
+        joined = q if prev is None else np.concatenate((prev, q))
+        step = np.abs(np.diff(joined, axis=0))
+        if pulse_delta is not None and step.size:
+            first = start - 1 if prev is not None else 0     # global index of this chunk's first step
+            step = step + 2.0 * pulse_delta[first: first + step.shape[0]]
+        if step.size:
+            worst = np.maximum(worst, np.max(step, axis=0))
+        prev = q[-1:]
+    if not finite:
+        raise PlanError(f"the {name} trajectory is not finite")
+    return outside, worst
+
+
 def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray, dt: float,
                trajectories: dict[str, "object"], pulse_delta: np.ndarray | None = None) -> None:
     """Raise :class:`PlanError` unless every via point is reachable and every
@@ -244,22 +282,14 @@ def check_plan(plan: Plan, lower: np.ndarray, upper: np.ndarray, max_step: np.nd
     (:func:`check_extent`) is checked first."""
     lo, hi = check_extent(plan, lower, upper, math.inf)
     steps = int(math.floor(plan.duration_s / dt + 1e-9)) + 1
-    t = np.arange(steps) * dt
-    t = np.append(t, plan.duration_s) if t[-1] < plan.duration_s else t
     max_step = np.broadcast_to(np.asarray(max_step, dtype=float), (plan.n,))
     for name, traj in trajectories.items():
-        q, _, _ = traj.evaluate(t)
-        if not np.all(np.isfinite(q)):
-            raise PlanError(f"the {name} trajectory is not finite")
-        bad = (q < lo - 1e-9) | (q > hi + 1e-9)
-        if np.any(bad):
-            i, j = (int(x[0]) for x in np.nonzero(bad))
-            raise PlanError(f"the {name} trajectory reaches {q[i, j]:.4g} rad on joint {plan.joint_names[j]} at "
-                            f"t = {t[i]:.3f} s, outside [{lo[j]:.4g}, {hi[j]:.4g}] rad")
-        step = np.abs(np.diff(q, axis=0))
-        if name == "pulse_linear" and pulse_delta is not None:
-            step = step + 2.0 * pulse_delta[: step.shape[0]]
-        worst = np.max(step, axis=0)
+        delta = pulse_delta if name == "pulse_linear" else None
+        outside, worst = _scan(traj, plan.duration_s, steps, dt, lo, hi, delta, name)
+        if outside is not None:
+            t, q, j = outside
+            raise PlanError(f"the {name} trajectory reaches {q:.4g} rad on joint {plan.joint_names[j]} at "
+                            f"t = {t:.3f} s, outside [{lo[j]:.4g}, {hi[j]:.4g}] rad")
         if np.any(worst > max_step + 1e-12):
             j = int(np.argmax(worst / max_step))
             raise PlanError(f"the {name} trajectory steps {worst[j]:.4g} rad in one period on joint "
