@@ -21,7 +21,7 @@ GAINS = {"pd_gravity": {"kp": [400.0], "kv": [40.0]}, "pid_gravity": {"kp": [400
 def time_law(name: str, steps: int = 3000) -> dict:
     from rehab_contracts.robot_model import RobotModel
     from rehab_control.core.circle_trajectory import FootCircle
-    from rehab_control.core.controller_core import ControllerCore
+    from rehab_control.core.controller_core import ControllerCore, ControllerSettings
     from rehab_hw_sim.core.robots import resolve_robot_urdf
     from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 
@@ -30,10 +30,9 @@ def time_law(name: str, steps: int = 3000) -> dict:
     q0, _, _ = circle.sample(0.0)
     sim = PlantSimulation(model, PlantConfig(mass_scale=1, coriolis_scale=1, gravity_scale=1, viscous_friction=0,
                                              patient_share=0, pedal_frame="", initial_positions=tuple(q0)))
-    core = ControllerCore(RobotModel.from_urdf_string(model.urdf), name, GAINS.get(name, {}))
+    core = ControllerCore.named(RobotModel.from_urdf_string(model.urdf), name, GAINS.get(name, {}),
+                                ControllerSettings(compensate_voluntary=False))
     force = np.zeros(3) if getattr(core.law, "uses_force", False) else None
-    if force is not None:
-        core.sensor_frame = "foot"
     times = np.empty(steps)
     for k in range(steps):
         m = sim.measure()
