@@ -33,26 +33,13 @@ from rehab_analysis.bag_topics import (
     ORDER,
     SPECS,
     WRENCH_SPEC,
-    WRENCH_TYPE,
     feed,
     first_joint_state,
     missing_figures,
 )
 from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
-from rehab_bag.reader import (
-    COMMAND_TOPIC,
-    COMMAND_TYPE,
-    DIAGNOSTICS_TOPIC,
-    JOINT_STATE_TYPE,
-    JOINT_STATES_TOPIC,
-    REFERENCE_TOPIC,
-    REFERENCE_TYPE,
-    BagReadError,
-    BagStream,
-    Session,
-    TopicSpec,
-    load_session,
-)
+from rehab_bag.reader import BagReadError, BagStream, Session, TopicSpec, load_session
+from rehab_contracts.topics import COMMAND, DIAGNOSTICS, JOINT_STATES, REFERENCE, TYPES, WRENCH_TYPE
 
 __all__ = [
     "AnalysisError",
@@ -90,12 +77,12 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
         if listed:
             raise AnalysisError(f"bag {path} holds no messages, although its metadata.yaml lists {listed}")
         raise AnalysisError(f"bag {path} is empty: it contains no messages")
-    for topic in (JOINT_STATES_TOPIC,):
+    for topic in (JOINT_STATES,):
         if undecodable and topic in undecodable:
             raise AnalysisError(f"bag {path}: {topic} cannot be decoded: {undecodable[topic]}")
-    required = [(JOINT_STATES_TOPIC, JOINT_STATE_TYPE)]
+    required = [(JOINT_STATES, TYPES[JOINT_STATES])]
     if require_reference:
-        required.append((REFERENCE_TOPIC, REFERENCE_TYPE))
+        required.append((REFERENCE, TYPES[REFERENCE]))
     for topic, msgtype in required:
         if topic not in counts:
             have = ", ".join(sorted(counts)) or "none"
@@ -109,12 +96,12 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
 
 #: what the timeline torque (MAT, MART, 0.1 s MART, the segments' MAT) is taken from, as ``torque_source`` says
 TORQUE_SOURCE = {
-    "applied": f"{JOINT_STATES_TOPIC} effort (applied)",
-    "command": f"{COMMAND_TOPIC} (no effort in {JOINT_STATES_TOPIC})",
-    "none": f"none (no effort in {JOINT_STATES_TOPIC}, no {COMMAND_TOPIC})",
+    "applied": f"{JOINT_STATES} effort (applied)",
+    "command": f"{COMMAND} (no effort in {JOINT_STATES})",
+    "none": f"none (no effort in {JOINT_STATES}, no {COMMAND})",
 }
-COMMAND_TORQUE_NOTE = (f"the bag's {JOINT_STATES_TOPIC} messages carry no effort: MAT, MART and the segments' "
-                       f"MAT are from {COMMAND_TOPIC}, what the controller asked, not what the plant applied")
+COMMAND_TORQUE_NOTE = (f"the bag's {JOINT_STATES} messages carry no effort: MAT, MART and the segments' "
+                       f"MAT are from {COMMAND}, what the controller asked, not what the plant applied")
 
 
 def _torque_source(has_effort: bool, has_command: bool) -> str:
@@ -158,11 +145,11 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         types = {t: i.msgtype for t, i in stream.topics.items()}
         _check_required(path, counts, types, stream.message_count, require_reference, stream.declared,
                         stream.undecodable)
-        has_reference = counts.get(REFERENCE_TOPIC, 0) > 0 and types.get(REFERENCE_TOPIC) == REFERENCE_TYPE
-        has_command = counts.get(COMMAND_TOPIC, 0) > 0 and types.get(COMMAND_TOPIC) == COMMAND_TYPE
+        has_reference = counts.get(REFERENCE, 0) > 0 and types.get(REFERENCE) == TYPES[REFERENCE]
+        has_command = counts.get(COMMAND, 0) > 0 and types.get(COMMAND) == TYPES[COMMAND]
         joints, has_effort = first_joint_state(stream)
         if not joints:
-            raise AnalysisError(f"bag {path}: its first {JOINT_STATES_TOPIC} message names no joint (JointState.name "
+            raise AnalysisError(f"bag {path}: its first {JOINT_STATES} message names no joint (JointState.name "
                                 "is empty): there is nothing per joint to analyse")
         specs = {t: s for t, s in SPECS.items() if t in counts}
         wrenches = [t for t, ty in types.items() if ty == WRENCH_TYPE and counts[t] > 0]
@@ -190,9 +177,9 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         bag_notes = _reading_notes(stream, specs)
         time = {t: c.source for t, c in sorted(stream.time.items())}
         read = dict(stream.read_counts)
-        if stream.read_counts.get(JOINT_STATES_TOPIC, 0) == 0:
-            raise AnalysisError(f"bag {path}: no {JOINT_STATES_TOPIC} message could be read, although the bag "
-                                f"lists {counts[JOINT_STATES_TOPIC]}")
+        if stream.read_counts.get(JOINT_STATES, 0) == 0:
+            raise AnalysisError(f"bag {path}: no {JOINT_STATES} message could be read, although the bag "
+                                f"lists {counts[JOINT_STATES]}")
     except BagReadError as exc:
         raise AnalysisError(str(exc)) from exc
     finally:
@@ -200,9 +187,9 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
 
     missing = missing_figures(counts, types, mismatched, bool(wrenches))
     if problem_ref:
-        missing.insert(0, {"figure": FIGURES[REFERENCE_TOPIC], "needs": REFERENCE_TOPIC, "why": problem_ref})
+        missing.insert(0, {"figure": FIGURES[REFERENCE], "needs": REFERENCE, "why": problem_ref})
     if problem_cmd:
-        missing.insert(0, {"figure": FIGURES[COMMAND_TOPIC], "needs": COMMAND_TOPIC, "why": problem_cmd})
+        missing.insert(0, {"figure": FIGURES[COMMAND], "needs": COMMAND, "why": problem_cmd})
     for topic, got, want in mismatched:
         notes.append(f"{topic} has type {got}, expected {want}: not analysed")
     res = an.result()
@@ -213,7 +200,7 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         notes.append(COMMAND_TORQUE_NOTE)
     notes[:0] = bag_notes
     result = _result(res, path, after_s, counts, has_reference, torque)
-    if DIAGNOSTICS_TOPIC not in counts or DIAGNOSTICS_TOPIC in mismatched_topics(mismatched, stream):
+    if DIAGNOSTICS not in counts or DIAGNOSTICS in mismatched_topics(mismatched, stream):
         result["faults"] = None  # unknown: nothing reports them
     result.update({"storage": storage, "messages": message_count, "missing": missing, "notes": notes,
                    "warnings": list(bag_notes), "time": time, "read": read})
@@ -255,13 +242,13 @@ def _pairing_problems(res: SessionResult, path: Path, has_reference: bool,
     """Why the reference or the command, though in the bag, met no state stamp (None: they did)."""
     problem_ref = problem_cmd = None
     if has_reference and res.samples == 0:
-        problem_ref = (f"bag {path}: no {REFERENCE_TOPIC} stamp equals a {JOINT_STATES_TOPIC} "
+        problem_ref = (f"bag {path}: no {REFERENCE} stamp equals a {JOINT_STATES} "
                        "stamp; a reference must carry the stamp of the plant step it is for")
     elif has_reference and not any(res.tracking.samples):
-        problem_ref = (f"bag {path}: {REFERENCE_TOPIC} names none of the joints of "
-                       f"{JOINT_STATES_TOPIC} ({', '.join(res.joints) or 'none'})")
+        problem_ref = (f"bag {path}: {REFERENCE} names none of the joints of "
+                       f"{JOINT_STATES} ({', '.join(res.joints) or 'none'})")
     if has_command and res.pairing.matched["cmd"] == 0:
-        problem_cmd = (f"bag {path}: no {COMMAND_TOPIC} stamp equals a paired state stamp; "
+        problem_cmd = (f"bag {path}: no {COMMAND} stamp equals a paired state stamp; "
                        "an effort command must carry the stamp of the JointState it answers")
     return problem_ref, problem_cmd
 
@@ -287,8 +274,8 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         "t0_s": float(origin) * 1e-9,
         "torque_source": TORQUE_SOURCE[torque],
         "torque_samples": {j: res.torque.samples[k] for k, j in enumerate(res.joints) if j in joints},
-        "timeline": (f"{JOINT_STATES_TOPIC} paired with {REFERENCE_TOPIC} on their stamps" if has_reference
-                     else f"every {JOINT_STATES_TOPIC} sample (no reference)"),
+        "timeline": (f"{JOINT_STATES} paired with {REFERENCE} on their stamps" if has_reference
+                     else f"every {JOINT_STATES} sample (no reference)"),
         "state_samples": res.state_samples,
         "all_joints": list(res.joints),
         "torques": {j: t.to_dict() for j, t in zip(res.joints, res.torques, strict=True)},
@@ -360,7 +347,7 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     counts = dict(session.topics)
     types = dict(session.msgtypes)
     _check_required(session.path, counts, types, session.message_count, True)
-    has_command = counts.get(COMMAND_TOPIC, 0) > 0
+    has_command = counts.get(COMMAND, 0) > 0
     torque = _torque_source(bool(np.isfinite(session.effort_applied).any()), has_command)
     an = SessionAnalyzer(session.joint_names, after_s=after_s, has_reference=True, has_command=has_command,
                          torque_from="command" if torque == "command" else "applied")
@@ -389,7 +376,7 @@ def _fmt(value: float | None, spec: str) -> str:
 
 def faults_text(faults: int | None) -> str:
     """The fault count, or that it is unknown (a bag without /diagnostics)."""
-    return f"unknown (no {DIAGNOSTICS_TOPIC})" if faults is None else str(faults)
+    return f"unknown (no {DIAGNOSTICS})" if faults is None else str(faults)
 
 
 def format_summary(result: dict[str, Any]) -> str:

@@ -12,64 +12,61 @@ from typing import Any
 import numpy as np
 
 from rehab_analysis.session_analyzer import SessionAnalyzer
-from rehab_bag.reader import (
-    COMMAND_TOPIC,
-    COMMAND_TYPE,
-    DIAGNOSTICS_TOPIC,
-    DIAGNOSTICS_TYPE,
-    JOINT_STATE_TYPE,
-    JOINT_STATES_TOPIC,
-    REFERENCE_TOPIC,
-    REFERENCE_TYPE,
-    BagReadError,
-    BagStream,
-    TopicChunk,
-    TopicSpec,
-    _explain,
+from rehab_bag.reader import BagReadError, BagStream, TopicChunk, TopicSpec
+from rehab_bag.source import explain
+from rehab_contracts.topics import (
+    COMMAND,
+    DIAGNOSTICS,
+    INTERACTION,
+    JOINT_STATES,
+    MODE,
+    PATIENT_EFFORT,
+    PLAN,
+    PSTIL,
+    REFERENCE,
+    SAFETY,
+    TYPES,
+    WRENCH_PREFIX,
+    WRENCH_TYPE,
 )
 
-__all__ = ["FIGURES", "ORDER", "SPECS", "WRENCH_SPEC", "WRENCH_TYPE", "feed", "first_joint_state",
-           "missing_figures"]
+__all__ = ["EPISODES_STATUS_SUFFIX", "FIGURES", "ORDER", "SPECS", "WRENCH_SPEC", "WRENCH_TOPICS", "episodes_of", "feed",
+           "first_joint_state", "missing_figures"]
 
-PATIENT_EFFORT_TOPIC = "/rehab/patient/effort"
-INTERACTION_TOPIC = "/rehab/interaction"
-PSTIL_TOPIC = "/rehab/pstil"
-MODE_TOPIC = "/rehab/mode"
-PLAN_TOPIC = "/rehab/plan"
-SAFETY_TOPIC = "/rehab/safety"
-WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
+#: every wrench topic, as the list of missing figures names them
+WRENCH_TOPICS = WRENCH_PREFIX + "*"
 
 _XYZ = ("x", "y", "z")
 SPECS: dict[str, TopicSpec] = {
-    JOINT_STATES_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("position", "velocity", "effort")),
-    REFERENCE_TOPIC: TopicSpec(REFERENCE_TYPE, ("position", "method", "repetition"), strings=("plan_id",)),
-    COMMAND_TOPIC: TopicSpec(COMMAND_TYPE, ("effort",), strings=("law",)),
-    PATIENT_EFFORT_TOPIC: TopicSpec(JOINT_STATE_TYPE, ("effort",)),
-    INTERACTION_TOPIC: TopicSpec(
-        "rehab_msgs/msg/InteractionState",
+    JOINT_STATES: TopicSpec(TYPES[JOINT_STATES], ("position", "velocity", "effort")),
+    REFERENCE: TopicSpec(TYPES[REFERENCE], ("position", "method", "repetition"), strings=("plan_id",)),
+    COMMAND: TopicSpec(TYPES[COMMAND], ("effort",), strings=("law",)),
+    PATIENT_EFFORT: TopicSpec(TYPES[PATIENT_EFFORT], ("effort",)),
+    INTERACTION: TopicSpec(
+        TYPES[INTERACTION],
         ("voluntary_torque", "robot_torque", "static_force", "measured_force", "mode")
         + tuple(f"voluntary_force.{a}" for a in _XYZ),
     ),
-    PSTIL_TOPIC: TopicSpec("rehab_msgs/msg/PstilState", ("rho_max", "level")),
-    MODE_TOPIC: TopicSpec("rehab_msgs/msg/ControlMode", objects=True),
-    PLAN_TOPIC: TopicSpec("rehab_msgs/msg/ExercisePlan", objects=True),
-    SAFETY_TOPIC: TopicSpec("rehab_msgs/msg/SafetyStatus", objects=True),
-    DIAGNOSTICS_TOPIC: TopicSpec(DIAGNOSTICS_TYPE, objects=True),
+    PSTIL: TopicSpec(TYPES[PSTIL], ("rho_max", "level")),
+    MODE: TopicSpec(TYPES[MODE], objects=True),
+    PLAN: TopicSpec(TYPES[PLAN], objects=True),
+    SAFETY: TopicSpec(TYPES[SAFETY], objects=True),
+    DIAGNOSTICS: TopicSpec(TYPES[DIAGNOSTICS], objects=True),
 }
 WRENCH_SPEC = TopicSpec(WRENCH_TYPE, tuple(f"wrench.{k}.{a}" for k in ("force", "torque") for a in _XYZ))
 
 #: what each topic gives, for the list of figures a bag lacks
 FIGURES: dict[str, str] = {
-    REFERENCE_TOPIC: "tracking indices (MAE, SAE, RMS, MAE after), segments by interpolation method and "
-                     "repetition, the desired trajectory in the plots",
-    COMMAND_TOPIC: "commanded torque and segments by controller law",
-    PATIENT_EFFORT_TOPIC: "patient torque (the simulated patient's voluntary torque) and patient work",
-    INTERACTION_TOPIC: "estimated voluntary torque, measured vs static pressing force, assist/resist share",
-    "/rehab/wrench/*": "interaction forces at the force/torque sensors (peak and mean |F|)",
-    SAFETY_TOPIC: "deadline misses, lockstep timeouts, saturations, safety events and segments by safety state",
-    DIAGNOSTICS_TOPIC: "faults and warnings reported by the nodes",
-    PSTIL_TOPIC: "segments by disturbance episode (PSTIL level) and rho over time",
-    MODE_TOPIC: "segments by exercise mode",
+    REFERENCE: "tracking indices (MAE, SAE, RMS, MAE after), segments by interpolation method and "
+               "repetition, the desired trajectory in the plots",
+    COMMAND: "commanded torque and segments by controller law",
+    PATIENT_EFFORT: "patient torque (the simulated patient's voluntary torque) and patient work",
+    INTERACTION: "estimated voluntary torque, measured vs static pressing force, assist/resist share",
+    WRENCH_TOPICS: "interaction forces at the force/torque sensors (peak and mean |F|)",
+    SAFETY: "deadline misses, lockstep timeouts, saturations, safety events and segments by safety state",
+    DIAGNOSTICS: "faults and warnings reported by the nodes",
+    PSTIL: "segments by disturbance episode (PSTIL level) and rho over time",
+    MODE: "segments by exercise mode",
 }
 
 
@@ -79,7 +76,7 @@ def missing_figures(counts: dict[str, int], types: dict[str, str], mismatched: l
     out = []
     bad = {t: (got, want) for t, got, want in mismatched}
     for topic, figure in FIGURES.items():
-        if topic == "/rehab/wrench/*":
+        if topic == WRENCH_TOPICS:
             if not has_wrench:
                 out.append({"figure": figure, "needs": f"{topic} ({WRENCH_TYPE})",
                             "why": "no WrenchStamped topic with messages in the bag"})
@@ -101,12 +98,12 @@ def missing_figures(counts: dict[str, int], types: dict[str, str], mismatched: l
 
 def first_joint_state(stream: BagStream) -> tuple[list[str], bool]:
     """Names of the first /joint_states message, and whether it carries an effort per joint."""
-    messages = stream.decoded([JOINT_STATES_TOPIC])
+    messages = stream.decoded([JOINT_STATES])
     try:
         for _, _, msg in messages:
             return list(msg.name), len(msg.effort) > 0 and len(msg.effort) == len(msg.name)
     except Exception as exc:  # noqa: BLE001 - a corrupt file fails here first
-        raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES_TOPIC}: {_explain(exc)}") from exc
+        raise BagReadError(f"{stream.path}: cannot read {JOINT_STATES}: {explain(exc)}") from exc
     finally:
         messages.close()
     return [], False
@@ -116,7 +113,7 @@ def first_joint_state(stream: BagStream) -> tuple[list[str], bool]:
 EPISODES_STATUS_SUFFIX = ": disturbance episodes"
 
 
-def _episodes(values: Any) -> list[dict[str, Any]]:
+def episodes_of(values: Any) -> list[dict[str, Any]]:
     """``episode<i>.<key>`` key/values of the plant's episodes status as one dict per episode."""
     kv = {v.key: v.value for v in values}
     out = []
@@ -145,43 +142,43 @@ def _stamp_ns(stamp: Any) -> int:
 def feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
     """Hand one topic's chunk to the analyzer."""
     J = an.joints
-    if topic == JOINT_STATES_TOPIC:
+    if topic == JOINT_STATES:
         an.add_state(ch.stamps_ns(), ch.columns("position", J), ch.columns("velocity", J),
                      ch.columns("effort", J))
-    elif topic == REFERENCE_TOPIC:
+    elif topic == REFERENCE:
         an.add_reference(ch.stamps_ns(), ch.columns("position", J), ch.scalars("method", np.int64),
                          ch.scalars("repetition", np.int64), ch.strings("plan_id"))
-    elif topic == COMMAND_TOPIC:
+    elif topic == COMMAND:
         an.add_command(ch.stamps_ns(), ch.columns("effort", J), ch.strings("law"))
-    elif topic == PATIENT_EFFORT_TOPIC:
+    elif topic == PATIENT_EFFORT:
         an.add_patient(ch.stamps_ns(), ch.columns("effort", J))
-    elif topic == INTERACTION_TOPIC:
+    elif topic == INTERACTION:
         vf = np.column_stack([ch.scalars(f"voluntary_force.{a}") for a in _XYZ])
         an.add_interaction(ch.stamps_ns(), ch.columns("voluntary_torque", J),
                            ch.columns("robot_torque", J), vf, ch.scalars("static_force"),
                            ch.scalars("measured_force"), ch.scalars("mode", np.int64))
-    elif topic == PSTIL_TOPIC:
+    elif topic == PSTIL:
         an.add_pstil(ch.stamps_ns(), ch.scalars("rho_max"), ch.scalars("level", np.int64))
-    elif topic == MODE_TOPIC:
+    elif topic == MODE:
         for m in ch.messages:
             an.add_mode(_stamp_ns(m.header.stamp), m.exercise, m.law)
-    elif topic == PLAN_TOPIC:
+    elif topic == PLAN:
         for m in ch.messages:
             an.add_plan(_stamp_ns(m.header.stamp), m.plan_id, m.exercise, m.method, m.repetitions)
-    elif topic == SAFETY_TOPIC:
+    elif topic == SAFETY:
         for m in ch.messages:
             counters = {k: int(getattr(m, k)) for k in
                         ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
             an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
                           counters, list(m.saturated_joints))
-    elif topic == DIAGNOSTICS_TOPIC:
+    elif topic == DIAGNOSTICS:
         items = []
         for m in ch.messages:
             ns = _stamp_ns(m.header.stamp)
             items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)
             for s in m.status:
                 if s.name.endswith(EPISODES_STATUS_SUFFIX):
-                    an.add_episodes(_episodes(s.values))
+                    an.add_episodes(episodes_of(s.values))
         an.add_diagnostics(items)
     elif ch.spec.msgtype == WRENCH_TYPE:
         f = np.column_stack([ch.scalars(f"wrench.force.{a}") for a in _XYZ])
@@ -190,4 +187,4 @@ def feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
 
 
 #: order within a chunk: the states first, so that their stamps lead
-ORDER = {JOINT_STATES_TOPIC: 0}
+ORDER = {JOINT_STATES: 0}

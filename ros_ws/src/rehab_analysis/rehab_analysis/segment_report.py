@@ -16,18 +16,10 @@ from typing import Any
 import numpy as np
 
 from rehab_analysis.bag_analysis import TORQUE_SOURCE
+from rehab_analysis.bag_topics import EPISODES_STATUS_SUFFIX, episodes_of
 from rehab_analysis.segments import session_segments
 from rehab_analysis.streams.pairing import applied_torque
-
-EPISODES_STATUS = "plant: disturbance episodes"
-PSTIL_TOPIC = "/rehab/pstil"
-
-
-def _number(v: str) -> Any:
-    try:
-        return float(v)
-    except ValueError:
-        return v
+from rehab_contracts.topics import DIAGNOSTICS, PSTIL
 
 
 def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
@@ -38,21 +30,15 @@ def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.nda
     episodes: list[dict[str, Any]] = []
     steps, rho, level = [], [], []
     with BagStream(Path(bag)) as reader:
-        for topic, _, msg in reader.decoded(["/diagnostics", PSTIL_TOPIC]):
-            if topic == PSTIL_TOPIC:
+        for topic, _, msg in reader.decoded([DIAGNOSTICS, PSTIL]):
+            if topic == PSTIL:
                 steps.append(int(msg.step))
                 rho.append(float(msg.rho_max))
                 level.append(int(msg.level))
                 continue
             for status in msg.status:
-                if status.name != EPISODES_STATUS:
-                    continue
-                values = {kv.key: kv.value for kv in status.values}
-                found = []
-                for i in range(int(float(values.get("episodes", 0)))):
-                    prefix = f"episode{i}."
-                    found.append({k[len(prefix):]: _number(v) for k, v in values.items() if k.startswith(prefix)})
-                episodes = found
+                if status.name.endswith(EPISODES_STATUS_SUFFIX):
+                    episodes = episodes_of(status.values)
     order = np.argsort(steps, kind="stable")
     pstil = {"step": np.asarray(steps, dtype=int)[order], "rho_max": np.asarray(rho)[order],
              "level": np.asarray(level, dtype=int)[order]}

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = [
-    "CLOCK_TOPIC",
     "PlaybackError",
     "QosSpec",
     "Schedule",
@@ -27,7 +26,6 @@ __all__ = [
     "select_topics",
 ]
 
-CLOCK_TOPIC = "/clock"
 #: depth for topics whose bag records no QoS (rclpy's default)
 DEFAULT_DEPTH = 10
 

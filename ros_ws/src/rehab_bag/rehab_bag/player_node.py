@@ -29,7 +29,6 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from rehab_bag.playback import (
-    CLOCK_TOPIC,
     PlaybackError,
     QosSpec,
     Schedule,
@@ -44,7 +43,7 @@ from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
 from rehab_contracts.qos import LOOP_QOS
 from rehab_contracts.stamps import ns_to_stamp
-from rehab_contracts.topics import DIAGNOSTICS
+from rehab_contracts.topics import CLOCK, DIAGNOSTICS
 
 P = Param
 PARAMETERS: list[Param] = [
@@ -99,8 +98,8 @@ class PlayerNode(Node):
             self.bag.close()
             raise ValueError(str(exc)) from exc
         self.clock_hz = float(self.p["clock_hz"])
-        if self.clock_hz > 0 and CLOCK_TOPIC in chosen:
-            chosen.remove(CLOCK_TOPIC)  # one time source: ours
+        if self.clock_hz > 0 and CLOCK in chosen:
+            chosen.remove(CLOCK)  # one time source: ours
         self.diag = None if DIAGNOSTICS in chosen else Diagnostics(self, hardware_id="rehab_bag")
         self.pubs: dict[str, Any] = {}
         self.qos: dict[str, QosSpec] = {}
@@ -121,7 +120,7 @@ class PlayerNode(Node):
         if self.clock_hz > 0:
             from rosgraph_msgs.msg import Clock
 
-            self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, LOOP_QOS)
+            self.clock_pub = self.create_publisher(Clock, CLOCK, LOOP_QOS)
             self._clock_cls = Clock
         self.start_ns = self.bag.start_ns + int(self.p["start_s"] * 1e9)
         self.stop_ns = (self.start_ns + int(self.p["duration_s"] * 1e9)) if self.p["duration_s"] > 0 else None

@@ -45,24 +45,17 @@ from rehab_contracts.topics import (
     REFERENCE,
     ROBOT_DESCRIPTION,
     SAFETY,
+    TYPES,
     WRENCH_PREFIX,
+    WRENCH_TYPE,
 )
 
 # The session topics and their types; anything else is found in the graph.
 SESSION_TOPICS: dict[str, str] = {
-    JOINT_STATES: "sensor_msgs/msg/JointState",
-    COMMAND: "rehab_msgs/msg/EffortCommand",
-    REFERENCE: "rehab_msgs/msg/Reference",
-    WRENCH_PREFIX + "pedal": "geometry_msgs/msg/WrenchStamped",
-    PATIENT_EFFORT: "sensor_msgs/msg/JointState",
-    INTERACTION: "rehab_msgs/msg/InteractionState",
-    PSTIL: "rehab_msgs/msg/PstilState",
-    MODE: "rehab_msgs/msg/ControlMode",
-    PLAN: "rehab_msgs/msg/ExercisePlan",
-    SAFETY: "rehab_msgs/msg/SafetyStatus",
-    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-    ROBOT_DESCRIPTION: "std_msgs/msg/String",
-    CLOCK: "rosgraph_msgs/msg/Clock",
+    **{t: TYPES[t] for t in (JOINT_STATES, COMMAND, REFERENCE)},
+    WRENCH_PREFIX + "pedal": WRENCH_TYPE,
+    **{t: TYPES[t] for t in (PATIENT_EFFORT, INTERACTION, PSTIL, MODE, PLAN, SAFETY, DIAGNOSTICS,
+                             ROBOT_DESCRIPTION, CLOCK)},
 }
 LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION}
 

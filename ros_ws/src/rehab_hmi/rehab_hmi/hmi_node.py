@@ -44,12 +44,19 @@ from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
+    FORCE_SENSORS,
+    HMI_ESTOP_SERVICE,
+    HMI_PAUSE_SERVICE,
+    HMI_RESET_SERVICE,
+    HMI_STOP_SERVICE,
     JOINT_STATES,
     MODE,
     PLAN,
     REFERENCE,
+    RESULTS,
     ROBOT_DESCRIPTION,
     SAFETY,
+    START_SERVICE,
     TARE_SERVICE,
     WRENCH_PREFIX,
 )
@@ -89,15 +96,9 @@ PARAMETERS: list[Param] = [
     P("wait_subscribers", 2, "hold the first reference until /rehab/reference has this many matched subscribers",
       0, 100),
 ]
-START_SERVICE = "/rehab/hmi/start_exercise"
-HMI_ESTOP_SERVICE = "/rehab/hmi/emergency_stop"
-HMI_RESET_SERVICE = "/rehab/hmi/reset"
-HMI_PAUSE_SERVICE = "/rehab/hmi/pause"     # category 2: controlled stop, held
-HMI_STOP_SERVICE = "/rehab/hmi/stop"       # category 1: controlled stop, then brakes and torque off
-RESULTS = "/rehab/hmi/results"             # std_msgs/String: each exercise's results (JSON) when it ends
 RESULTS_QOS = QoSProfile(depth=10)        # reliable, volatile: only the exercises that end while one listens
 THERAPIST_STOPS = {HMI_PAUSE_SERVICE: ("therapist_pause", 2), HMI_STOP_SERVICE: ("therapist_stop", 1)}
-SENSORS = ("thigh", "calf")
+SENSORS = FORCE_SENSORS
 
 
 def start_request(prof, req: ExerciseRequest) -> StartExercise.Request:

@@ -40,28 +40,25 @@ from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
+    HMI_ESTOP_SERVICE,
+    HMI_PAUSE_SERVICE,
+    HMI_RESET_SERVICE,
+    HMI_STOP_SERVICE,
     JOINT_STATES,
     MODE,
     PSTIL,
     REFERENCE,
     RESET_SERVICE,
+    RESULTS,
     SAFETY,
+    START_SERVICE,
     WRENCH_PREFIX,
 )
 from rehab_hmi.core.database import Database, default_db_path
 from rehab_hmi.core.exercise_plan import ExerciseSpec
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.core.rules import load_rules
-from rehab_hmi.hmi_node import (
-    HMI_ESTOP_SERVICE,
-    HMI_PAUSE_SERVICE,
-    HMI_RESET_SERVICE,
-    HMI_STOP_SERVICE,
-    RESULTS,
-    RESULTS_QOS,
-    START_SERVICE,
-    start_request,
-)
+from rehab_hmi.hmi_node import RESULTS_QOS, start_request
 from rehab_hmi.web.live import DISPLAY_HZ, LiveState
 from rehab_hmi.web.records import record_results
 from rehab_hmi.web.security import SecurityError, check_stored_hash, is_loopback, require_password_for

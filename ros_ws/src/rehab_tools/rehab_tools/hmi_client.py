@@ -13,7 +13,7 @@ def start_exercise(request, *, timeout_s: float = 30.0, alive=lambda: True) -> t
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from rehab_hmi.hmi_node import START_SERVICE
+    from rehab_contracts.topics import START_SERVICE
     from rehab_msgs.srv import StartExercise
 
     ctx = rclpy.Context()

@@ -29,12 +29,14 @@ from typing import Any
 
 import yaml
 
+from rehab_contracts.topics import FORCE_SENSORS
+
 JOINTS = ("hip_abduction", "hip_flexion", "knee_flexion")
 EXERCISES = ("passive", "active", "active_assistive", "isometric", "isotonic", "isokinetic", "teach", "replay",
              "reactive")
 LEVELS = ("low", "medium", "high", "very_high")
 LAWS = ("pid_gravity", "limb_impedance")
-SENSORS = ("thigh", "calf")
+SENSORS = FORCE_SENSORS
 STOP_EVENTS = ("emergency_button", "plant_fault", "angle_limit", "speed_limit", "force_limit",
                "taught_force_limit", "sensor_fault")
 DEG = math.pi / 180.0

@@ -58,8 +58,9 @@ def unplayable(topics: dict, undecodable: dict[str, str]) -> dict[str, str]:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    from rehab_bag.playback import CLOCK_TOPIC, PlaybackError, select_topics
+    from rehab_bag.playback import PlaybackError, select_topics
     from rehab_bag.reader import BagReadError, BagStream
+    from rehab_contracts.topics import CLOCK
 
     if not args.rate > 0:
         print("rehab play: --rate must be positive", file=sys.stderr)
@@ -91,7 +92,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         return 2
     for note in notes:
         print(f"rehab play: note: {note} (the storage's messages are played)", file=sys.stderr)
-    played = sum(bag.topics[t].count for t in chosen if not (args.clock and t == CLOCK_TOPIC))
+    played = sum(bag.topics[t].count for t in chosen if not (args.clock and t == CLOCK))
     print(f"[rehab play] {args.bag}: {len(chosen)} topics, {played} messages, {length_s:.3f} s of bag at rate "
           f"{args.rate:g}{' (loop)' if args.loop else ''}", flush=True)
     from rehab_bag.player_node import main
