@@ -22,6 +22,7 @@ by ``rehab up``) a bag without a usable ``/rehab/reference`` is an
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ from rehab_analysis.bag_topics import (
     first_joint_state,
     missing_figures,
 )
+from rehab_analysis.results import BagAnalysis, ModeRecord, PlanRecord
 from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
 from rehab_bag.reader import BagReadError, BagStream, Session, TopicSpec, load_session
 from rehab_contracts.topics import COMMAND, DIAGNOSTICS, JOINT_STATES, REFERENCE, TYPES, WRENCH_TYPE
@@ -58,9 +60,9 @@ class AnalysisError(Exception):
 
 @dataclass
 class SessionAnalysis:
-    """What :func:`run_analysis` gives: the result dict and, on request, signals for plots."""
+    """What :func:`run_analysis` gives: the result and, on request, signals for plots."""
 
-    result: dict[str, Any]
+    result: BagAnalysis
     #: thinned signals (SessionAnalyzer.series); empty without keep_series
     series: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: (start [s], end [s], label) per segment kind
@@ -90,8 +92,8 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
         if types[topic] != msgtype:
             raise AnalysisError(f"bag {path}: topic {topic} has type {types[topic]}, expected {msgtype}")
         if counts[topic] == 0:
-            listed = f" (its metadata.yaml lists {declared[topic]})" if declared.get(topic) else ""
-            raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it{listed}")
+            lists = f" (its metadata.yaml lists {declared[topic]})" if declared.get(topic) else ""
+            raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it{lists}")
 
 
 #: what the timeline torque (MAT, MART, 0.1 s MART, the segments' MAT) is taken from, as ``torque_source`` says
@@ -202,8 +204,13 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
     result = _result(res, path, after_s, counts, has_reference, torque)
     if DIAGNOSTICS not in counts or DIAGNOSTICS in mismatched_topics(mismatched, stream):
         result["faults"] = None  # unknown: nothing reports them
-    result.update({"storage": storage, "messages": message_count, "missing": missing, "notes": notes,
-                   "warnings": list(bag_notes), "time": time, "read": read})
+    result["storage"] = storage
+    result["messages"] = message_count
+    result["missing"] = missing
+    result["notes"] = notes
+    result["warnings"] = list(bag_notes)
+    result["time"] = time
+    result["read"] = read
     series = an.series() if keep_series else {}
     return SessionAnalysis(result, series, an.label_runs())
 
@@ -254,7 +261,7 @@ def _pairing_problems(res: SessionResult, path: Path, has_reference: bool,
 
 
 def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, int], has_reference: bool,
-            torque: str) -> dict[str, Any]:
+            torque: str) -> BagAnalysis:
     per_joint_all = res.per_joint()
     if has_reference:
         joints = [j for k, j in enumerate(res.joints) if res.tracking.samples[k]]
@@ -262,6 +269,11 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         joints = list(res.joints)
     origin = res.origin_ns
     p = res.pairing
+    modes: list[ModeRecord] = [{"stamp_ns": m["stamp_ns"], "exercise": m["exercise"], "law": m["law"],
+                                "t_s": (m["stamp_ns"] - origin) * 1e-9} for m in res.modes]
+    plans: list[PlanRecord] = [{"stamp_ns": q["stamp_ns"], "plan_id": q["plan_id"], "exercise": q["exercise"],
+                                "method": q["method"], "repetitions": q["repetitions"],
+                                "t_s": (q["stamp_ns"] - origin) * 1e-9} for q in res.plans]
     return {
         "bag": str(path),
         "duration_s": float(res.last_ns - origin) * 1e-9,
@@ -285,15 +297,15 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         "safety": res.safety.to_dict() if res.safety else None,
         "diagnostics": res.diagnostics.to_dict(),
         "segments": {kind: k.to_dict() for kind, k in res.segments.items()},
-        "modes": [dict(m, t_s=(m["stamp_ns"] - origin) * 1e-9) for m in res.modes],
+        "modes": modes,
         "episodes": list(res.episodes),
-        "plans": [dict(p, t_s=(p["stamp_ns"] - origin) * 1e-9) for p in res.plans],
+        "plans": plans,
         "pairing": {"matched": dict(p.matched), "unmatched": dict(p.unmatched),
                     "late_messages": p.late_messages, "duplicate_stamps": p.duplicate_stamps},
     }
 
 
-def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bool = True) -> dict[str, Any]:
+def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bool = True) -> BagAnalysis:
     """Tracking and torque indices (and the rest of the session analysis) of one bag.
 
     Args:
@@ -338,7 +350,7 @@ def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bo
     return run_analysis(path, after_s, require_reference=require_reference).result
 
 
-def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
+def analyze_session(session: Session, after_s: float = 9.0) -> BagAnalysis:
     """The foundation's indices of an already loaded :class:`~rehab_bag.reader.Session`.
 
     Same analyzer as :func:`analyze_bag`, fed the whole session at once; the
@@ -364,13 +376,13 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     return _result(res, session.path, after_s, counts, True, torque)
 
 
-def load_and_analyze(path: Path | str, after_s: float = 9.0) -> dict[str, Any]:
+def load_and_analyze(path: Path | str, after_s: float = 9.0) -> BagAnalysis:
     """:func:`load_session` then :func:`analyze_session` (the foundation's in-memory path)."""
     return analyze_session(load_session(path), after_s)
 
 
 # ---------------------------------------------------------------------------
-def _fmt(value: float | None, spec: str) -> str:
+def _fmt(value: object, spec: str) -> str:
     return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
 
 
@@ -379,7 +391,7 @@ def faults_text(faults: int | None) -> str:
     return f"unknown (no {DIAGNOSTICS})" if faults is None else str(faults)
 
 
-def format_summary(result: dict[str, Any]) -> str:
+def format_summary(result: BagAnalysis) -> str:
     """A small table of :func:`analyze_bag`'s result, one row per joint."""
     head = (
         f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, "
@@ -397,8 +409,8 @@ def format_summary(result: dict[str, Any]) -> str:
     ]
     rows = [[c[0] for c in cols]]
     for name in result["joints"]:
-        idx = result["per_joint"][name]
-        rows.append([name] + [_fmt(idx[key], spec) for _, key, spec in cols[1:]])
+        idx: Mapping[str, object] = result["per_joint"][name]
+        rows.append([name] + [_fmt(idx[str(key)], spec) for _, key, spec in cols[1:]])
     widths = [max(len(r[k]) for r in rows) for k in range(len(cols))]
     lines = [head]
     for i, r in enumerate(rows):

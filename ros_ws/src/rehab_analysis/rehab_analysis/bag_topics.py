@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from rehab_analysis.results import MissingFigure
 from rehab_analysis.session_analyzer import SessionAnalyzer
 from rehab_bag.reader import BagReadError, BagStream, TopicChunk, TopicSpec
 from rehab_bag.source import explain
@@ -71,9 +72,9 @@ FIGURES: dict[str, str] = {
 
 
 def missing_figures(counts: dict[str, int], types: dict[str, str], mismatched: list[tuple[str, str, str]],
-                    has_wrench: bool) -> list[dict[str, str]]:
+                    has_wrench: bool) -> list[MissingFigure]:
     """The figures the bag lacks the topics for: figure, needs (topic and type), why."""
-    out = []
+    out: list[MissingFigure] = []
     bad = {t: (got, want) for t, got, want in mismatched}
     for topic, figure in FIGURES.items():
         if topic == WRENCH_TOPICS:
@@ -172,7 +173,7 @@ def feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
             an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
                           counters, list(m.saturated_joints))
     elif topic == DIAGNOSTICS:
-        items = []
+        items: list[tuple[int, int, str, str]] = []
         for m in ch.messages:
             ns = _stamp_ns(m.header.stamp)
             items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)

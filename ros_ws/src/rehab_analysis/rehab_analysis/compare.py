@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from rehab_analysis.bag_analysis import AnalysisError, analyze_bag
+from rehab_analysis.results import BagAnalysis
 from rehab_analysis.text import fmt, table
 
 __all__ = ["COLUMNS", "Comparison", "compare_bags", "format_comparison"]
@@ -34,17 +35,30 @@ COLUMNS: list[tuple[str, Any, str]] = [
 ]
 
 
-def _session_figures(result: dict[str, Any]) -> dict[str, Any]:
-    forces = result.get("forces") or {}
-    peak = max((f["force_peak_n"] for f in forces.values() if f["force_peak_n"] is not None), default=None)
-    safety = result.get("safety") or {}
+class SessionFigures(TypedDict):
+    """The session-wide figures on each of a session's rows."""
+
+    duration_s: float
+    samples: int
+    peak_force_n: float | None
+    deadline_misses: int | None
+    lockstep_timeouts: int | None
+    saturations: int | None
+    faults: int | None
+    messages: int | None
+
+
+def _session_figures(result: BagAnalysis) -> SessionFigures:
+    peaks = [f["force_peak_n"] for f in result["forces"].values() if f["force_peak_n"] is not None]
+    peak = max((float(p) for p in peaks if isinstance(p, (int, float))), default=None)
+    safety = result["safety"]
     return {
         "duration_s": result["duration_s"],
         "samples": result["samples"],
         "peak_force_n": peak,
-        "deadline_misses": safety.get("deadline_misses"),
-        "lockstep_timeouts": safety.get("lockstep_timeouts"),
-        "saturations": safety.get("saturations"),
+        "deadline_misses": safety["deadline_misses"] if safety else None,
+        "lockstep_timeouts": safety["lockstep_timeouts"] if safety else None,
+        "saturations": safety["saturations"] if safety else None,
         "faults": result["faults"],
         #: messages in the bag's storage (what was read, not what metadata.yaml lists)
         "messages": result.get("messages"),
@@ -76,10 +90,10 @@ def compare_bags(bags: Sequence[Path | str], after_s: float = 9.0, labels: Seque
             out.warnings[str(bag)] = list(result["warnings"])
         session = _session_figures(result)
         for j in result["joints"] or result["all_joints"]:
-            pj = result["per_joint"].get(j, {})
+            pj: Mapping[str, object] = result["per_joint"].get(j) or {}
             out.rows.append({"session": label, "bag": str(bag), "joint": j,
                              **{key: pj.get(key) for _, key, _ in COLUMNS}, **session,
-                             "missing": len(result["missing"])})
+                             "missing": len(result.get("missing", []))})
     return out
 
 

@@ -206,4 +206,4 @@ def joint_indices(
     tr, tq = _tracking(ea, tt, after_s), _torque(tt, ta)
     values = (tr.mae_rad, tr.sae_rad, tr.rms_rad, tr.mae_after_rad, tq.mat_nm, tq.mart_nm_s,
               _windowed(tt, tq.mart_0p1s_nm_s, 0.1))
-    return {k: [float(x) for x in v] for k, v in zip(INDEX_KEYS, values, strict=True)}
+    return {k: [float("nan") if x is None else float(x) for x in v] for k, v in zip(INDEX_KEYS, values, strict=True)}

@@ -23,13 +23,15 @@ from __future__ import annotations
 import base64
 import html
 import io
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rehab_analysis.bag_analysis import TORQUE_SOURCE, faults_text, run_analysis
+from rehab_analysis.bag_analysis import TORQUE_SOURCE, SessionAnalysis, faults_text, run_analysis
+from rehab_analysis.results import BagAnalysis
 from rehab_analysis.text import SEGMENT_TITLES, by_source, fmt
 
 __all__ = ["Report", "write_report"]
@@ -42,13 +44,13 @@ class Report:
     """What :func:`write_report` wrote."""
 
     html: Path
+    result: BagAnalysis
     plots: dict[str, Path] = field(default_factory=dict)
     #: plot name -> why it was not drawn
     skipped: dict[str, str] = field(default_factory=dict)
-    result: dict[str, Any] = field(default_factory=dict)
 
 
-def _plt():
+def _plt() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,7 +59,7 @@ def _plt():
     return plt
 
 
-def _joint_axes(plt, joints: list[str], title: str, ylabel: str):
+def _joint_axes(plt: Any, joints: list[str], title: str, ylabel: str) -> tuple[Any, list[Any]]:
     fig, axes = plt.subplots(len(joints), 1, figsize=(10, 2.6 * len(joints) + 0.6), sharex=True, squeeze=False)
     fig.suptitle(title)
     for ax, j in zip(axes[:, 0], joints, strict=False):
@@ -67,7 +69,7 @@ def _joint_axes(plt, joints: list[str], title: str, ylabel: str):
     return fig, axes[:, 0]
 
 
-def _plot_tracking(plt, an, joints):
+def _plot_tracking(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
     tl = an.series.get("timeline")
     if tl is None:
         return None, "no /joint_states samples"
@@ -81,7 +83,7 @@ def _plot_tracking(plt, an, joints):
     return fig, None
 
 
-def _plot_error(plt, an, joints):
+def _plot_error(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
     tl = an.series.get("timeline")
     if tl is None or not np.isfinite(tl["qd"]).any():
         return None, "needs /rehab/reference paired with /joint_states"
@@ -94,7 +96,7 @@ def _plot_error(plt, an, joints):
     return fig, None
 
 
-def _plot_torques(plt, an, joints):
+def _plot_torques(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
     tl = an.series.get("timeline")
     if tl is None:
         return None, "no /joint_states samples"
@@ -119,7 +121,7 @@ def _plot_torques(plt, an, joints):
     return fig, None
 
 
-def _plot_forces(plt, an, joints):
+def _plot_forces(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
     wrenches = {k.split(":", 1)[1]: v for k, v in an.series.items() if k.startswith("wrench:")}
     inter = an.series.get("interaction")
     if not wrenches and inter is None:
@@ -147,8 +149,8 @@ def _plot_forces(plt, an, joints):
     return fig, None
 
 
-def _plot_interpolation(plt, an, joints):
-    from rehab_analysis.session_analyzer import METHOD_NAMES
+def _plot_interpolation(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
+    from rehab_contracts.codes import METHOD_NAMES
 
     tl = an.series.get("timeline")
     pstil = an.series.get("pstil")
@@ -157,7 +159,7 @@ def _plot_interpolation(plt, an, joints):
         return None, "needs /rehab/reference (method) or /rehab/pstil (rho)"
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     fig.suptitle("Interpolation method and PSTIL rho")
-    if has_method:
+    if tl is not None and has_method:
         ok = tl["method"] >= 0
         ax1.step(tl["t"][ok], tl["method"][ok], where="post", lw=1.2)
         ax1.set_yticks(list(METHOD_NAMES), [METHOD_NAMES[k] for k in METHOD_NAMES])
@@ -178,7 +180,7 @@ def _plot_interpolation(plt, an, joints):
     return fig, None
 
 
-def _plot_modes(plt, an, joints):
+def _plot_modes(plt: Any, an: SessionAnalysis, joints: list[str]) -> tuple[Any, str | None]:
     runs = {k: v for k, v in an.label_runs.items() if v}
     if not runs:
         return None, "no segment labels (needs /rehab/command, /rehab/mode, /rehab/reference, /rehab/pstil or /rehab/safety)"
@@ -247,12 +249,14 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Session report: "
              f"{html.escape(Path(r['bag']).name)}</title><style>{_CSS}</style></head><body>"]
     parts.append(f"<h1>Session report: {html.escape(Path(r['bag']).name)}</h1>")
-    parts.append(_table(["", ""], [
+    overview: list[list[Any]] = [
         ["bag", r["bag"]], ["storage", r.get("storage") or "?"], ["messages", r.get("messages")],
         ["duration [s]", fmt(r["duration_s"], ".3f")], ["samples", r["samples"]],
         ["timeline", r.get("timeline", "")], ["first sample stamp [s]", fmt(r["t0_s"], ".3f")],
         ["torque indices from", r["torque_source"]], ["faults (ERROR on /diagnostics)", faults_text(r["faults"])],
-    ] + [["time of " + ", ".join(topics), source] for source, topics in by_source(r.get("time") or {}).items()]))
+    ]
+    overview += [["time of " + ", ".join(topics), source] for source, topics in by_source(r.get("time") or {}).items()]
+    parts.append(_table(["", ""], overview))
     if r.get("missing"):
         items = "".join(f"<li>{html.escape(m['figure'])}: needs <code>{html.escape(m['needs'])}</code> "
                         f"({html.escape(m['why'])})</li>" for m in r["missing"])
@@ -264,13 +268,14 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
     keys = [("MAE [rad]", "mae_rad", ".5f"), ("SAE [rad]", "sae_rad", ".4f"), ("RMS [rad]", "rms_rad", ".5f"),
             (f"MAE t&ge;{r['after_s']:g} s [rad]", "mae_after_rad", ".5f"), ("MAT [N m]", "mat_nm", ".3f"),
             ("MART [N m/s]", "mart_nm_s", ".1f"), ("MART 0.1 s [N m/s]", "mart_0p1s_nm_s", ".2f")]
-    rows = [[j] + [fmt(r["per_joint"][j].get(k), s) for _, k, s in keys] for j in r["joints"]]
+    per_joint: dict[str, Mapping[str, Any]] = dict(r["per_joint"])
+    rows: list[list[Any]] = [[j] + [fmt(per_joint[j].get(k), s) for _, k, s in keys] for j in r["joints"]]
     parts.append(_table(["joint"] + [html.unescape(h) for h, _, _ in keys], rows))
 
     parts.append("<h2>Range of motion</h2>")
     rows = []
     for j in r["all_joints"]:
-        pj = r["per_joint"].get(j, {})
+        pj = per_joint.get(j, {})
         rows.append([j, fmt(pj.get("rom_rad"), ".4f"), fmt(pj.get("rom_min_rad"), ".4f"),
                      fmt(pj.get("rom_max_rad"), ".4f"), fmt(pj.get("velocity_peak_rad_s"), ".3f")])
     parts.append(_table(["joint", "ROM [rad]", "min [rad]", "max [rad]", "peak |qdot| [rad/s]"], rows))
@@ -278,7 +283,7 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
     parts.append("<h2>Robot and patient torque</h2>")
     rows = []
     for j in r["all_joints"]:
-        tq = r["torques"][j]
+        tq: Mapping[str, Any] = r["torques"][j]
         for key, label in (("command", "robot command"), ("applied", "robot applied"),
                            ("patient", "patient (simulated)"), ("patient_estimated", "patient (estimated)")):
             s = tq.get(key)
@@ -337,7 +342,7 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
         rows = []
         for item in seg["by_label"].values():
             for j in joints:
-                pj = item["per_joint"].get(j, {})
+                pj = item["per_joint"].get(j) or {}
                 rows.append([item["label"], item["segments"], fmt(item["duration_s"], ".3f"), item["samples"], j,
                              fmt(pj.get("mae_rad"), ".5f"), fmt(pj.get("rms_rad"), ".5f"),
                              fmt(pj.get("mat_nm"), ".2f"), fmt(pj.get("rom_rad"), ".4f")])
@@ -384,7 +389,7 @@ def write_report(bag: Path | str, out_dir: Path | str | None = None, after_s: fl
     for name in PLOTS:
         fig, why = _PLOTTERS[name](plt, an, joints) if joints else (None, "the bag names no joint")
         if fig is None:
-            rep.skipped[name] = why
+            rep.skipped[name] = why or ""
             continue
         fig.tight_layout()
         path = out / f"{name}.png"

@@ -11,24 +11,52 @@ read with the project's one streaming reader (rehab_bag.reader.BagStream). The i
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
 from rehab_analysis.bag_analysis import TORQUE_SOURCE
 from rehab_analysis.bag_topics import EPISODES_STATUS_SUFFIX, episodes_of
+from rehab_analysis.results import SegmentReport
 from rehab_analysis.segments import session_segments
 from rehab_analysis.streams.pairing import applied_torque
 from rehab_contracts.topics import DIAGNOSTICS, PSTIL
 
 
-def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.ndarray]]:
+class PstilArrays(TypedDict):
+    """The /rehab/pstil stream by step: step id, ρ_max, level (pan2013's PSTIL)."""
+
+    step: np.ndarray
+    rho_max: np.ndarray
+    level: np.ndarray
+
+
+class SessionArrays(TypedDict):
+    """Per plant step that has a state, a reference and a command (see :func:`session_arrays`)."""
+
+    joint_names: list[str]
+    t: np.ndarray
+    step_ns: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    e: np.ndarray
+    tau: np.ndarray
+    tau_applied: np.ndarray
+    has_effort: bool
+    method: np.ndarray
+    episodes: list[dict[str, Any]]
+    pstil: PstilArrays
+
+
+def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], PstilArrays]:
     """(episodes, pstil) of a bag: the plant's last episode report, and the
     PSTIL stream as arrays ``step``, ``rho_max``, ``level`` (empty if none)."""
     from rehab_bag.reader import BagStream
 
     episodes: list[dict[str, Any]] = []
-    steps, rho, level = [], [], []
+    steps: list[int] = []
+    rho: list[float] = []
+    level: list[int] = []
     with BagStream(Path(bag)) as reader:
         for topic, _, msg in reader.decoded([DIAGNOSTICS, PSTIL]):
             if topic == PSTIL:
@@ -40,12 +68,12 @@ def read_extras(bag: Path | str) -> tuple[list[dict[str, Any]], dict[str, np.nda
                 if status.name.endswith(EPISODES_STATUS_SUFFIX):
                     episodes = episodes_of(status.values)
     order = np.argsort(steps, kind="stable")
-    pstil = {"step": np.asarray(steps, dtype=int)[order], "rho_max": np.asarray(rho)[order],
-             "level": np.asarray(level, dtype=int)[order]}
+    pstil: PstilArrays = {"step": np.asarray(steps, dtype=int)[order], "rho_max": np.asarray(rho)[order],
+                          "level": np.asarray(level, dtype=int)[order]}
     return episodes, pstil
 
 
-def session_arrays(bag: Path | str) -> dict[str, Any]:
+def session_arrays(bag: Path | str) -> SessionArrays:
     """Per plant step (states with a reference and a command of the same stamp):
     t [s], q, qd, e = q − qd, tau (the command), tau_applied (what the plant
     applied in the step: the effort of the next state; NaN without one),
@@ -63,7 +91,10 @@ def session_arrays(bag: Path | str) -> dict[str, Any]:
     tau_applied = np.full((common.size, len(s.joint_names)), np.nan)
     _, ia, ib = np.intersect1d(common, keys, assume_unique=True, return_indices=True)
     tau_applied[ia] = effort[ib]
-    pick = lambda ns, idx: idx[np.searchsorted(ns[idx], common)]  # noqa: E731
+
+    def pick(ns: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        return idx[np.searchsorted(ns[idx], common)]
+
     si, ri, ci = pick(s.state_ns, si), pick(s.ref_ns, ri), pick(s.cmd_ns, ci)
     episodes, pstil = read_extras(bag)
     return {"joint_names": s.joint_names, "t": common * 1e-9, "step_ns": common, "q": s.q[si],
@@ -72,18 +103,21 @@ def session_arrays(bag: Path | str) -> dict[str, Any]:
             "episodes": episodes, "pstil": pstil}
 
 
-def analyze_segments(bag: Path | str, tail_s: float = 0.5) -> dict[str, Any]:
+def analyze_segments(bag: Path | str, tail_s: float = 0.5) -> SegmentReport:
     """pan2013's indices per segment of a bag; the torque is what the plant applied
     (``/rehab/command`` only when the states carry no effort: ``torque_source`` says which)."""
     a = session_arrays(bag)
     torque = "applied" if a["has_effort"] else "command"
     out = session_segments(a["t"], a["e"], a["tau_applied"] if a["has_effort"] else a["tau"], a["method"],
                            a["episodes"], tail_s)
-    out.update(bag=str(bag), joints=a["joint_names"], samples=int(a["t"].size), torque_source=TORQUE_SOURCE[torque])
+    out["bag"] = str(bag)
+    out["joints"] = a["joint_names"]
+    out["samples"] = int(a["t"].size)
+    out["torque_source"] = TORQUE_SOURCE[torque]
     return out
 
 
-def format_segments(r: dict[str, Any]) -> str:
+def format_segments(r: SegmentReport) -> str:
     lines = [f"{r['bag']}: {r['samples']} samples, {len(r['episodes'])} disturbance episode(s), "
              f"tail {r['tail_s']:g} s, torque from {r['torque_source']}"]
     for ep in r["episodes"]:
@@ -92,9 +126,11 @@ def format_segments(r: dict[str, Any]) -> str:
     head = f"{'segment':<12} {'joint':<10} {'MAE [rad]':>10} {'SAE [rad]':>10} {'MAT [Nm]':>9} " \
            f"{'MART [Nm/s]':>12} {'MART0.1s':>9}  methods"
     lines.append(head)
-    fmt = lambda v, f: "-" if v is None else format(v, f)  # noqa: E731
-    for seg in ("whole", "disturbed", "undisturbed"):
-        d = r[seg]
+
+    def fmt(v: float | None, f: str) -> str:
+        return "-" if v is None else format(v, f)
+
+    for d, seg in ((r["whole"], "whole"), (r["disturbed"], "disturbed"), (r["undisturbed"], "undisturbed")):
         share = ", ".join(f"{k} {v:.0%}" for k, v in d["method_share"].items())
         for j, name in enumerate(r["joints"]):
             lines.append(f"{seg:<12} {name:<10} {fmt(d['mae_rad'][j], '10.5f')} {fmt(d['sae_rad'][j], '10.4f')} "

@@ -18,14 +18,31 @@ from a bag, the reproduction from in-process runs.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
 from rehab_analysis.indices import TorqueIndices, TrackingIndices
+from rehab_analysis.results import SegmentIndices, SegmentReport
 from rehab_contracts.codes import METHOD_NAMES
 
 _TOL = 1e-9
+
+
+class TrackingPart(TypedDict):
+    """MAE and SAE per joint [rad] over a segment, and its sample count."""
+
+    mae_rad: list[float | None]
+    sae_rad: list[float]
+    samples: int
+
+
+class TorquePart(TypedDict):
+    """MAT [N m], MART and 0.1 s MART [N m/s] per joint over a segment."""
+
+    mat_nm: list[float | None]
+    mart_nm_s: list[float | None]
+    mart_0p1s_nm_s: list[float | None]
 
 
 def disturbed_mask(t: np.ndarray, episodes: Iterable[Mapping[str, Any]], tail_s: float = 0.5) -> np.ndarray:
@@ -50,7 +67,7 @@ def _joints(x: np.ndarray) -> int:
     return 1 if np.ndim(x) == 1 else int(np.shape(x)[1])
 
 
-def tracking(e: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
+def tracking(e: np.ndarray, mask: np.ndarray | None = None) -> TrackingPart:
     """MAE and SAE per joint over the samples of ``mask`` (all when None)."""
     e = np.asarray(e, dtype=float)
     if mask is not None:
@@ -62,7 +79,7 @@ def tracking(e: np.ndarray, mask: np.ndarray | None = None) -> dict[str, Any]:
             "samples": int(e.shape[0])}
 
 
-def torque(t: np.ndarray, tau: np.ndarray, mask: np.ndarray | None = None, window_s: float = 0.1) -> dict[str, Any]:
+def torque(t: np.ndarray, tau: np.ndarray, mask: np.ndarray | None = None, window_s: float = 0.1) -> TorquePart:
     """MAT, MART and windowed MART per joint, within ``mask`` (all when None).
 
     Each run of the mask is fed on its own: a rate or a 0.1 s window never
@@ -91,11 +108,16 @@ def method_share(method: np.ndarray, mask: np.ndarray | None = None,
 
 
 def session_segments(t: np.ndarray, e: np.ndarray, tau: np.ndarray, method: np.ndarray,
-                     episodes: Iterable[Mapping[str, Any]], tail_s: float = 0.5) -> dict[str, Any]:
+                     episodes: Iterable[Mapping[str, Any]], tail_s: float = 0.5) -> SegmentReport:
     """Every index over the whole run, the disturbed and the undisturbed segment."""
-    episodes = list(episodes)
-    dist = disturbed_mask(t, episodes, tail_s)
-    out: dict[str, Any] = {"tail_s": tail_s, "episodes": episodes}
-    for name, mask in (("whole", None), ("disturbed", dist), ("undisturbed", ~dist)):
-        out[name] = {**tracking(e, mask), **torque(t, tau, mask), "method_share": method_share(method, mask)}
-    return out
+    eps = [dict(ep) for ep in episodes]
+    dist = disturbed_mask(t, eps, tail_s)
+
+    def indices(mask: np.ndarray | None) -> SegmentIndices:
+        tr, tq = tracking(e, mask), torque(t, tau, mask)
+        return {"mae_rad": tr["mae_rad"], "sae_rad": tr["sae_rad"], "samples": tr["samples"],
+                "mat_nm": tq["mat_nm"], "mart_nm_s": tq["mart_nm_s"], "mart_0p1s_nm_s": tq["mart_0p1s_nm_s"],
+                "method_share": method_share(method, mask)}
+
+    return {"tail_s": tail_s, "episodes": eps, "whole": indices(None), "disturbed": indices(dist),
+            "undisturbed": indices(~dist)}

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rehab_analysis.indices import TorqueIndices, TorqueResult, TrackingIndices, TrackingResult
+from rehab_analysis.results import JointIndices
 from rehab_analysis.streams.diagnostics import DiagnosticsResult, DiagnosticsStats
 from rehab_analysis.streams.forces import WrenchResult, WrenchStats
 from rehab_analysis.streams.interaction import InteractionResult, InteractionStats
@@ -48,13 +49,8 @@ from rehab_analysis.streams.safety import SafetyResult, SafetyStats
 from rehab_analysis.streams.segmenter import KindResult, Segmenter
 from rehab_analysis.streams.series import SeriesKeeper
 from rehab_analysis.streams.torques import JointTorques, TorqueStats
-from rehab_contracts.codes import INTERACTION_MODES, METHOD_NAMES, PSTIL_LEVELS, SAFETY_STATES
 
 __all__ = [
-    "INTERACTION_MODES",
-    "METHOD_NAMES",
-    "PSTIL_LEVELS",
-    "SAFETY_STATES",
     "SEGMENT_KINDS",
     "TORQUE_FROM",
     "SessionAnalyzer",
@@ -102,16 +98,17 @@ class SessionResult:
     episodes: list[dict[str, Any]]
     pairing: Pairing
 
-    def per_joint(self) -> dict[str, dict[str, float | None]]:
+    def per_joint(self) -> dict[str, JointIndices]:
         """The foundation's indices per joint, plus ROM, velocity and torque figures."""
-        out = {}
+        out: dict[str, JointIndices] = {}
         for j, name in enumerate(self.joints):
             tr, tq, mo, pat = self.tracking, self.torque, self.motion[j], self.torques[j].patient
             out[name] = {
                 "mae_rad": tr.mae_rad[j], "sae_rad": tr.sae_rad[j], "rms_rad": tr.rms_rad[j],
                 "mae_after_rad": tr.mae_after_rad[j],
                 "mat_nm": tq.mat_nm[j], "mart_nm_s": tq.mart_nm_s[j], "mart_0p1s_nm_s": tq.mart_0p1s_nm_s[j],
-                **mo.to_dict(),
+                "rom_min_rad": mo.rom_min_rad, "rom_max_rad": mo.rom_max_rad, "rom_rad": mo.rom_rad,
+                "velocity_peak_rad_s": mo.velocity_peak_rad_s,
                 "robot_torque_rms_nm": tq.rms_nm[j],
                 "patient_torque_peak_nm": pat.peak if pat else None,
                 "patient_torque_rms_nm": pat.rms if pat else None,
@@ -169,31 +166,31 @@ class SessionAnalyzer:
         self.series_keeper = SeriesKeeper(keep_series, series_capacity)
 
     # -- input: the streams ------------------------------------------------
-    def add_state(self, ns: NDArray[np.int64], q: NDArray, qdot: NDArray, effort: NDArray) -> None:
+    def add_state(self, ns: NDArray[np.int64], q: NDArray[Any], qdot: NDArray[Any], effort: NDArray[Any]) -> None:
         """/joint_states rows: stamps [ns], position [rad], velocity [rad/s], effort [N m], (n, J)."""
         self.join.add_state(np.asarray(ns, dtype=np.int64), q, qdot, effort)
 
-    def add_reference(self, ns: NDArray[np.int64], qd: NDArray, method: NDArray, repetition: NDArray,
+    def add_reference(self, ns: NDArray[np.int64], qd: NDArray[Any], method: NDArray[Any], repetition: NDArray[Any],
                       plan_id: Sequence[str]) -> None:
         """/rehab/reference rows: desired position [rad] (n, J), method id, repetition, plan id."""
         self.join.add("ref", {"ns": np.asarray(ns, dtype=np.int64), "qd": qd,
                               "method": np.asarray(method, dtype=np.int64),
                               "rep": np.asarray(repetition, dtype=np.int64), "plan": list(plan_id)})
 
-    def add_command(self, ns: NDArray[np.int64], tau: NDArray, law: Sequence[str]) -> None:
+    def add_command(self, ns: NDArray[np.int64], tau: NDArray[Any], law: Sequence[str]) -> None:
         """/rehab/command rows: commanded joint torque [N m] (n, J) and law name."""
         self.torques.add_command(tau)
         self.join.add("cmd", {"ns": np.asarray(ns, dtype=np.int64), "tau": tau, "law": self.labels.law_ids(law)})
 
-    def add_patient(self, ns: NDArray[np.int64], tau_p: NDArray) -> None:
+    def add_patient(self, ns: NDArray[np.int64], tau_p: NDArray[Any]) -> None:
         """/rehab/patient/effort rows: the patient's voluntary joint torque [N m] (n, J)."""
         ns = np.asarray(ns, dtype=np.int64)
         self.torques.add_patient(tau_p)
         self.series_keeper.add("patient", ns, tau_p)
         self.join.add("patient", {"ns": ns, "tau": tau_p})
 
-    def add_interaction(self, ns: NDArray[np.int64], voluntary: NDArray, robot: NDArray, vforce: NDArray,
-                        static: NDArray, measured: NDArray, mode: NDArray) -> None:
+    def add_interaction(self, ns: NDArray[np.int64], voluntary: NDArray[Any], robot: NDArray[Any], vforce: NDArray[Any],
+                        static: NDArray[Any], measured: NDArray[Any], mode: NDArray[Any]) -> None:
         """/rehab/interaction rows: estimated voluntary and robot torque [N m] (n, J), voluntary
         force [N] (n, 3), static and measured pressing force [N], assist/resist mode."""
         if len(ns) == 0:
@@ -202,12 +199,12 @@ class SessionAnalyzer:
         fv = self.interaction.add(vforce, static, measured, mode)
         self.series_keeper.add("interaction", np.asarray(ns, dtype=np.int64), voluntary, measured, static, fv)
 
-    def add_wrench(self, topic: str, ns: NDArray[np.int64], force: NDArray, torque: NDArray) -> None:
+    def add_wrench(self, topic: str, ns: NDArray[np.int64], force: NDArray[Any], torque: NDArray[Any]) -> None:
         """A WrenchStamped topic: force [N] and torque [N m] at the sensor, (n, 3) each."""
         fm = self.wrenches.setdefault(topic, WrenchStats()).add(force, torque)
         self.series_keeper.add("wrench:" + topic, np.asarray(ns, dtype=np.int64), fm, force)
 
-    def add_pstil(self, ns: NDArray[np.int64], rho_max: NDArray, level: NDArray) -> None:
+    def add_pstil(self, ns: NDArray[np.int64], rho_max: NDArray[Any], level: NDArray[Any]) -> None:
         """/rehab/pstil rows: ρ_max in [0, 1] and the disturbance level."""
         ns = np.asarray(ns, dtype=np.int64)
         level = np.asarray(level, dtype=np.int64)
@@ -325,7 +322,7 @@ class SessionAnalyzer:
             episodes=list(self.labels.episodes),
             pairing=Pairing(dict(j.matched), dict(j.unmatched), j.late_messages, j.duplicate_stamps))
 
-    def series(self) -> dict[str, dict[str, NDArray]]:
+    def series(self) -> dict[str, dict[str, NDArray[Any]]]:
         """The thinned signals (``keep_series``), times in s from the timeline's start.
 
         Keys: ``timeline`` (t, q, qd, tau, effort, method), ``patient`` (t,

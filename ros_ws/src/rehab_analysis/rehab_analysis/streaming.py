@@ -19,6 +19,7 @@ Plain numpy, no rclpy.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,10 +46,6 @@ class StatsSummary:
     mean_abs: float
     samples: int
 
-    def to_dict(self, unit: str) -> dict[str, float | int]:
-        """``{peak_<unit>, rms_<unit>, mean_<unit>, mean_abs_<unit>, samples}``."""
-        return {f"peak_{unit}": self.peak, f"rms_{unit}": self.rms, f"mean_{unit}": self.mean,
-                f"mean_abs_{unit}": self.mean_abs, "samples": self.samples}
 
 
 @dataclass
@@ -212,10 +209,10 @@ class Decimator:
         self.capacity = capacity
         self.stride = 1
         self.seen = 0
-        self._parts: list[tuple[NDArray, ...]] = []
+        self._parts: list[tuple[NDArray[Any], ...]] = []
         self._kept = 0
 
-    def add(self, *columns: NDArray) -> None:
+    def add(self, *columns: NDArray[Any]) -> None:
         n = len(columns[0])
         if n == 0:
             return
@@ -235,7 +232,7 @@ class Decimator:
             self._parts = parts
             self._kept = kept
 
-    def columns(self) -> tuple[NDArray, ...]:
+    def columns(self) -> tuple[NDArray[Any], ...]:
         """The kept rows, one array per column (empty arrays if none)."""
         if not self._parts:
             return ()

@@ -1,10 +1,11 @@
 """Plain-text rendering of a session analysis (``rehab analyze``, ``rehab compare``)."""
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rehab_analysis.bag_analysis import faults_text, format_summary
+from rehab_analysis.results import BagAnalysis
 
 __all__ = ["fmt", "format_analysis", "format_missing", "by_source", "table", "time_line"]
 
@@ -44,19 +45,19 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[str]], indent: str = "
     return "\n".join(out)
 
 
-def _rom_table(result: dict[str, Any]) -> str:
+def _rom_table(result: BagAnalysis) -> str:
     rows = []
     for j in result.get("all_joints", result["joints"]):
-        pj = result["per_joint"].get(j) or result.get("rom", {}).get(j, {})
+        pj: Mapping[str, Any] = result["per_joint"].get(j) or {}
         rows.append([j, fmt(pj.get("rom_rad"), ".4f"), fmt(pj.get("rom_min_rad"), ".4f"),
                      fmt(pj.get("rom_max_rad"), ".4f"), fmt(pj.get("velocity_peak_rad_s"), ".3f")])
     return table(["joint", "ROM [rad]", "min [rad]", "max [rad]", "peak |qdot| [rad/s]"], rows)
 
 
-def _torque_table(result: dict[str, Any]) -> str:
+def _torque_table(result: BagAnalysis) -> str:
     rows = []
     for j in result.get("all_joints", result["joints"]):
-        tq = result.get("torques", {}).get(j, {})
+        tq: Mapping[str, Any] = result["torques"].get(j) or {}
         robot = tq.get("applied") or tq.get("command") or {}
         patient = tq.get("patient") or {}
         est = tq.get("patient_estimated") or {}
@@ -68,7 +69,7 @@ def _torque_table(result: dict[str, Any]) -> str:
                   "patient est. rms", "robot work [J]", "patient work [J]"], rows)
 
 
-def _forces(result: dict[str, Any]) -> list[str]:
+def _forces(result: BagAnalysis) -> list[str]:
     lines = []
     forces = result.get("forces") or {}
     if forces:
@@ -89,7 +90,7 @@ def _forces(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _safety(result: dict[str, Any]) -> list[str]:
+def _safety(result: BagAnalysis) -> list[str]:
     lines = []
     s = result.get("safety")
     if s:
@@ -113,7 +114,7 @@ def _safety(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _segments(result: dict[str, Any], detail: bool) -> list[str]:
+def _segments(result: BagAnalysis, detail: bool) -> list[str]:
     lines = []
     joints = result["joints"] or result.get("all_joints", [])
     for kind, seg in (result.get("segments") or {}).items():
@@ -148,7 +149,7 @@ def time_line(time: dict[str, str]) -> str:
     return "time: " + "; ".join(f"{source}: {', '.join(topics)}" for source, topics in by_source(time).items())
 
 
-def format_missing(result: dict[str, Any]) -> str:
+def format_missing(result: BagAnalysis) -> str:
     """The figures the bag lacks the topics for, one line each ('' if none)."""
     missing = result.get("missing") or []
     if not missing:
@@ -159,7 +160,7 @@ def format_missing(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def format_analysis(result: dict[str, Any], segments_detail: bool = False) -> str:
+def format_analysis(result: BagAnalysis, segments_detail: bool = False) -> str:
     """The whole analysis as text: indices, ROM and torques, forces, safety, segments, missing figures."""
     parts = [format_summary(result)] if result["joints"] else [
         f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, faults {faults_text(result['faults'])}"]

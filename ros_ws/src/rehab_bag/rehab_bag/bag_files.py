@@ -51,7 +51,7 @@ from rehab_bag.typestore import bag_typestore
 
 __all__ = ["BagFiles", "count_differences", "full_type_name"]
 
-_PLUGINS = {".mcap": McapReader, ".db3": Sqlite3Reader}
+_PLUGINS: dict[str, Any] = {".mcap": McapReader, ".db3": Sqlite3Reader}
 
 
 class BagFiles:

@@ -32,7 +32,8 @@ class _Gen:
     """Python source of canon(b): b is a bytearray, offsets after the 4-byte header."""
 
     def __init__(self, store: Typestore) -> None:
-        self.store, self.lines, self.n = store, [], 0
+        self.store, self.n = store, 0
+        self.lines: list[str] = []
 
     def var(self) -> str:
         self.n += 1
@@ -52,7 +53,8 @@ class _Gen:
         self.emit("p += 4 + U(b, 4 + p)[0]", depth)
 
     def walk(self, typename: str, depth: int) -> None:
-        for _, (kind, arg) in self.store.fielddefs[typename][1]:
+        fdefs: list[tuple[str, tuple[Any, Any]]] = self.store.fielddefs[typename][1]
+        for _, (kind, arg) in fdefs:
             if kind == _BASE:
                 if arg[0] == "string":
                     self.string(depth)

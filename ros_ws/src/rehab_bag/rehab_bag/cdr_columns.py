@@ -102,7 +102,8 @@ def make_layout(store: Typestore, msgtype: str, raw: bytes) -> tuple[Layout | No
         return pos + n
 
     def walk(typename: str, obj: Any, pos: int, prefix: str) -> int:
-        for fname, (kind, arg) in store.fielddefs[typename][1]:
+        fdefs: list[tuple[str, tuple[Any, Any]]] = store.fielddefs[typename][1]  # rosbags' union is too narrow
+        for fname, (kind, arg) in fdefs:
             value = getattr(obj, fname)
             path = prefix + fname
             if kind == Nodetype.BASE:
@@ -292,7 +293,7 @@ def columns(
 
 
 def scalars(groups: list[Group], n: int, path: str, dtype: type) -> NDArray[Any]:
-    out = np.zeros(n, dtype=dtype)
+    out: NDArray[Any] = np.zeros(n, dtype=dtype)
     for g in groups:
         if path in g.values:
             out[g.rows] = g.values[path]

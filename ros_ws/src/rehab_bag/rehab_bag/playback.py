@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import fnmatch
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,7 +104,7 @@ class Schedule:
     from where it stood.
     """
 
-    def __init__(self, bag_start_ns: int, rate: float = 1.0, clock=time.monotonic) -> None:
+    def __init__(self, bag_start_ns: int, rate: float = 1.0, clock: Callable[[], float] = time.monotonic) -> None:
         if not rate > 0:
             raise PlaybackError(f"rate must be positive, got {rate}")
         self._clock = clock

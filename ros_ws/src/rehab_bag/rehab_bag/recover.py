@@ -24,6 +24,7 @@ import os
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys.store import Typestore
@@ -139,8 +140,9 @@ def _metadata_from_summary(bag: Path, file: Path, store: Typestore) -> Recovery:
                     digest = reader.typestore.hash_rihs01(c.msgtype)
                 except Exception:  # noqa: BLE001 - a type without definition
                     digest = ""
-                entries.append(TopicEntry(c.topic, c.msgtype, c.msgcount, list(c.ext.offered_qos_profiles),
-                                          c.ext.serialization_format, digest))
+                ext: Any = c.ext   # a rosbag2 connection (ConnectionExtRosbag2)
+                entries.append(TopicEntry(c.topic, c.msgtype, c.msgcount, list(ext.offered_qos_profiles),
+                                          ext.serialization_format, digest))
             count = reader.message_count
             start, end = (reader.start_time, reader.end_time - 1) if count else (0, 0)
         finally:

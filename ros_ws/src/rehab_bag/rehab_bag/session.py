@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -123,7 +124,7 @@ def load_session(path: Path | str, typestore: Typestore | None = None) -> Sessio
         start_ns, end_ns = bag.start_ns, bag.end_ns
         diagnostics: list[tuple[float, int, str, str]] = []
         for raw in raws[DIAGNOSTICS]:
-            msg = rstore.deserialize_cdr(raw, TYPES[DIAGNOSTICS])
+            msg: Any = rstore.deserialize_cdr(raw, TYPES[DIAGNOSTICS])
             stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             for status in msg.status:
                 level = status.level
@@ -166,19 +167,19 @@ def load_session(path: Path | str, typestore: Typestore | None = None) -> Sessio
         path=path,
         joint_names=joint_names,
         state_ns=state_ns,
-        state_t=state_ns * 1e-9,
+        state_t=np.asarray(state_ns * 1e-9, dtype=np.float64),
         q=q,
         qdot=qdot,
         effort_applied=effort,
         ref_ns=ref_ns,
-        ref_t=ref_ns * 1e-9,
+        ref_t=np.asarray(ref_ns * 1e-9, dtype=np.float64),
         ref_step=scalars(ref_groups, m, "step", np.uint64)[rorder],
         qd=columns(ref_groups, m, "position", joint_names)[rorder],
         qd_dot=columns(ref_groups, m, "velocity", joint_names)[rorder],
         qd_ddot=columns(ref_groups, m, "acceleration", joint_names)[rorder],
         method=scalars(ref_groups, m, "method", np.uint8)[rorder],
         cmd_ns=cmd_ns,
-        cmd_t=cmd_ns * 1e-9,
+        cmd_t=np.asarray(cmd_ns * 1e-9, dtype=np.float64),
         cmd_step=scalars(cmd_groups, k, "step", np.uint64)[corder],
         tau=columns(cmd_groups, k, "effort", joint_names)[corder],
         topics=topics,

@@ -214,7 +214,7 @@ def open_source(path: Path, store: Typestore, read_unclosed: bool | None = None)
             raise BagReadError(f"{path}: bag not closed (recorder killed?): {reason}; run "
                                f"`rehab bag recover {path}` to repair it")
         try:
-            reader = UnclosedMcapReader(file, store)
+            reader: Any = UnclosedMcapReader(file, store)
         except (McapScanError, OSError) as exc:
             raise BagReadError(f"{path} is not a readable rosbag2 bag: {exc}") from exc
         scan = reader.scan

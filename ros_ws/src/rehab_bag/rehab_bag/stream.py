@@ -12,7 +12,7 @@ stamps or, where they are not set, its log times
 from __future__ import annotations
 
 import functools
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Generator, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -149,7 +149,8 @@ class BagStream:
     @property
     def typestore(self) -> Typestore:
         """The types messages are decoded with (the bag's own, then the project's)."""
-        return self.reader.typestore
+        store: Typestore = self.reader.typestore
+        return store
 
     def _connections(self, topics: Iterable[str] | None) -> list[Any]:
         """The connections of ``topics`` (all if None)."""
@@ -179,7 +180,7 @@ class BagStream:
             yield conn.topic, log_ns, raw
 
     def decoded(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
-                stop_ns: int | None = None) -> Iterator[tuple[str, int, Any]]:
+                stop_ns: int | None = None) -> Generator[tuple[str, int, Any], None, None]:
         """As :meth:`messages`, each message deserialised (a rosbags message object)."""
         store = self.reader.typestore
         conns = [c for c in self._connections(topics) if c.topic not in self.undecodable]

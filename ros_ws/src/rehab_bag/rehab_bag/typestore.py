@@ -75,7 +75,7 @@ def rehab_typestore() -> Typestore:
     store of your own).
     """
     store = get_typestore(Stores.ROS2_JAZZY)
-    types: dict = {}
+    types: dict[str, Any] = {}
     for path in sorted(rehab_msg_dir().glob("*.msg")):
         name = f"{REHAB_MSGS_PACKAGE}/msg/{path.stem}"
         types.update(get_types_from_msg(path.read_text(encoding="utf-8"), name))
@@ -120,7 +120,8 @@ def _unresolved(store: Typestore, msgtype: str) -> str | None:
         seen.add(name)
         if name not in store.fielddefs:
             return name
-        for _, (kind, arg) in store.fielddefs[name][1]:
+        fdefs: list[tuple[str, tuple[Any, Any]]] = store.fielddefs[name][1]
+        for _, (kind, arg) in fdefs:
             if kind == Nodetype.NAME:
                 todo.append(arg)
             elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE) and arg[0][0] == Nodetype.NAME:

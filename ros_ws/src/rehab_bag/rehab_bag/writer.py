@@ -77,7 +77,7 @@ def stamp_ns_from_cdr(cdr: bytes | bytearray | memoryview) -> int | None:
         return None
     fmt = _SEC_NSEC_LE if cdr[1] == 1 else _SEC_NSEC_BE
     sec, nanosec = fmt.unpack_from(cdr, 4)
-    return sec * 1_000_000_000 + nanosec
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 def has_leading_stamp(msgtype: str, typestore: Typestore | None = None) -> bool:

@@ -3,13 +3,32 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypedDict
 
-__all__ = ["DIAG_ERROR", "DIAG_WARN", "DiagnosticsResult", "DiagnosticsStats"]
+__all__ = ["DIAG_ERROR", "DIAG_WARN", "DiagnosticName", "DiagnosticsResult", "DiagnosticsStats", "DiagnosticsSummary"]
 
 #: diagnostic_msgs/DiagnosticStatus levels
 DIAG_WARN = 1
 DIAG_ERROR = 2
+
+
+class DiagnosticName(TypedDict):
+    """One status name: worst level, count, first time [s] from the analysis origin, last message."""
+
+    name: str
+    level: int
+    count: int
+    first_s: float
+    message: str
+
+
+class DiagnosticsSummary(TypedDict):
+    """:class:`DiagnosticsResult` as JSON."""
+
+    messages: int
+    errors: int
+    warnings: int
+    by_name: list[DiagnosticName]
 
 
 @dataclass(frozen=True)
@@ -17,10 +36,10 @@ class DiagnosticsResult:
     messages: int
     errors: int
     warnings: int
-    #: name, level, count, first_s (from the analysis origin), message; worst level first
-    by_name: list[dict[str, Any]]
+    #: worst level first
+    by_name: list[DiagnosticName]
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> DiagnosticsSummary:
         return {"messages": self.messages, "errors": self.errors, "warnings": self.warnings,
                 "by_name": self.by_name}
 

@@ -1,14 +1,27 @@
 """Interaction forces at the force/torque sensors: one accumulator per WrenchStamped topic."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rehab_analysis.streaming import RunningStats
 
-__all__ = ["WrenchResult", "WrenchStats"]
+__all__ = ["WrenchResult", "WrenchStats", "WrenchSummary"]
+
+
+class WrenchSummary(TypedDict):
+    """:class:`WrenchResult` as JSON."""
+
+    samples: int
+    force_peak_n: float | None
+    force_mean_n: float | None
+    force_rms_n: float | None
+    force_axis_peak_n: list[float | None]
+    torque_peak_nm: float | None
+    torque_mean_nm: float | None
 
 
 @dataclass(frozen=True)
@@ -24,8 +37,10 @@ class WrenchResult:
     torque_peak_nm: float | None
     torque_mean_nm: float | None
 
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
+    def to_dict(self) -> WrenchSummary:
+        return {"samples": self.samples, "force_peak_n": self.force_peak_n, "force_mean_n": self.force_mean_n,
+                "force_rms_n": self.force_rms_n, "force_axis_peak_n": list(self.force_axis_peak_n),
+                "torque_peak_nm": self.torque_peak_nm, "torque_mean_nm": self.torque_mean_nm}
 
 
 class WrenchStats:
@@ -36,9 +51,9 @@ class WrenchStats:
         self.torque = RunningStats()
         self.axes = [RunningStats() for _ in range(3)]
 
-    def add(self, force: NDArray, torque: NDArray) -> NDArray[np.float64]:
+    def add(self, force: NDArray[Any], torque: NDArray[Any]) -> NDArray[np.float64]:
         """Force [N] and torque [N m] at the sensor, (n, 3) each; returns |F| per row."""
-        fm = np.linalg.norm(force, axis=1)
+        fm = np.asarray(np.linalg.norm(force, axis=1), dtype=np.float64)
         self.force.add(fm)
         self.torque.add(np.linalg.norm(torque, axis=1))
         for k in range(3):

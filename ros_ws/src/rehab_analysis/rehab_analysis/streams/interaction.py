@@ -5,7 +5,8 @@ are in :mod:`rehab_analysis.streams.torques`.)
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,7 +14,19 @@ from numpy.typing import NDArray
 from rehab_analysis.streaming import RunningStats
 from rehab_contracts.codes import INTERACTION_MODES
 
-__all__ = ["InteractionResult", "InteractionStats"]
+__all__ = ["InteractionResult", "InteractionStats", "InteractionSummary"]
+
+
+class InteractionSummary(TypedDict):
+    """:class:`InteractionResult` as JSON."""
+
+    samples: int
+    measured_force_peak_n: float | None
+    measured_force_mean_n: float | None
+    static_force_mean_n: float | None
+    voluntary_force_peak_n: float | None
+    voluntary_force_mean_n: float | None
+    share: dict[str, float]
 
 
 @dataclass(frozen=True)
@@ -29,8 +42,11 @@ class InteractionResult:
     #: INTERACTION_MODES name -> share of the samples
     share: dict[str, float]
 
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
+    def to_dict(self) -> InteractionSummary:
+        return {"samples": self.samples, "measured_force_peak_n": self.measured_force_peak_n,
+                "measured_force_mean_n": self.measured_force_mean_n, "static_force_mean_n": self.static_force_mean_n,
+                "voluntary_force_peak_n": self.voluntary_force_peak_n,
+                "voluntary_force_mean_n": self.voluntary_force_mean_n, "share": dict(self.share)}
 
 
 class InteractionStats:
@@ -41,11 +57,11 @@ class InteractionStats:
         self.modes = np.zeros(3, dtype=np.int64)
         self.n = 0
 
-    def add(self, vforce: NDArray, static: NDArray, measured: NDArray, mode: NDArray) -> NDArray[np.float64]:
+    def add(self, vforce: NDArray[Any], static: NDArray[Any], measured: NDArray[Any], mode: NDArray[Any]) -> NDArray[np.float64]:
         """Voluntary force (n, 3) [N], static and measured pressing force (n,) [N], mode (n,);
         returns |voluntary force| per row."""
         self.n += len(mode)
-        fv = np.linalg.norm(vforce, axis=1)
+        fv = np.asarray(np.linalg.norm(vforce, axis=1), dtype=np.float64)
         self.vforce.add(fv)
         self.static.add(static)
         self.measured.add(measured)

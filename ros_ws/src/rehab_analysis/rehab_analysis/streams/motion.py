@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from numpy.typing import NDArray
 
@@ -30,7 +31,7 @@ class MotionStats:
         self.q = [RunningStats() for _ in range(joints)]
         self.qdot = [RunningStats() for _ in range(joints)]
 
-    def add(self, q: NDArray, qdot: NDArray) -> None:
+    def add(self, q: NDArray[Any], qdot: NDArray[Any]) -> None:
         """States (n, J): position [rad], velocity [rad/s]."""
         for j, (sq, sv) in enumerate(zip(self.q, self.qdot, strict=True)):
             sq.add(q[:, j])

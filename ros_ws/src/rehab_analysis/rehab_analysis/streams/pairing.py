@@ -32,8 +32,8 @@ PARTNERS = ("ref", "cmd", "patient", "applied")
 COUNTED = ("ref", "cmd", "patient")
 
 
-def applied_torque(ns: NDArray[np.int64], effort: NDArray, prev_ns: int | None = None
-                   ) -> tuple[NDArray[np.int64], NDArray]:
+def applied_torque(ns: NDArray[np.int64], effort: NDArray[Any], prev_ns: int | None = None
+                   ) -> tuple[NDArray[np.int64], NDArray[Any]]:
     """The applied torque the states carry, keyed by the stamp of the state each answers.
 
     Args:
@@ -107,7 +107,7 @@ class Partner:
     idx: NDArray[np.intp]
     rows: dict[str, Any] | None
 
-    def column(self, key: str, n: int, joints: int | None = None, fill: float = np.nan) -> NDArray:
+    def column(self, key: str, n: int, joints: int | None = None, fill: float = np.nan) -> NDArray[Any]:
         """Column ``key`` on the n state rows (``fill`` where unmatched); (n, joints) with ``joints``."""
         shape = (n,) if joints is None else (n, joints)
         dtype = np.float64 if np.isnan(fill) else np.int64
@@ -143,7 +143,7 @@ class StampJoin:
         self.matched = dict.fromkeys(COUNTED, 0)
         self.unmatched = dict.fromkeys(COUNTED, 0)
 
-    def add_state(self, ns: NDArray[np.int64], q: NDArray, qdot: NDArray, effort: NDArray) -> None:
+    def add_state(self, ns: NDArray[np.int64], q: NDArray[Any], qdot: NDArray[Any], effort: NDArray[Any]) -> None:
         """State rows; also the applied-torque rows they carry (keyed by the previous stamp)."""
         if ns.size == 0:
             return

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict
 
 from rehab_contracts.codes import SAFETY_STATES
 
-__all__ = ["COUNTERS", "SafetyResult", "SafetyStats"]
+__all__ = ["COUNTERS", "SafetyEvent", "SafetyResult", "SafetySource", "SafetyStats", "SafetySummary"]
 
 COUNTERS = ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")
 
@@ -26,21 +26,59 @@ class _Source:
     saturated_joints: set[str] = field(default_factory=set)
 
 
+class SafetyEvent(TypedDict):
+    """A change of a source's state; ``t_s`` from the analysis origin."""
+
+    source: str
+    state: str
+    reason: str
+    latched: bool
+    t_s: float
+
+
+class SafetySource(TypedDict):
+    """One source's messages, final state, largest counters and saturated joints."""
+
+    messages: int
+    final_state: str
+    deadline_misses: int
+    lockstep_timeouts: int
+    rejected_commands: int
+    saturations: int
+    saturated_joints: list[str]
+
+
+class SafetySummary(TypedDict):
+    """:class:`SafetyResult` as JSON: the COUNTERS summed over the sources at the top level."""
+
+    messages: int
+    deadline_misses: int
+    lockstep_timeouts: int
+    rejected_commands: int
+    saturations: int
+    sources: dict[str, SafetySource]
+    events: list[SafetyEvent]
+    events_dropped: int
+    estops: int
+    safe_holds: int
+
+
 @dataclass(frozen=True)
 class SafetyResult:
     messages: int
     #: COUNTERS summed over the sources
     totals: dict[str, int]
-    #: per source: messages, final_state, COUNTERS, saturated_joints
-    sources: dict[str, dict[str, Any]]
-    #: source, state, reason, latched, t_s (from the analysis origin)
-    events: list[dict[str, Any]]
+    sources: dict[str, SafetySource]
+    events: list[SafetyEvent]
     events_dropped: int
     estops: int
     safe_holds: int
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"messages": self.messages, **self.totals, "sources": self.sources, "events": self.events,
+    def to_dict(self) -> SafetySummary:
+        t = self.totals
+        return {"messages": self.messages, "deadline_misses": t["deadline_misses"],
+                "lockstep_timeouts": t["lockstep_timeouts"], "rejected_commands": t["rejected_commands"],
+                "saturations": t["saturations"], "sources": self.sources, "events": self.events,
                 "events_dropped": self.events_dropped, "estops": self.estops, "safe_holds": self.safe_holds}
 
 
@@ -76,16 +114,18 @@ class SafetyStats:
         if not self.n:
             return None
         totals = {k: sum(s.counters.get(k, 0) for s in self.sources.values()) for k in COUNTERS}
-        events = []
-        for e in self.events:
-            item = {k: v for k, v in e.items() if k != "stamp_ns"}
-            item["t_s"] = (e["stamp_ns"] - origin_ns) * 1e-9
-            events.append(item)
-        sources = {name: {"messages": s.messages,
-                          "final_state": SAFETY_STATES.get(s.state, str(s.state)),
-                          **{k: s.counters.get(k, 0) for k in COUNTERS},
-                          "saturated_joints": sorted(s.saturated_joints)}
-                   for name, s in sorted(self.sources.items())}
+        events: list[SafetyEvent] = [
+            {"source": e["source"], "state": e["state"], "reason": e["reason"], "latched": e["latched"],
+             "t_s": (e["stamp_ns"] - origin_ns) * 1e-9} for e in self.events]
+        sources: dict[str, SafetySource] = {
+            name: {"messages": s.messages,
+                   "final_state": SAFETY_STATES.get(s.state, str(s.state)) if s.state is not None else "",
+                   "deadline_misses": s.counters.get("deadline_misses", 0),
+                   "lockstep_timeouts": s.counters.get("lockstep_timeouts", 0),
+                   "rejected_commands": s.counters.get("rejected_commands", 0),
+                   "saturations": s.counters.get("saturations", 0),
+                   "saturated_joints": sorted(s.saturated_joints)}
+            for name, s in sorted(self.sources.items())}
         return SafetyResult(self.n, totals, sources, events, self.events_dropped,
                             sum(1 for e in events if e["state"] == "estop"),
                             sum(1 for e in events if e["state"] == "safe_hold"))

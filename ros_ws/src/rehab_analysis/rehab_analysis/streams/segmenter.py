@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +20,7 @@ from rehab_analysis.indices import TrackingIndices
 from rehab_analysis.streaming import RunningStats
 from rehab_analysis.streams.labels import SEGMENT_KINDS, Labels
 
-__all__ = ["KindResult", "SegmentFigures", "SegmentRow", "SegmentStats", "Segmenter"]
+__all__ = ["KindResult", "KindSummary", "SegmentFigures", "SegmentRow", "SegmentStats", "SegmentSummary", "Segmenter"]
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,28 @@ class SegmentFigures:
     rom_rad: float | None
 
 
+class SegmentSummary(TypedDict):
+    """:class:`SegmentRow` as JSON (``per_joint``: :class:`SegmentFigures` as dicts)."""
+
+    label: str
+    start_s: float
+    end_s: float
+    duration_s: float
+    samples: int
+    segments: int
+    per_joint: dict[str, dict[str, float | None]]
+
+
+class KindSummary(TypedDict):
+    """:class:`KindResult` as JSON."""
+
+    source: str
+    count: int
+    truncated: bool
+    segments: list[SegmentSummary]
+    by_label: dict[str, SegmentSummary]
+
+
 @dataclass(frozen=True)
 class SegmentRow:
     """One segment (or the total of a label): times [s] from the analysis origin."""
@@ -48,7 +70,7 @@ class SegmentRow:
     segments: int
     per_joint: dict[str, SegmentFigures]
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> SegmentSummary:
         return {"label": self.label, "start_s": self.start_s, "end_s": self.end_s,
                 "duration_s": self.duration_s, "samples": self.samples, "segments": self.segments,
                 "per_joint": {j: asdict(f) for j, f in self.per_joint.items()}}
@@ -64,7 +86,7 @@ class KindResult:
     segments: list[SegmentRow]
     by_label: dict[str, SegmentRow]
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> KindSummary:
         return {"source": self.source, "count": self.count, "truncated": self.truncated,
                 "segments": [s.to_dict() for s in self.segments],
                 "by_label": {k: s.to_dict() for k, s in self.by_label.items()}}
@@ -83,7 +105,7 @@ class SegmentStats:
         self.tau = [RunningStats() for _ in range(joints)]
         self.q = [RunningStats() for _ in range(joints)]
 
-    def add(self, ns: NDArray[np.int64], e: NDArray, tau: NDArray, q: NDArray) -> None:
+    def add(self, ns: NDArray[np.int64], e: NDArray[Any], tau: NDArray[Any], q: NDArray[Any]) -> None:
         """Rows of one run, in time order: stamps, error, torque and position (n, J)."""
         if self.samples == 0:
             self.start_ns = int(ns[0])

@@ -1,6 +1,8 @@
 """Bounded, evenly thinned copies of a session's signals, for plots (``rehab report``)."""
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -26,14 +28,14 @@ class SeriesKeeper:
         self.capacity = capacity
         self._dec: dict[str, Decimator] = {}
 
-    def add(self, name: str, t_ns: NDArray[np.int64], *cols: NDArray) -> None:
+    def add(self, name: str, t_ns: NDArray[np.int64], *cols: NDArray[Any]) -> None:
         """Rows of signal ``name``: stamps [ns] and its other columns."""
         if self.enabled:
             self._dec.setdefault(name, Decimator(self.capacity)).add(t_ns, *cols)
 
-    def result(self, origin_ns: int) -> dict[str, dict[str, NDArray]]:
+    def result(self, origin_ns: int) -> dict[str, dict[str, NDArray[Any]]]:
         """Per signal: its columns (times ``t`` in s from ``origin_ns``) and the ``stride`` kept."""
-        out: dict[str, dict[str, NDArray]] = {}
+        out: dict[str, dict[str, NDArray[Any]]] = {}
         for key, dec in self._dec.items():
             cols = dec.columns()
             if not cols:

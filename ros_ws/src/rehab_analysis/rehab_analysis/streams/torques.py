@@ -12,13 +12,36 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rehab_analysis.streaming import RunningStats, StatsSummary
 
-__all__ = ["JointTorques", "TorqueStats"]
+__all__ = ["JointTorques", "JointTorquesSummary", "TorqueSummary", "TorqueStats"]
+
+
+class TorqueSummary(TypedDict):
+    """A torque's statistics [N m] (:class:`~rehab_analysis.streaming.StatsSummary`) as JSON."""
+
+    peak_nm: float
+    rms_nm: float
+    mean_nm: float
+    mean_abs_nm: float
+    samples: int
+
+
+class JointTorquesSummary(TypedDict):
+    """:class:`JointTorques` as JSON."""
+
+    command: TorqueSummary | None
+    applied: TorqueSummary | None
+    robot_interaction: TorqueSummary | None
+    patient: TorqueSummary | None
+    patient_estimated: TorqueSummary | None
+    robot_work_j: float | None
+    patient_work_j: float | None
 
 
 @dataclass(frozen=True)
@@ -33,9 +56,10 @@ class JointTorques:
     robot_work_j: float | None
     patient_work_j: float | None
 
-    def to_dict(self) -> dict[str, object]:
-        def d(s: StatsSummary | None) -> dict[str, float | int] | None:
-            return None if s is None else s.to_dict("nm")
+    def to_dict(self) -> JointTorquesSummary:
+        def d(s: StatsSummary | None) -> TorqueSummary | None:
+            return None if s is None else {"peak_nm": s.peak, "rms_nm": s.rms, "mean_nm": s.mean,
+                                           "mean_abs_nm": s.mean_abs, "samples": s.samples}
 
         return {"command": d(self.command), "applied": d(self.applied),
                 "robot_interaction": d(self.robot_interaction), "patient": d(self.patient),
@@ -43,7 +67,7 @@ class JointTorques:
                 "patient_work_j": self.patient_work_j}
 
 
-def _add(stats: list[RunningStats], x: NDArray) -> None:
+def _add(stats: list[RunningStats], x: NDArray[Any]) -> None:
     for j, s in enumerate(stats):
         s.add(x[:, j])
 
@@ -61,25 +85,25 @@ class TorqueStats:
         self.work_patient = np.zeros(joints)
         self._work_patient_n = 0
 
-    def add_command(self, tau: NDArray) -> None:
+    def add_command(self, tau: NDArray[Any]) -> None:
         """/rehab/command efforts (n, J) [N m]."""
         _add(self.command, tau)
 
-    def add_patient(self, tau_p: NDArray) -> None:
+    def add_patient(self, tau_p: NDArray[Any]) -> None:
         """/rehab/patient/effort (n, J) [N m]."""
         _add(self.patient, tau_p)
 
-    def add_interaction(self, voluntary: NDArray, robot: NDArray) -> None:
+    def add_interaction(self, voluntary: NDArray[Any], robot: NDArray[Any]) -> None:
         """/rehab/interaction estimated voluntary and robot torque (n, J) [N m]."""
         _add(self.patient_estimated, voluntary)
         _add(self.robot_interaction, robot)
 
-    def add_states(self, effort: NDArray, qdot: NDArray, dt: NDArray) -> None:
+    def add_states(self, effort: NDArray[Any], qdot: NDArray[Any], dt: NDArray[Any]) -> None:
         """Final state rows: applied effort [N m], velocity [rad/s] (n, J), dt [s] (n,)."""
         _add(self.applied, effort)
         self.work_robot += np.nansum(effort * qdot * dt[:, None], axis=0)
 
-    def add_patient_work(self, tau_p: NDArray, qdot: NDArray, dt: NDArray, matched: int) -> None:
+    def add_patient_work(self, tau_p: NDArray[Any], qdot: NDArray[Any], dt: NDArray[Any], matched: int) -> None:
         """Patient torque on the final state rows (NaN where it has no stamp), ``matched`` rows with one."""
         self.work_patient += np.nansum(tau_p * qdot * dt[:, None], axis=0)
         self._work_patient_n += matched
