@@ -95,34 +95,101 @@ def _rehab(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
                           timeout=timeout, env=env, cwd=ROOT)
 
 
+def _level(level) -> int:
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+
+
+def _indices_from_bag(bag: Path, after_s: float) -> dict:
+    """The tracking and torque indices computed here from the bag alone (rosbags, not rehab_bag or
+    rehab_analysis): /joint_states and /rehab/reference paired on equal header stamps, e = q - qd by
+    joint name, t from the first pair; the applied torque of a state is the effort of the next state
+    (the plant publishes what it applied over a step in the state after it)."""
+    states: dict[int, tuple[dict[str, float], dict[str, float]]] = {}
+    refs: dict[int, dict[str, float]] = {}
+    names: list[str] = []
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        conns = [c for c in r.connections if c.topic in ("/joint_states", "/rehab/reference")]
+        for c, _, raw in r.messages(connections=conns):
+            m = r.deserialize(raw, c.msgtype)
+            ns = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+            if c.topic == "/joint_states":
+                names = names or list(m.name)
+                states[ns] = (dict(zip(m.name, m.position, strict=True)), dict(zip(m.name, m.effort, strict=True)))
+            else:
+                refs[ns] = dict(zip(m.name, m.position, strict=True))
+    stamps = sorted(states)
+    following = dict(zip(stamps, stamps[1:], strict=False))
+    paired = [ns for ns in stamps if ns in refs]
+    e = np.array([[states[ns][0][j] - refs[ns][j] for j in names] for ns in paired])
+    tau = np.array([[states[following[ns]][1][j] if ns in following else np.nan for j in names] for ns in paired])
+    t = (np.array(paired, dtype=np.int64) - paired[0]) * 1e-9
+    per_joint = {}
+    for k, j in enumerate(names):
+        a = np.abs(e[:, k])
+        per_joint[j] = {"mae_rad": a.max(), "sae_rad": a.sum(), "rms_rad": np.sqrt(np.mean(e[:, k] ** 2)),
+                        "mae_after_rad": a[t >= after_s].max(), "mat_nm": np.nanmax(np.abs(tau[:, k]))}
+    return {"joints": names, "samples": len(paired), "duration_s": t[-1], "t0_s": paired[0] * 1e-9,
+            "states": len(states), "per_joint": per_joint}
+
+
 def test_cli_up_json_and_analyze(tmp_path):
+    from rehab_analysis.bag_analysis import TORQUE_SOURCE
+
     bag = tmp_path / "cli_run"
+    after = 0.25
     r = _rehab("up", "zhang2011", "--duration", "0.5", "--bag", str(bag), "--set", "plant.seed=3", "--json",
-               "--after", "0.25")
+               "--after", str(after))
     assert r.returncode == 0, r.stdout + r.stderr
     out = json.loads(r.stdout)
-    assert out["ok"] and out["analysis"]["samples"] == 501
-    a = _rehab("analyze", str(bag), "--json", "--after", "0.25")
+    assert out["ok"] and out["problems"] == [] and out["bag"] == str(bag)
+    want = _indices_from_bag(bag, after)
+    assert want["samples"] == 501   # 0.5 s at 1 kHz, both ends
+    a = _rehab("analyze", str(bag), "--json", "--after", str(after))
     assert a.returncode == 0, a.stderr
     result = json.loads(a.stdout)  # nothing but one JSON object on stdout
-    keys = {"mae_rad", "sae_rad", "rms_rad", "mae_after_rad", "mat_nm", "mart_nm_s", "mart_0p1s_nm_s"}
-    assert result["joints"] == ["hip_flexion", "knee_flexion"]
-    for j in result["joints"]:
-        assert keys <= set(result["per_joint"][j])
-    assert {"duration_s", "samples", "joints"} <= set(result)
-    text = _rehab("analyze", str(bag))
-    assert text.returncode == 0 and "hip_flexion" in text.stdout
+    for got in (out["analysis"], result):
+        assert got["joints"] == want["joints"] and got["samples"] == want["samples"]
+        assert got["topics"]["/joint_states"] == want["states"]
+        assert got["torque_source"] == TORQUE_SOURCE["applied"]
+        assert np.isclose(got["duration_s"], want["duration_s"], rtol=0, atol=1e-9)
+        assert np.isclose(got["t0_s"], want["t0_s"], rtol=0, atol=1e-9)
+        for j in want["joints"]:
+            for key, value in want["per_joint"][j].items():
+                assert np.isclose(got["per_joint"][j][key], value, rtol=1e-9, atol=1e-12), (j, key)
+    text = _rehab("analyze", str(bag), "--after", str(after))
+    assert text.returncode == 0
+    for j in want["joints"]:
+        line = next(x for x in text.stdout.splitlines() if x.startswith(j + " "))
+        assert f"{want['per_joint'][j]['mae_rad']:.5f}" in line and f"{want['per_joint'][j]['mat_nm']:.3f}" in line
+
+
+def _error_statuses(bag: Path) -> list[tuple[str, str]]:
+    """(name, message) of every /diagnostics status at level ERROR in the bag, in log order (rosbags)."""
+    out = []
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        conns = [c for c in r.connections if c.topic == "/diagnostics"]
+        for c, _, raw in r.messages(connections=conns):
+            out.extend((s.name, s.message) for s in r.deserialize(raw, c.msgtype).status if _level(s.level) == 2)
+    return out
 
 
 def test_cli_up_fails_when_a_node_reports_a_fault(tmp_path):
     # Gains of the wrong length: the controller refuses its law (an ERROR on
     # /diagnostics) and does not claim the plant; the plant starts without a
     # commander after start_timeout_s, holds the leg on its own (safe hold),
-    # and `rehab up` fails.
-    r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(tmp_path / "bad"),
+    # and `rehab up` fails, naming each fault as the bag recorded it.
+    bag = tmp_path / "bad"
+    r = _rehab("up", "zhang2011", "--duration", "0.3", "--bag", str(bag),
                "--set", "controller.kp=[1, 2, 3]", "--set", "plant.start_timeout_s=2")
-    assert r.returncode != 0
-    assert "fault" in r.stdout
+    assert r.returncode == 1, r.stdout + r.stderr
+    errors = _error_statuses(bag)
+    controller = [(n, m) for n, m in errors if n.startswith("controller:")]
+    assert controller and any("kp" in m for _, m in controller), errors   # the refused gain is named
+    assert f"problem: {len(errors)} fault(s) reported on /diagnostics (level ERROR)" in r.stdout, r.stdout
+    last = dict(errors)   # each status name with its last message
+    for name, message in last.items():
+        assert f"problem: fault: {name}: {message}" in r.stdout, (name, message, r.stdout)
+    assert r.stdout.rstrip().endswith("[rehab up] FAILED")
 
 
 def test_cli_errors_are_clear(tmp_path):

@@ -7,6 +7,7 @@ chunk to :class:`~rehab_analysis.session_analyzer.SessionAnalyzer`.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -140,47 +141,77 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def _states(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    J = an.joints
+    an.add_state(ch.stamps_ns(), ch.columns("position", J), ch.columns("velocity", J), ch.columns("effort", J))
+
+
+def _reference(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    an.add_reference(ch.stamps_ns(), ch.columns("position", an.joints), ch.scalars("method", np.int64),
+                     ch.scalars("repetition", np.int64), ch.strings("plan_id"))
+
+
+def _command(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    an.add_command(ch.stamps_ns(), ch.columns("effort", an.joints), ch.strings("law"))
+
+
+def _patient(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    an.add_patient(ch.stamps_ns(), ch.columns("effort", an.joints))
+
+
+def _interaction(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    J = an.joints
+    vf = np.column_stack([ch.scalars(f"voluntary_force.{a}") for a in _XYZ])
+    an.add_interaction(ch.stamps_ns(), ch.columns("voluntary_torque", J), ch.columns("robot_torque", J), vf,
+                       ch.scalars("static_force"), ch.scalars("measured_force"), ch.scalars("mode", np.int64))
+
+
+def _pstil(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    an.add_pstil(ch.stamps_ns(), ch.scalars("rho_max"), ch.scalars("level", np.int64))
+
+
+def _modes(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    for m in ch.messages:
+        an.add_mode(_stamp_ns(m.header.stamp), m.exercise, m.law)
+
+
+def _plans(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    for m in ch.messages:
+        an.add_plan(_stamp_ns(m.header.stamp), m.plan_id, m.exercise, m.method, m.repetitions)
+
+
+def _safety(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    for m in ch.messages:
+        counters = {k: int(getattr(m, k)) for k in
+                    ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
+        an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
+                      counters, list(m.saturated_joints))
+
+
+def _diagnostics(an: SessionAnalyzer, ch: TopicChunk) -> None:
+    items: list[tuple[int, int, str, str]] = []
+    for m in ch.messages:
+        ns = _stamp_ns(m.header.stamp)
+        items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)
+        for s in m.status:
+            if s.name.endswith(EPISODES_STATUS_SUFFIX):
+                an.add_episodes(episodes_of(s.values))
+    an.add_diagnostics(items)
+
+
+#: how each topic's chunk is handed to the analyzer (the wrench topics: by type, in :func:`feed`)
+_FEEDERS: dict[str, Callable[[SessionAnalyzer, TopicChunk], None]] = {
+    JOINT_STATES: _states, REFERENCE: _reference, COMMAND: _command, PATIENT_EFFORT: _patient,
+    INTERACTION: _interaction, PSTIL: _pstil, MODE: _modes, PLAN: _plans, SAFETY: _safety,
+    DIAGNOSTICS: _diagnostics,
+}
+
+
 def feed(an: SessionAnalyzer, topic: str, ch: TopicChunk) -> None:
     """Hand one topic's chunk to the analyzer."""
-    J = an.joints
-    if topic == JOINT_STATES:
-        an.add_state(ch.stamps_ns(), ch.columns("position", J), ch.columns("velocity", J),
-                     ch.columns("effort", J))
-    elif topic == REFERENCE:
-        an.add_reference(ch.stamps_ns(), ch.columns("position", J), ch.scalars("method", np.int64),
-                         ch.scalars("repetition", np.int64), ch.strings("plan_id"))
-    elif topic == COMMAND:
-        an.add_command(ch.stamps_ns(), ch.columns("effort", J), ch.strings("law"))
-    elif topic == PATIENT_EFFORT:
-        an.add_patient(ch.stamps_ns(), ch.columns("effort", J))
-    elif topic == INTERACTION:
-        vf = np.column_stack([ch.scalars(f"voluntary_force.{a}") for a in _XYZ])
-        an.add_interaction(ch.stamps_ns(), ch.columns("voluntary_torque", J),
-                           ch.columns("robot_torque", J), vf, ch.scalars("static_force"),
-                           ch.scalars("measured_force"), ch.scalars("mode", np.int64))
-    elif topic == PSTIL:
-        an.add_pstil(ch.stamps_ns(), ch.scalars("rho_max"), ch.scalars("level", np.int64))
-    elif topic == MODE:
-        for m in ch.messages:
-            an.add_mode(_stamp_ns(m.header.stamp), m.exercise, m.law)
-    elif topic == PLAN:
-        for m in ch.messages:
-            an.add_plan(_stamp_ns(m.header.stamp), m.plan_id, m.exercise, m.method, m.repetitions)
-    elif topic == SAFETY:
-        for m in ch.messages:
-            counters = {k: int(getattr(m, k)) for k in
-                        ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
-            an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
-                          counters, list(m.saturated_joints))
-    elif topic == DIAGNOSTICS:
-        items: list[tuple[int, int, str, str]] = []
-        for m in ch.messages:
-            ns = _stamp_ns(m.header.stamp)
-            items.extend((ns, _level(s.level), s.name, s.message) for s in m.status)
-            for s in m.status:
-                if s.name.endswith(EPISODES_STATUS_SUFFIX):
-                    an.add_episodes(episodes_of(s.values))
-        an.add_diagnostics(items)
+    feeder = _FEEDERS.get(topic)
+    if feeder is not None:
+        feeder(an, ch)
     elif ch.spec.msgtype == WRENCH_TYPE:
         f = np.column_stack([ch.scalars(f"wrench.force.{a}") for a in _XYZ])
         m = np.column_stack([ch.scalars(f"wrench.torque.{a}") for a in _XYZ])

@@ -243,27 +243,9 @@ def _png_b64(path: Path) -> str:
     return base64.b64encode(path.read_bytes()).decode("ascii")
 
 
-def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str, str]) -> str:
-    r = rep.result
-    joints = r["joints"] or r["all_joints"]
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Session report: "
-             f"{html.escape(Path(r['bag']).name)}</title><style>{_CSS}</style></head><body>"]
-    parts.append(f"<h1>Session report: {html.escape(Path(r['bag']).name)}</h1>")
-    overview: list[list[Any]] = [
-        ["bag", r["bag"]], ["storage", r.get("storage") or "?"], ["messages", r.get("messages")],
-        ["duration [s]", fmt(r["duration_s"], ".3f")], ["samples", r["samples"]],
-        ["timeline", r.get("timeline", "")], ["first sample stamp [s]", fmt(r["t0_s"], ".3f")],
-        ["torque indices from", r["torque_source"]], ["faults (ERROR on /diagnostics)", faults_text(r["faults"])],
-    ]
-    overview += [["time of " + ", ".join(topics), source] for source, topics in by_source(r.get("time") or {}).items()]
-    parts.append(_table(["", ""], overview))
-    if r.get("missing"):
-        items = "".join(f"<li>{html.escape(m['figure'])}: needs <code>{html.escape(m['needs'])}</code> "
-                        f"({html.escape(m['why'])})</li>" for m in r["missing"])
-        parts.append(f"<div class='note'>This bag lacks the topics for:<ul>{items}</ul></div>")
-    for note in r.get("notes") or []:
-        parts.append(f"<p class='note'>{html.escape(note)}</p>")
-
+def _section_tracking(r: BagAnalysis, joints: list[str]) -> list[str]:
+    """Tracking and torque indices, range of motion, robot and patient torque."""
+    parts: list[str] = []
     parts.append("<h2>Tracking and torque indices</h2>")
     keys = [("MAE [rad]", "mae_rad", ".5f"), ("SAE [rad]", "sae_rad", ".4f"), ("RMS [rad]", "rms_rad", ".5f"),
             (f"MAE t&ge;{r['after_s']:g} s [rad]", "mae_after_rad", ".5f"), ("MAT [N m]", "mat_nm", ".3f"),
@@ -294,6 +276,12 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
                      fmt(tq.get("patient_work_j"), ".3f"), "", ""])
     parts.append(_table(["joint", "torque", "peak |tau| [N m]", "rms [N m]", "mean [N m]", "samples"], rows))
 
+    return parts
+
+
+def _section_forces(r: BagAnalysis, joints: list[str]) -> list[str]:
+    """Interaction forces: per WrenchStamped topic and /rehab/interaction."""
+    parts: list[str] = []
     parts.append("<h2>Interaction forces</h2>")
     if r["forces"]:
         rows = [[t, f["samples"], fmt(f["force_peak_n"], ".2f"), fmt(f["force_mean_n"], ".2f"),
@@ -314,6 +302,12 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
     if not r["forces"] and not inter:
         parts.append("<p class='small'>No force topics in this bag.</p>")
 
+    return parts
+
+
+def _section_safety(r: BagAnalysis, joints: list[str]) -> list[str]:
+    """Safety counters and events, and the diagnostics by status name."""
+    parts: list[str] = []
     parts.append("<h2>Deadline misses and safety events</h2>")
     s = r.get("safety")
     if s:
@@ -333,6 +327,12 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
                             [[{0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}.get(x["level"], x["level"]), x["count"],
                               fmt(x["first_s"], ".3f"), x["name"], x["message"]] for x in d["by_name"]]))
 
+    return parts
+
+
+def _section_segments(r: BagAnalysis, joints: list[str]) -> list[str]:
+    """The totals per label of every segment kind."""
+    parts: list[str] = []
     parts.append("<h2>Segments</h2>")
     if not r["segments"]:
         parts.append("<p class='small'>No segment labels in this bag.</p>")
@@ -349,6 +349,32 @@ def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str,
         parts.append(_table(["label", "segments", "duration [s]", "samples", "joint", "MAE [rad]", "RMS [rad]",
                              "MAT [N m]", "ROM [rad]"], rows))
 
+    return parts
+
+
+def _html(rep: Report, series_stride: int, qos: dict[str, str], types: dict[str, str]) -> str:
+    r = rep.result
+    joints = r["joints"] or r["all_joints"]
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Session report: "
+             f"{html.escape(Path(r['bag']).name)}</title><style>{_CSS}</style></head><body>"]
+    parts.append(f"<h1>Session report: {html.escape(Path(r['bag']).name)}</h1>")
+    overview: list[list[Any]] = [
+        ["bag", r["bag"]], ["storage", r.get("storage") or "?"], ["messages", r.get("messages")],
+        ["duration [s]", fmt(r["duration_s"], ".3f")], ["samples", r["samples"]],
+        ["timeline", r.get("timeline", "")], ["first sample stamp [s]", fmt(r["t0_s"], ".3f")],
+        ["torque indices from", r["torque_source"]], ["faults (ERROR on /diagnostics)", faults_text(r["faults"])],
+    ]
+    overview += [["time of " + ", ".join(topics), source] for source, topics in by_source(r.get("time") or {}).items()]
+    parts.append(_table(["", ""], overview))
+    if r.get("missing"):
+        items = "".join(f"<li>{html.escape(m['figure'])}: needs <code>{html.escape(m['needs'])}</code> "
+                        f"({html.escape(m['why'])})</li>" for m in r["missing"])
+        parts.append(f"<div class='note'>This bag lacks the topics for:<ul>{items}</ul></div>")
+    for note in r.get("notes") or []:
+        parts.append(f"<p class='note'>{html.escape(note)}</p>")
+
+    for section in (_section_tracking, _section_forces, _section_safety, _section_segments):
+        parts += section(r, joints)
     parts.append("<h2>Plots</h2>")
     if series_stride > 1:
         parts.append(f"<p class='small'>Plots draw every {series_stride}th sample (the indices use all).</p>")

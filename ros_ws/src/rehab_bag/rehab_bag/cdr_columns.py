@@ -80,6 +80,84 @@ def _align(pos: int, size: int) -> int:
     return (pos + size - 1) & -size
 
 
+class _LayoutWalk:
+    """Walks one decoded message along its field definitions, recording where each field's bytes
+    are (CDR alignment: each primitive on a multiple of its size, after the 4-byte header)."""
+
+    def __init__(self, store: Typestore, order: str) -> None:
+        self.store = store
+        self.order = order
+        self.fields: dict[str, tuple[int, np.dtype, int, bool]] = {}
+        self.strings: dict[str, Any] = {}
+        self.fixed: list[tuple[int, int]] = [(0, 2)]  # encapsulation kind (byte order)
+
+    def _dtype(self, typ: str) -> np.dtype:
+        if typ not in _PRIMITIVES:
+            raise _Unsupported(typ)
+        return np.dtype(self.order + _PRIMITIVES[typ])
+
+    def _string(self, value: str, pos: int) -> int:
+        pos = _align(pos, 4)
+        n = 4 + len(value.encode("utf-8")) + 1
+        self.fixed.append((pos + 4, n))
+        return pos + n
+
+    def _base(self, typ: str, value: Any, pos: int, path: str) -> int:
+        if typ == "string":
+            self.strings[path] = value
+            return self._string(value, pos)
+        dt = self._dtype(typ)
+        pos = _align(pos, dt.itemsize)
+        self.fields[path] = (pos + 4, dt, 1, True)
+        return pos + dt.itemsize
+
+    def _array(self, kind: Any, arg: Any, value: Any, pos: int, path: str) -> int:
+        (subkind, subarg), count = arg
+        if kind == Nodetype.SEQUENCE:
+            pos = _align(pos, 4)
+            self.fixed.append((pos + 4, 4))  # the sequence length
+            pos += 4
+            count = len(value)
+        if subkind != Nodetype.BASE:
+            raise _Unsupported(path)
+        if subarg[0] == "string":
+            for item in value:
+                pos = self._string(item, pos)
+            self.strings[path] = tuple(value)
+            return pos
+        dt = self._dtype(subarg[0])
+        if count:
+            pos = _align(pos, dt.itemsize)
+        self.fields[path] = (pos + 4, dt, count, False)
+        return pos + int(count) * dt.itemsize
+
+    def walk(self, typename: str, obj: Any, pos: int, prefix: str) -> int:
+        """The position after ``obj``'s fields, from ``pos`` (offsets after the header)."""
+        fdefs: list[tuple[str, tuple[Any, Any]]] = self.store.fielddefs[typename][1]  # rosbags' union is too narrow
+        for fname, (kind, arg) in fdefs:
+            value, path = getattr(obj, fname), prefix + fname
+            if kind == Nodetype.BASE:
+                pos = self._base(arg[0], value, pos, path)
+            elif kind == Nodetype.NAME:
+                pos = self.walk(arg, value, pos, path + ".")
+            elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+                pos = self._array(kind, arg, value, pos, path)
+            else:  # pragma: no cover - no other node types
+                raise _Unsupported(path)
+        return pos
+
+
+def _reproduces(raw: bytes, msg: Any, fields: dict[str, tuple[int, np.dtype, int, bool]]) -> bool:
+    """Whether the numeric fields read at their offsets equal rosbags' decoding of ``raw``."""
+    for path, (off, dt, count, _scalar) in fields.items():
+        got = np.frombuffer(raw, dtype=dt, count=count, offset=off)
+        want = np.asarray(getpath(msg, path)).reshape(-1)
+        native = dt.newbyteorder("=")
+        if got.astype(native).tobytes() != want.astype(native).tobytes():
+            return False
+    return True
+
+
 def make_layout(store: Typestore, msgtype: str, raw: bytes) -> tuple[Layout | None, Any]:
     """Layout of ``raw`` (and the message rosbags decodes from it).
 
@@ -90,78 +168,16 @@ def make_layout(store: Typestore, msgtype: str, raw: bytes) -> tuple[Layout | No
     msg = store.deserialize_cdr(raw, msgtype)
     if len(raw) < 4 or raw[0] != 0 or raw[1] not in (0, 1):
         return None, msg
-    order = "<" if raw[1] == 1 else ">"
-    fields: dict[str, tuple[int, np.dtype, int, bool]] = {}
-    strings: dict[str, Any] = {}
-    fixed: list[tuple[int, int]] = [(0, 2)]  # encapsulation kind (byte order)
-
-    def string(value: str, pos: int) -> int:
-        pos = _align(pos, 4)
-        n = 4 + len(value.encode("utf-8")) + 1
-        fixed.append((pos + 4, n))
-        return pos + n
-
-    def walk(typename: str, obj: Any, pos: int, prefix: str) -> int:
-        fdefs: list[tuple[str, tuple[Any, Any]]] = store.fielddefs[typename][1]  # rosbags' union is too narrow
-        for fname, (kind, arg) in fdefs:
-            value = getattr(obj, fname)
-            path = prefix + fname
-            if kind == Nodetype.BASE:
-                typ = arg[0]
-                if typ == "string":
-                    pos = string(value, pos)
-                    strings[path] = value
-                elif typ in _PRIMITIVES:
-                    dt = np.dtype(order + _PRIMITIVES[typ])
-                    pos = _align(pos, dt.itemsize)
-                    fields[path] = (pos + 4, dt, 1, True)
-                    pos += dt.itemsize
-                else:
-                    raise _Unsupported(typ)
-            elif kind == Nodetype.NAME:
-                pos = walk(arg, value, pos, path + ".")
-            elif kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-                (subkind, subarg), count = arg
-                if kind == Nodetype.SEQUENCE:
-                    pos = _align(pos, 4)
-                    fixed.append((pos + 4, 4))
-                    pos += 4
-                    count = len(value)
-                if subkind != Nodetype.BASE:
-                    raise _Unsupported(path)
-                typ = subarg[0]
-                if typ == "string":
-                    for item in value:
-                        pos = string(item, pos)
-                    strings[path] = tuple(value)
-                elif typ in _PRIMITIVES:
-                    dt = np.dtype(order + _PRIMITIVES[typ])
-                    if count:
-                        pos = _align(pos, dt.itemsize)
-                    fields[path] = (pos + 4, dt, count, False)
-                    pos += count * dt.itemsize
-                else:
-                    raise _Unsupported(typ)
-            else:  # pragma: no cover - no other node types
-                raise _Unsupported(path)
-        return pos
-
+    w = _LayoutWalk(store, "<" if raw[1] == 1 else ">")
     try:
-        end = walk(msgtype, msg, 0, "") + 4
+        end = w.walk(msgtype, msg, 0, "") + 4
     except _Unsupported:
         return None, msg
-    if not end <= len(raw) <= end + 3:
+    if not end <= len(raw) <= end + 3 or not _reproduces(raw, msg, w.fields):
         return None, msg
-    # The layout must reproduce rosbags' decoding of its own template.
-    for path, (off, dt, count, _scalar) in fields.items():
-        got = np.frombuffer(raw, dtype=dt, count=count, offset=off)
-        want = np.asarray(getpath(msg, path)).reshape(-1)
-        native = dt.newbyteorder("=")
-        if got.astype(native).tobytes() != want.astype(native).tobytes():
-            return None, msg
-    fixed_idx = np.concatenate([np.arange(a, a + n, dtype=np.intp) for a, n in fixed])
+    fixed_idx = np.concatenate([np.arange(a, a + n, dtype=np.intp) for a, n in w.fixed])
     fixed_val = np.frombuffer(raw, dtype=np.uint8)[fixed_idx].copy()
-    return Layout(len(raw), fields, strings, fixed_idx, fixed_val), msg
+    return Layout(len(raw), w.fields, w.strings, fixed_idx, fixed_val), msg
 
 
 def getpath(obj: Any, path: str) -> Any:

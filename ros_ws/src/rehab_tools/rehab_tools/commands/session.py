@@ -18,17 +18,32 @@ sessions as a PNG.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+from collections.abc import Callable, Mapping
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import yaml
 
 from rehab_tools.hmi_db import add_db_argument, format_sessions, open_db
 
+if TYPE_CHECKING:
+    from rehab_tools.nodeset import NodeSet
+    from rehab_tools.runner import RunResult
 
-def cmd_start(args) -> int:
+
+class SessionOutput(TypedDict):
+    """``rehab session start --json``: the session as the database holds it (rehab_hmi.core.database's
+    record: id, patient, exercise, parameters, outcome, results, stops, ...) and the node set's problems."""
+
+    session: dict[str, Any] | None
+    problems: list[str]
+
+
+def cmd_start(args: argparse.Namespace) -> int:
     from rehab_hmi.core.exercise_plan import ExerciseRequest, Refusal, plan_exercise
     from rehab_hmi.core.rules import RuleError, load_rules
     from rehab_hmi.hmi_node import start_request
@@ -118,7 +133,8 @@ def cmd_start(args) -> int:
             out(f"[rehab session] stored teaching {tid} ({len(t['t'])} samples, max force {t['max_force_n']:.1f} N)")
         s = db.session(sid)
     if args.json:
-        print(json.dumps({"session": s, "problems": res.problems}, default=str))
+        output: SessionOutput = {"session": s, "problems": res.problems}
+        print(json.dumps(output, default=str))
     else:
         print(format_session(s))
         if res.problems:
@@ -126,7 +142,8 @@ def cmd_start(args) -> int:
     return 0 if outcome in ("completed", "stopped") else 1
 
 
-def run_through_service(request, ns, duration: float, bag: Path, overrides: list[str], log):
+def run_through_service(request: Any, ns: NodeSet, duration: float, bag: Path, overrides: list[str],
+                        log: Callable[[str], None]) -> tuple[RunResult, str]:
     """Bring up the node set (the hmi without an exercise) and start the exercise through the hmi's
     /rehab/hmi/start_exercise, as the screen does; (the run's result, the hmi's refusal or "")."""
     import os
@@ -140,7 +157,7 @@ def run_through_service(request, ns, duration: float, bag: Path, overrides: list
         saved = dict(os.environ)
         os.environ.update(isolated_env(lease.domain_id))
         stop = threading.Event()
-        out: dict = {}
+        out: dict[str, Any] = {}
 
         def run() -> None:
             try:
@@ -166,7 +183,7 @@ def run_through_service(request, ns, duration: float, bag: Path, overrides: list
     return out["result"], ("" if accepted else reason)
 
 
-def format_session(s: dict) -> str:
+def format_session(s: Mapping[str, Any]) -> str:
     p = s["parameters"]
     lines = [f"session {s['id']}: patient {s['patient_id']}, {s['exercise']} on {s['movement']}, {s['outcome']}"
              + (f" ({s['reason']})" if s["reason"] else ""),

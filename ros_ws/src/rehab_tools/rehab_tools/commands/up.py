@@ -5,12 +5,40 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
+
+if TYPE_CHECKING:
+    from rehab_analysis.results import BagAnalysis
 
 
 def _root() -> Path:
     import os
 
     return Path(os.environ.get("REHAB_ROOT", Path.cwd()))
+
+
+class UpOutput(TypedDict):
+    """``rehab up --json``: the bag, whether the run was clean, its problems, the bag's analysis."""
+
+    bag: str
+    ok: bool
+    problems: list[str]
+    #: None when the bag could not be analysed (the reason is in ``problems``)
+    analysis: BagAnalysis | None
+
+
+def fault_problems(summary: BagAnalysis) -> list[str]:
+    """One problem per status name that reported ERROR on /diagnostics (the node's status name and its
+    last message), after the count; [] without faults or without /diagnostics."""
+    from rehab_analysis.streams.diagnostics import DIAG_ERROR
+
+    faults = summary["faults"]
+    if not faults:
+        return []
+    out = [f"{faults} fault(s) reported on /diagnostics (level ERROR)"]
+    out += [f"fault: {d['name']}: {d['message']}" for d in summary["diagnostics"]["by_name"]
+            if d["level"] >= DIAG_ERROR]
+    return out
 
 
 def cmd_up(args: argparse.Namespace) -> int:
@@ -31,18 +59,16 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(f"rehab up: {exc}", file=sys.stderr)
         return 2
     log(f"[rehab up] bag: {bag}  ({result.wall_s:.1f} s wall)")
-    summary = None
-    faults = 0
+    summary: BagAnalysis | None = None
     try:
         summary = analyze_bag(bag, after_s=args.after)
-        faults = summary.get("faults", 0)
     except AnalysisError as exc:
         result.problems.append(f"analysis: {exc}")
-    if faults:
-        result.problems.append(f"{faults} fault(s) reported on /diagnostics (level ERROR)")
+    if summary is not None:
+        result.problems.extend(fault_problems(summary))
     if args.json:
-        print(json.dumps({"bag": str(bag), "ok": result.ok, "problems": result.problems,
-                          "analysis": summary}, indent=None))
+        out: UpOutput = {"bag": str(bag), "ok": result.ok, "problems": result.problems, "analysis": summary}
+        print(json.dumps(out, indent=None))
     else:
         if summary is not None:
             print(format_summary(summary))
@@ -52,7 +78,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     s = sub.add_parser("up", help="run a node set, record it, analyse the bag")
     s.add_argument("nodeset", help="node set name (rehab nodesets) or a YAML file")
     s.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the set's)")
