@@ -68,8 +68,8 @@ def test_bag_analysis_has_the_declared_keys_at_every_level(known_bag, tmp_path):
     # every stream of the known session was present, so every summary type was checked
     assert {"BagAnalysis", "JointIndices", "PairingCounts", "MissingFigure", "ModeRecord", "DiagnosticsSummary",
             "DiagnosticName", "SafetySummary", "SafetySource", "SafetyEvent", "KindSummary", "SegmentSummary",
-            "JointTorquesSummary", "TorqueSummary", "WrenchSummary", "InteractionSummary",
-            "PstilSummary"} <= seen, seen
+            "JointTorquesSummary", "TorqueSummary", "WrenchResult", "InteractionResult",
+            "PstilResult"} <= seen, seen
     # the streaming analysis adds every reading key
     assert BagAnalysis.__optional_keys__ <= set(result)
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 from typing import Any, NotRequired, TypedDict
 
 from rehab_analysis.streams.diagnostics import DiagnosticsSummary
-from rehab_analysis.streams.forces import WrenchSummary
-from rehab_analysis.streams.interaction import InteractionSummary
-from rehab_analysis.streams.pstil import PstilSummary
+from rehab_analysis.streams.forces import WrenchResult
+from rehab_analysis.streams.interaction import InteractionResult
+from rehab_analysis.streams.pstil import PstilResult
 from rehab_analysis.streams.safety import SafetySummary
 from rehab_analysis.streams.segmenter import KindSummary
 from rehab_analysis.streams.torques import JointTorquesSummary
@@ -115,9 +115,9 @@ class BagAnalysis(TypedDict):
     all_joints: list[str]
     torques: dict[str, JointTorquesSummary]
     #: per WrenchStamped topic
-    forces: dict[str, WrenchSummary]
-    interaction: InteractionSummary | None
-    pstil: PstilSummary | None
+    forces: dict[str, WrenchResult]
+    interaction: InteractionResult | None
+    pstil: PstilResult | None
     safety: SafetySummary | None
     diagnostics: DiagnosticsSummary
     segments: dict[str, KindSummary]

@@ -1,7 +1,6 @@
 """Interaction forces at the force/torque sensors: one accumulator per WrenchStamped topic."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, TypedDict
 
 import numpy as np
@@ -9,24 +8,11 @@ from numpy.typing import NDArray
 
 from rehab_analysis.streaming import RunningStats
 
-__all__ = ["WrenchResult", "WrenchStats", "WrenchSummary"]
+__all__ = ["WrenchResult", "WrenchStats"]
 
 
-class WrenchSummary(TypedDict):
-    """:class:`WrenchResult` as JSON."""
-
-    samples: int
-    force_peak_n: float | None
-    force_mean_n: float | None
-    force_rms_n: float | None
-    force_axis_peak_n: list[float | None]
-    torque_peak_nm: float | None
-    torque_mean_nm: float | None
-
-
-@dataclass(frozen=True)
-class WrenchResult:
-    """|F| [N] and |M| [N m] figures of one sensor; None without samples."""
+class WrenchResult(TypedDict):
+    """|F| [N] and |M| [N m] figures of one sensor; None without samples (a JSON object as it is)."""
 
     samples: int
     force_peak_n: float | None
@@ -37,10 +23,6 @@ class WrenchResult:
     torque_peak_nm: float | None
     torque_mean_nm: float | None
 
-    def to_dict(self) -> WrenchSummary:
-        return {"samples": self.samples, "force_peak_n": self.force_peak_n, "force_mean_n": self.force_mean_n,
-                "force_rms_n": self.force_rms_n, "force_axis_peak_n": list(self.force_axis_peak_n),
-                "torque_peak_nm": self.torque_peak_nm, "torque_mean_nm": self.torque_mean_nm}
 
 
 class WrenchStats:
@@ -62,4 +44,5 @@ class WrenchStats:
 
     def result(self) -> WrenchResult:
         f, m = self.force, self.torque
-        return WrenchResult(f.n, f.peak, f.mean, f.rms, [a.peak for a in self.axes], m.peak, m.mean)
+        return {"samples": f.n, "force_peak_n": f.peak, "force_mean_n": f.mean, "force_rms_n": f.rms,
+                "force_axis_peak_n": [a.peak for a in self.axes], "torque_peak_nm": m.peak, "torque_mean_nm": m.mean}

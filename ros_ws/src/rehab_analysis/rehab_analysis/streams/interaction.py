@@ -5,7 +5,6 @@ are in :mod:`rehab_analysis.streams.torques`.)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, TypedDict
 
 import numpy as np
@@ -14,24 +13,11 @@ from numpy.typing import NDArray
 from rehab_analysis.streaming import RunningStats
 from rehab_contracts.codes import INTERACTION_MODES
 
-__all__ = ["InteractionResult", "InteractionStats", "InteractionSummary"]
+__all__ = ["InteractionResult", "InteractionStats"]
 
 
-class InteractionSummary(TypedDict):
-    """:class:`InteractionResult` as JSON."""
-
-    samples: int
-    measured_force_peak_n: float | None
-    measured_force_mean_n: float | None
-    static_force_mean_n: float | None
-    voluntary_force_peak_n: float | None
-    voluntary_force_mean_n: float | None
-    share: dict[str, float]
-
-
-@dataclass(frozen=True)
-class InteractionResult:
-    """Forces [N] of the interaction stream and the share of samples per mode."""
+class InteractionResult(TypedDict):
+    """Forces [N] of the interaction stream and the share of samples per mode (a JSON object as it is)."""
 
     samples: int
     measured_force_peak_n: float | None
@@ -41,13 +27,6 @@ class InteractionResult:
     voluntary_force_mean_n: float | None
     #: INTERACTION_MODES name -> share of the samples
     share: dict[str, float]
-
-    def to_dict(self) -> InteractionSummary:
-        return {"samples": self.samples, "measured_force_peak_n": self.measured_force_peak_n,
-                "measured_force_mean_n": self.measured_force_mean_n, "static_force_mean_n": self.static_force_mean_n,
-                "voluntary_force_peak_n": self.voluntary_force_peak_n,
-                "voluntary_force_mean_n": self.voluntary_force_mean_n, "share": dict(self.share)}
-
 
 class InteractionStats:
     def __init__(self) -> None:
@@ -74,6 +53,7 @@ class InteractionStats:
         if not self.n:
             return None
         total = int(self.modes.sum()) or 1
-        return InteractionResult(
-            self.n, self.measured.peak, self.measured.mean, self.static.mean, self.vforce.peak,
-            self.vforce.mean, {INTERACTION_MODES[k]: float(self.modes[k]) / total for k in range(3)})
+        return {"samples": self.n, "measured_force_peak_n": self.measured.peak,
+                "measured_force_mean_n": self.measured.mean, "static_force_mean_n": self.static.mean,
+                "voluntary_force_peak_n": self.vforce.peak, "voluntary_force_mean_n": self.vforce.mean,
+                "share": {INTERACTION_MODES[k]: float(self.modes[k]) / total for k in range(3)}}

@@ -1,7 +1,6 @@
 """``/rehab/pstil``: pan2013's ρ_max and the share of samples per disturbance level."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, TypedDict
 
 import numpy as np
@@ -10,30 +9,17 @@ from numpy.typing import NDArray
 from rehab_analysis.streaming import RunningStats
 from rehab_contracts.codes import PSTIL_LEVELS
 
-__all__ = ["PstilResult", "PstilStats", "PstilSummary"]
+__all__ = ["PstilResult", "PstilStats"]
 
 
-class PstilSummary(TypedDict):
-    """:class:`PstilResult` as JSON."""
+class PstilResult(TypedDict):
+    """ρ_max figures of the PSTIL stream and the share of samples per level (a JSON object as it is)."""
 
-    samples: int
-    rho_max_peak: float | None
-    rho_max_mean: float | None
-    share: dict[str, float]
-
-
-@dataclass(frozen=True)
-class PstilResult:
     samples: int
     rho_max_peak: float | None
     rho_max_mean: float | None
     #: PSTIL_LEVELS name -> share of the samples
     share: dict[str, float]
-
-    def to_dict(self) -> PstilSummary:
-        return {"samples": self.samples, "rho_max_peak": self.rho_max_peak, "rho_max_mean": self.rho_max_mean,
-                "share": dict(self.share)}
-
 
 class PstilStats:
     def __init__(self) -> None:
@@ -51,5 +37,5 @@ class PstilStats:
         """None without samples."""
         if not self.n:
             return None
-        return PstilResult(self.n, self.rho_max.peak, self.rho_max.mean,
-                           {PSTIL_LEVELS[k]: float(self.levels[k]) / self.n for k in range(3)})
+        return {"samples": self.n, "rho_max_peak": self.rho_max.peak, "rho_max_mean": self.rho_max.mean,
+                "share": {PSTIL_LEVELS[k]: float(self.levels[k]) / self.n for k in range(3)}}
