@@ -5,18 +5,22 @@ screen does."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 
-def start_exercise(request, *, timeout_s: float = 30.0, alive=lambda: True) -> tuple[bool, str]:
+def start_exercise(request: Any, *, timeout_s: float = 30.0,
+                   alive: Callable[[], bool] = lambda: True) -> tuple[bool, str]:
     """Call the service (waiting for the hmi and its robot description); (accepted, reason).
     `alive()` false (the graph ended) gives up at once."""
     import rclpy
+    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
     from rehab_contracts.topics import START_SERVICE
     from rehab_msgs.srv import StartExercise
 
-    ctx = rclpy.Context()
+    ctx = Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("rehab_session_cli", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)

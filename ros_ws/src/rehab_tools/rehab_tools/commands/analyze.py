@@ -16,6 +16,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
@@ -46,15 +47,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
-NODE_MODULES = {
-    "plant": "rehab_hw_sim.plant_node",
-    "controller": "rehab_control.controller_node",
-    "interpolator": "rehab_control.interpolator_node",
-    "recorder": "rehab_bag.recorder_node",
-}
-
-
-def register(sub) -> None:
+def register(sub: Any) -> None:
     s = sub.add_parser("analyze", help="session analysis of a recorded bag (indices, ROM, torques, forces, safety)")
     s.add_argument("bag", help="bag directory (or .mcap/.db3 file)")
     s.add_argument("--json", action="store_true", help="one JSON object on stdout and nothing else")

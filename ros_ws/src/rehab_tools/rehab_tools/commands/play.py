@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 
 def _yaml_str(text: str) -> str:
@@ -39,7 +41,7 @@ def player_arguments(args: argparse.Namespace) -> list[str]:
     return out
 
 
-def unplayable(topics: dict, undecodable: dict[str, str]) -> dict[str, str]:
+def unplayable(topics: Mapping[str, Any], undecodable: dict[str, str]) -> dict[str, str]:
     """topic -> why it cannot be published here (its Python message type is not installed, or its
     messages are not CDR)."""
     from rehab_contracts.messages import message_class
@@ -101,7 +103,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     return main(player_arguments(args))
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     s = sub.add_parser("play", help="play a recorded session back into the graph (original timing x rate)")
     s.add_argument("bag", help="bag directory (or .mcap/.db3 file)")
     s.add_argument("--rate", type=float, default=1.0, help="playback speed (bag s per wall s)")

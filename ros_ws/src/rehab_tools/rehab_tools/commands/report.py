@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -27,7 +28,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     s = sub.add_parser("report", help="PNG plots and a self-contained HTML report of a recorded session")
     s.add_argument("bag", help="bag directory (or .mcap/.db3 file)")
     s.add_argument("--out", default=None, help="output directory (default <bag>.report beside the bag)")

@@ -3,11 +3,13 @@ disturbed and undisturbed segments (from the disturbance episodes the plant
 recorded), and the interpolation methods in use per segment."""
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+from typing import Any
 
 
-def cmd_segments(args) -> int:
+def cmd_segments(args: argparse.Namespace) -> int:
     from rehab_analysis.segment_report import analyze_segments, format_segments
 
     try:
@@ -19,7 +21,7 @@ def cmd_segments(args) -> int:
     return 0
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     s = sub.add_parser("segments", help="pan2013 indices per disturbed/undisturbed segment of a bag")
     s.add_argument("bag")
     s.add_argument("--tail", type=float, default=0.5, help="recovery time counted into each disturbed segment [s]")

@@ -155,6 +155,7 @@ def run_through_service(request: Any, ns: NodeSet, duration: float, bag: Path, o
 
     with DomainLease() as lease:
         saved = dict(os.environ)
+        assert lease.domain_id is not None   # held from DomainLease.__enter__ on
         os.environ.update(isolated_env(lease.domain_id))
         stop = threading.Event()
         out: dict[str, Any] = {}
@@ -189,7 +190,7 @@ def format_session(s: Mapping[str, Any]) -> str:
              + (f" ({s['reason']})" if s["reason"] else ""),
              f"  started {s['started_at']}, ended {s['ended_at'] or '-'}; bag {s['bag_path'] or '-'}"]
     if p:
-        def fmt(v):
+        def fmt(v: object) -> str:
             if isinstance(v, float):
                 return f"{v:g}" if abs(v) >= 1e-3 else "0"
             if isinstance(v, list):
@@ -212,14 +213,14 @@ def format_session(s: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def cmd_list(args) -> int:
+def cmd_list(args: argparse.Namespace) -> int:
     with open_db(args) as db:
         rows = db.sessions(args.patient)
     print(format_sessions(rows) if rows else "no sessions yet")
     return 0
 
 
-def plot_history(rows: list[dict], path: Path, title: str) -> None:
+def plot_history(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -246,7 +247,7 @@ def plot_history(rows: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def cmd_show(args) -> int:
+def cmd_show(args: argparse.Namespace) -> int:
     with open_db(args) as db:
         s = db.session(args.id)
         if s is None:
@@ -260,7 +261,7 @@ def cmd_show(args) -> int:
     return 0
 
 
-def cmd_web(args) -> int:
+def cmd_web(args: argparse.Namespace) -> int:
     """The therapist's screen with the graph behind it (rehab_tools.web_session)."""
     import os
 
@@ -277,6 +278,7 @@ def cmd_web(args) -> int:
         print(f"rehab session web: {exc}", file=sys.stderr)
         return 2
     try:
+        assert lease.domain_id is not None   # held from DomainLease.__enter__ on
         os.environ.update(isolated_env(lease.domain_id))
         launcher = GraphLauncher(lease, rules, Path(args.bags).resolve(), mode=args.mode,
                                  scenario=Path(args.scenario) if args.scenario else None, rules_file=args.rules,
@@ -292,7 +294,7 @@ def cmd_web(args) -> int:
         lease.__exit__(None, None, None)
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("session", help="therapy sessions: start (on the simulated robot, recorded), list, show")
     ps = p.add_subparsers(dest="session_command", required=True)
     st = ps.add_parser("start", help="run an exercise for a patient on the simulated robot and record it")
