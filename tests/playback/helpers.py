@@ -124,14 +124,12 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
         return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9,
                                                                                 nanosec=ns % 10**9), frame_id="")
 
+    from rehab_contracts import topics as tp
+
     types = {
-        "/joint_states": "sensor_msgs/msg/JointState", "/rehab/reference": "rehab_msgs/msg/Reference",
-        "/rehab/command": "rehab_msgs/msg/EffortCommand", "/rehab/patient/effort": "sensor_msgs/msg/JointState",
-        "/rehab/interaction": "rehab_msgs/msg/InteractionState",
-        "/rehab/wrench/pedal": "geometry_msgs/msg/WrenchStamped", "/rehab/pstil": "rehab_msgs/msg/PstilState",
-        "/rehab/mode": "rehab_msgs/msg/ControlMode", "/rehab/safety": "rehab_msgs/msg/SafetyStatus",
-        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "/robot_description": "std_msgs/msg/String",
-        "/clock": "rosgraph_msgs/msg/Clock",
+        **{t: tp.TYPES[t] for t in (tp.JOINT_STATES, tp.REFERENCE, tp.COMMAND, tp.PATIENT_EFFORT, tp.INTERACTION)},
+        tp.WRENCH_PREFIX + "pedal": tp.WRENCH_TYPE,
+        **{t: tp.TYPES[t] for t in (tp.PSTIL, tp.MODE, tp.SAFETY, tp.DIAGNOSTICS, tp.ROBOT_DESCRIPTION, tp.CLOCK)},
     }
     if topics is not None:
         types = {t: v for t, v in types.items() if t in topics}

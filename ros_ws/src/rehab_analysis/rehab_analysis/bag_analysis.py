@@ -21,8 +21,6 @@ by ``rehab up``) a bag without a usable ``/rehab/reference`` is an
 """
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,6 +38,7 @@ from rehab_analysis.bag_topics import (
 )
 from rehab_analysis.results import BagAnalysis, ModeRecord, PlanRecord
 from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
+from rehab_analysis.text import faults_text, format_summary
 from rehab_bag.reader import BagReadError, BagStream, Session, TopicSpec, load_session
 from rehab_contracts.topics import COMMAND, DIAGNOSTICS, JOINT_STATES, REFERENCE, TYPES, WRENCH_TYPE
 
@@ -379,43 +378,3 @@ def analyze_session(session: Session, after_s: float = 9.0) -> BagAnalysis:
 def load_and_analyze(path: Path | str, after_s: float = 9.0) -> BagAnalysis:
     """:func:`load_session` then :func:`analyze_session` (the foundation's in-memory path)."""
     return analyze_session(load_session(path), after_s)
-
-
-# ---------------------------------------------------------------------------
-def _fmt(value: object, spec: str) -> str:
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
-
-
-def faults_text(faults: int | None) -> str:
-    """The fault count, or that it is unknown (a bag without /diagnostics)."""
-    return f"unknown (no {DIAGNOSTICS})" if faults is None else str(faults)
-
-
-def format_summary(result: BagAnalysis) -> str:
-    """A small table of :func:`analyze_bag`'s result, one row per joint."""
-    head = (
-        f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, "
-        f"faults {faults_text(result['faults'])}, torque from {result.get('torque_source', '?')}"
-    )
-    cols = [
-        ("joint", None, ""),
-        ("MAE [rad]", "mae_rad", ".5f"),
-        ("SAE [rad]", "sae_rad", ".4f"),
-        ("RMS [rad]", "rms_rad", ".5f"),
-        (f"MAE t>={result['after_s']:g}s", "mae_after_rad", ".5f"),
-        ("MAT [Nm]", "mat_nm", ".3f"),
-        ("MART [Nm/s]", "mart_nm_s", ".1f"),
-        ("MART0.1s [Nm/s]", "mart_0p1s_nm_s", ".2f"),
-    ]
-    rows = [[c[0] for c in cols]]
-    for name in result["joints"]:
-        idx: Mapping[str, object] = result["per_joint"][name]
-        rows.append([name] + [_fmt(idx[str(key)], spec) for _, key, spec in cols[1:]])
-    widths = [max(len(r[k]) for r in rows) for k in range(len(cols))]
-    lines = [head]
-    for i, r in enumerate(rows):
-        cells = [r[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(r[1:], widths[1:], strict=False)]
-        lines.append("  ".join(cells))
-        if i == 0:
-            lines.append("  ".join("-" * w for w in widths))
-    return "\n".join(lines)

@@ -14,6 +14,7 @@ import numpy as np
 
 from rehab_analysis.results import MissingFigure
 from rehab_analysis.session_analyzer import SessionAnalyzer
+from rehab_analysis.streams.safety import COUNTERS
 from rehab_bag.reader import BagReadError, BagStream, TopicChunk, TopicSpec
 from rehab_bag.source import explain
 from rehab_contracts.topics import (
@@ -182,8 +183,7 @@ def _plans(an: SessionAnalyzer, ch: TopicChunk) -> None:
 
 def _safety(an: SessionAnalyzer, ch: TopicChunk) -> None:
     for m in ch.messages:
-        counters = {k: int(getattr(m, k)) for k in
-                    ("deadline_misses", "lockstep_timeouts", "rejected_commands", "saturations")}
+        counters = {k: int(getattr(m, k)) for k in COUNTERS}
         an.add_safety(_stamp_ns(m.header.stamp), m.source, int(m.state), m.reason, bool(m.latched),
                       counters, list(m.saturated_joints))
 

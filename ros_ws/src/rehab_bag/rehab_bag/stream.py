@@ -59,9 +59,9 @@ class BagStream:
     Example::
 
         with BagStream(path) as bag:
-            specs = {"/joint_states": TopicSpec(JOINT_STATE_TYPE, ("position",))}
+            specs = {JOINT_STATES: TopicSpec(TYPES[JOINT_STATES], ("position",))}   # rehab_contracts.topics
             for chunk in bag.chunks(specs):
-                q = chunk["/joint_states"].columns("position", names)
+                q = chunk[JOINT_STATES].columns("position", names)
 
     Raises:
         BagReadError: not a readable bag (also while reading: a file cut
