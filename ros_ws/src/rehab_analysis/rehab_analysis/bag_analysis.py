@@ -21,7 +21,6 @@ by ``rehab up``) a bag without a usable ``/rehab/reference`` is an
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,26 +32,15 @@ from rehab_analysis.bag_topics import (
     ORDER,
     SPECS,
     WRENCH_SPEC,
-    WRENCH_TYPE,
     feed,
     first_joint_state,
     missing_figures,
 )
+from rehab_analysis.results import BagAnalysis, ModeRecord, PlanRecord
 from rehab_analysis.session_analyzer import SessionAnalyzer, SessionResult
-from rehab_bag.reader import (
-    COMMAND_TOPIC,
-    COMMAND_TYPE,
-    DIAGNOSTICS_TOPIC,
-    JOINT_STATE_TYPE,
-    JOINT_STATES_TOPIC,
-    REFERENCE_TOPIC,
-    REFERENCE_TYPE,
-    BagReadError,
-    BagStream,
-    Session,
-    TopicSpec,
-    load_session,
-)
+from rehab_analysis.text import faults_text, format_summary
+from rehab_bag.reader import BagReadError, BagStream, Session, TopicSpec, load_session
+from rehab_contracts.topics import COMMAND, DIAGNOSTICS, JOINT_STATES, REFERENCE, TYPES, WRENCH_TYPE
 
 __all__ = [
     "AnalysisError",
@@ -71,9 +59,9 @@ class AnalysisError(Exception):
 
 @dataclass
 class SessionAnalysis:
-    """What :func:`run_analysis` gives: the result dict and, on request, signals for plots."""
+    """What :func:`run_analysis` gives: the result and, on request, signals for plots."""
 
-    result: dict[str, Any]
+    result: BagAnalysis
     #: thinned signals (SessionAnalyzer.series); empty without keep_series
     series: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: (start [s], end [s], label) per segment kind
@@ -90,12 +78,12 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
         if listed:
             raise AnalysisError(f"bag {path} holds no messages, although its metadata.yaml lists {listed}")
         raise AnalysisError(f"bag {path} is empty: it contains no messages")
-    for topic in (JOINT_STATES_TOPIC,):
+    for topic in (JOINT_STATES,):
         if undecodable and topic in undecodable:
             raise AnalysisError(f"bag {path}: {topic} cannot be decoded: {undecodable[topic]}")
-    required = [(JOINT_STATES_TOPIC, JOINT_STATE_TYPE)]
+    required = [(JOINT_STATES, TYPES[JOINT_STATES])]
     if require_reference:
-        required.append((REFERENCE_TOPIC, REFERENCE_TYPE))
+        required.append((REFERENCE, TYPES[REFERENCE]))
     for topic, msgtype in required:
         if topic not in counts:
             have = ", ".join(sorted(counts)) or "none"
@@ -103,18 +91,18 @@ def _check_required(path: Path, counts: dict[str, int], types: dict[str, str], m
         if types[topic] != msgtype:
             raise AnalysisError(f"bag {path}: topic {topic} has type {types[topic]}, expected {msgtype}")
         if counts[topic] == 0:
-            listed = f" (its metadata.yaml lists {declared[topic]})" if declared.get(topic) else ""
-            raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it{listed}")
+            lists = f" (its metadata.yaml lists {declared[topic]})" if declared.get(topic) else ""
+            raise AnalysisError(f"bag {path} has a {topic} topic but no messages on it{lists}")
 
 
 #: what the timeline torque (MAT, MART, 0.1 s MART, the segments' MAT) is taken from, as ``torque_source`` says
 TORQUE_SOURCE = {
-    "applied": f"{JOINT_STATES_TOPIC} effort (applied)",
-    "command": f"{COMMAND_TOPIC} (no effort in {JOINT_STATES_TOPIC})",
-    "none": f"none (no effort in {JOINT_STATES_TOPIC}, no {COMMAND_TOPIC})",
+    "applied": f"{JOINT_STATES} effort (applied)",
+    "command": f"{COMMAND} (no effort in {JOINT_STATES})",
+    "none": f"none (no effort in {JOINT_STATES}, no {COMMAND})",
 }
-COMMAND_TORQUE_NOTE = (f"the bag's {JOINT_STATES_TOPIC} messages carry no effort: MAT, MART and the segments' "
-                       f"MAT are from {COMMAND_TOPIC}, what the controller asked, not what the plant applied")
+COMMAND_TORQUE_NOTE = (f"the bag's {JOINT_STATES} messages carry no effort: MAT, MART and the segments' "
+                       f"MAT are from {COMMAND}, what the controller asked, not what the plant applied")
 
 
 def _torque_source(has_effort: bool, has_command: bool) -> str:
@@ -158,11 +146,11 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         types = {t: i.msgtype for t, i in stream.topics.items()}
         _check_required(path, counts, types, stream.message_count, require_reference, stream.declared,
                         stream.undecodable)
-        has_reference = counts.get(REFERENCE_TOPIC, 0) > 0 and types.get(REFERENCE_TOPIC) == REFERENCE_TYPE
-        has_command = counts.get(COMMAND_TOPIC, 0) > 0 and types.get(COMMAND_TOPIC) == COMMAND_TYPE
+        has_reference = counts.get(REFERENCE, 0) > 0 and types.get(REFERENCE) == TYPES[REFERENCE]
+        has_command = counts.get(COMMAND, 0) > 0 and types.get(COMMAND) == TYPES[COMMAND]
         joints, has_effort = first_joint_state(stream)
         if not joints:
-            raise AnalysisError(f"bag {path}: its first {JOINT_STATES_TOPIC} message names no joint (JointState.name "
+            raise AnalysisError(f"bag {path}: its first {JOINT_STATES} message names no joint (JointState.name "
                                 "is empty): there is nothing per joint to analyse")
         specs = {t: s for t, s in SPECS.items() if t in counts}
         wrenches = [t for t, ty in types.items() if ty == WRENCH_TYPE and counts[t] > 0]
@@ -190,9 +178,9 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         bag_notes = _reading_notes(stream, specs)
         time = {t: c.source for t, c in sorted(stream.time.items())}
         read = dict(stream.read_counts)
-        if stream.read_counts.get(JOINT_STATES_TOPIC, 0) == 0:
-            raise AnalysisError(f"bag {path}: no {JOINT_STATES_TOPIC} message could be read, although the bag "
-                                f"lists {counts[JOINT_STATES_TOPIC]}")
+        if stream.read_counts.get(JOINT_STATES, 0) == 0:
+            raise AnalysisError(f"bag {path}: no {JOINT_STATES} message could be read, although the bag "
+                                f"lists {counts[JOINT_STATES]}")
     except BagReadError as exc:
         raise AnalysisError(str(exc)) from exc
     finally:
@@ -200,9 +188,9 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
 
     missing = missing_figures(counts, types, mismatched, bool(wrenches))
     if problem_ref:
-        missing.insert(0, {"figure": FIGURES[REFERENCE_TOPIC], "needs": REFERENCE_TOPIC, "why": problem_ref})
+        missing.insert(0, {"figure": FIGURES[REFERENCE], "needs": REFERENCE, "why": problem_ref})
     if problem_cmd:
-        missing.insert(0, {"figure": FIGURES[COMMAND_TOPIC], "needs": COMMAND_TOPIC, "why": problem_cmd})
+        missing.insert(0, {"figure": FIGURES[COMMAND], "needs": COMMAND, "why": problem_cmd})
     for topic, got, want in mismatched:
         notes.append(f"{topic} has type {got}, expected {want}: not analysed")
     res = an.result()
@@ -213,10 +201,15 @@ def run_analysis(path: Path | str, after_s: float = 9.0, *, require_reference: b
         notes.append(COMMAND_TORQUE_NOTE)
     notes[:0] = bag_notes
     result = _result(res, path, after_s, counts, has_reference, torque)
-    if DIAGNOSTICS_TOPIC not in counts or DIAGNOSTICS_TOPIC in mismatched_topics(mismatched, stream):
+    if DIAGNOSTICS not in counts or DIAGNOSTICS in mismatched_topics(mismatched, stream):
         result["faults"] = None  # unknown: nothing reports them
-    result.update({"storage": storage, "messages": message_count, "missing": missing, "notes": notes,
-                   "warnings": list(bag_notes), "time": time, "read": read})
+    result["storage"] = storage
+    result["messages"] = message_count
+    result["missing"] = missing
+    result["notes"] = notes
+    result["warnings"] = list(bag_notes)
+    result["time"] = time
+    result["read"] = read
     series = an.series() if keep_series else {}
     return SessionAnalysis(result, series, an.label_runs())
 
@@ -255,19 +248,19 @@ def _pairing_problems(res: SessionResult, path: Path, has_reference: bool,
     """Why the reference or the command, though in the bag, met no state stamp (None: they did)."""
     problem_ref = problem_cmd = None
     if has_reference and res.samples == 0:
-        problem_ref = (f"bag {path}: no {REFERENCE_TOPIC} stamp equals a {JOINT_STATES_TOPIC} "
+        problem_ref = (f"bag {path}: no {REFERENCE} stamp equals a {JOINT_STATES} "
                        "stamp; a reference must carry the stamp of the plant step it is for")
     elif has_reference and not any(res.tracking.samples):
-        problem_ref = (f"bag {path}: {REFERENCE_TOPIC} names none of the joints of "
-                       f"{JOINT_STATES_TOPIC} ({', '.join(res.joints) or 'none'})")
+        problem_ref = (f"bag {path}: {REFERENCE} names none of the joints of "
+                       f"{JOINT_STATES} ({', '.join(res.joints) or 'none'})")
     if has_command and res.pairing.matched["cmd"] == 0:
-        problem_cmd = (f"bag {path}: no {COMMAND_TOPIC} stamp equals a paired state stamp; "
+        problem_cmd = (f"bag {path}: no {COMMAND} stamp equals a paired state stamp; "
                        "an effort command must carry the stamp of the JointState it answers")
     return problem_ref, problem_cmd
 
 
 def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, int], has_reference: bool,
-            torque: str) -> dict[str, Any]:
+            torque: str) -> BagAnalysis:
     per_joint_all = res.per_joint()
     if has_reference:
         joints = [j for k, j in enumerate(res.joints) if res.tracking.samples[k]]
@@ -275,6 +268,11 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         joints = list(res.joints)
     origin = res.origin_ns
     p = res.pairing
+    modes: list[ModeRecord] = [{"stamp_ns": m["stamp_ns"], "exercise": m["exercise"], "law": m["law"],
+                                "t_s": (m["stamp_ns"] - origin) * 1e-9} for m in res.modes]
+    plans: list[PlanRecord] = [{"stamp_ns": q["stamp_ns"], "plan_id": q["plan_id"], "exercise": q["exercise"],
+                                "method": q["method"], "repetitions": q["repetitions"],
+                                "t_s": (q["stamp_ns"] - origin) * 1e-9} for q in res.plans]
     return {
         "bag": str(path),
         "duration_s": float(res.last_ns - origin) * 1e-9,
@@ -287,26 +285,26 @@ def _result(res: SessionResult, path: Path, after_s: float, counts: dict[str, in
         "t0_s": float(origin) * 1e-9,
         "torque_source": TORQUE_SOURCE[torque],
         "torque_samples": {j: res.torque.samples[k] for k, j in enumerate(res.joints) if j in joints},
-        "timeline": (f"{JOINT_STATES_TOPIC} paired with {REFERENCE_TOPIC} on their stamps" if has_reference
-                     else f"every {JOINT_STATES_TOPIC} sample (no reference)"),
+        "timeline": (f"{JOINT_STATES} paired with {REFERENCE} on their stamps" if has_reference
+                     else f"every {JOINT_STATES} sample (no reference)"),
         "state_samples": res.state_samples,
         "all_joints": list(res.joints),
         "torques": {j: t.to_dict() for j, t in zip(res.joints, res.torques, strict=True)},
-        "forces": {topic: w.to_dict() for topic, w in res.forces.items()},
-        "interaction": res.interaction.to_dict() if res.interaction else None,
-        "pstil": res.pstil.to_dict() if res.pstil else None,
+        "forces": dict(res.forces),
+        "interaction": res.interaction,
+        "pstil": res.pstil,
         "safety": res.safety.to_dict() if res.safety else None,
         "diagnostics": res.diagnostics.to_dict(),
         "segments": {kind: k.to_dict() for kind, k in res.segments.items()},
-        "modes": [dict(m, t_s=(m["stamp_ns"] - origin) * 1e-9) for m in res.modes],
+        "modes": modes,
         "episodes": list(res.episodes),
-        "plans": [dict(p, t_s=(p["stamp_ns"] - origin) * 1e-9) for p in res.plans],
+        "plans": plans,
         "pairing": {"matched": dict(p.matched), "unmatched": dict(p.unmatched),
                     "late_messages": p.late_messages, "duplicate_stamps": p.duplicate_stamps},
     }
 
 
-def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bool = True) -> dict[str, Any]:
+def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bool = True) -> BagAnalysis:
     """Tracking and torque indices (and the rest of the session analysis) of one bag.
 
     Args:
@@ -351,7 +349,7 @@ def analyze_bag(path: Path | str, after_s: float = 9.0, *, require_reference: bo
     return run_analysis(path, after_s, require_reference=require_reference).result
 
 
-def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
+def analyze_session(session: Session, after_s: float = 9.0) -> BagAnalysis:
     """The foundation's indices of an already loaded :class:`~rehab_bag.reader.Session`.
 
     Same analyzer as :func:`analyze_bag`, fed the whole session at once; the
@@ -360,7 +358,7 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     counts = dict(session.topics)
     types = dict(session.msgtypes)
     _check_required(session.path, counts, types, session.message_count, True)
-    has_command = counts.get(COMMAND_TOPIC, 0) > 0
+    has_command = counts.get(COMMAND, 0) > 0
     torque = _torque_source(bool(np.isfinite(session.effort_applied).any()), has_command)
     an = SessionAnalyzer(session.joint_names, after_s=after_s, has_reference=True, has_command=has_command,
                          torque_from="command" if torque == "command" else "applied")
@@ -377,46 +375,6 @@ def analyze_session(session: Session, after_s: float = 9.0) -> dict[str, Any]:
     return _result(res, session.path, after_s, counts, True, torque)
 
 
-def load_and_analyze(path: Path | str, after_s: float = 9.0) -> dict[str, Any]:
+def load_and_analyze(path: Path | str, after_s: float = 9.0) -> BagAnalysis:
     """:func:`load_session` then :func:`analyze_session` (the foundation's in-memory path)."""
     return analyze_session(load_session(path), after_s)
-
-
-# ---------------------------------------------------------------------------
-def _fmt(value: float | None, spec: str) -> str:
-    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
-
-
-def faults_text(faults: int | None) -> str:
-    """The fault count, or that it is unknown (a bag without /diagnostics)."""
-    return f"unknown (no {DIAGNOSTICS_TOPIC})" if faults is None else str(faults)
-
-
-def format_summary(result: dict[str, Any]) -> str:
-    """A small table of :func:`analyze_bag`'s result, one row per joint."""
-    head = (
-        f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, "
-        f"faults {faults_text(result['faults'])}, torque from {result.get('torque_source', '?')}"
-    )
-    cols = [
-        ("joint", None, ""),
-        ("MAE [rad]", "mae_rad", ".5f"),
-        ("SAE [rad]", "sae_rad", ".4f"),
-        ("RMS [rad]", "rms_rad", ".5f"),
-        (f"MAE t>={result['after_s']:g}s", "mae_after_rad", ".5f"),
-        ("MAT [Nm]", "mat_nm", ".3f"),
-        ("MART [Nm/s]", "mart_nm_s", ".1f"),
-        ("MART0.1s [Nm/s]", "mart_0p1s_nm_s", ".2f"),
-    ]
-    rows = [[c[0] for c in cols]]
-    for name in result["joints"]:
-        idx = result["per_joint"][name]
-        rows.append([name] + [_fmt(idx[key], spec) for _, key, spec in cols[1:]])
-    widths = [max(len(r[k]) for r in rows) for k in range(len(cols))]
-    lines = [head]
-    for i, r in enumerate(rows):
-        cells = [r[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(r[1:], widths[1:], strict=False)]
-        lines.append("  ".join(cells))
-        if i == 0:
-            lines.append("  ".join("-" * w for w in widths))
-    return "\n".join(lines)

@@ -1,12 +1,14 @@
 """Plain-text rendering of a session analysis (``rehab analyze``, ``rehab compare``)."""
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rehab_analysis.bag_analysis import faults_text, format_summary
+from rehab_analysis.results import BagAnalysis
+from rehab_contracts.topics import DIAGNOSTICS
 
-__all__ = ["fmt", "format_analysis", "format_missing", "by_source", "table", "time_line"]
+__all__ = ["by_source", "faults_text", "fmt", "format_analysis", "format_missing", "format_summary", "table", "time_line"]
 
 SEGMENT_TITLES = {
     "method": "interpolation method",
@@ -44,19 +46,19 @@ def table(headers: Sequence[str], rows: Sequence[Sequence[str]], indent: str = "
     return "\n".join(out)
 
 
-def _rom_table(result: dict[str, Any]) -> str:
+def _rom_table(result: BagAnalysis) -> str:
     rows = []
     for j in result.get("all_joints", result["joints"]):
-        pj = result["per_joint"].get(j) or result.get("rom", {}).get(j, {})
+        pj: Mapping[str, Any] = result["per_joint"].get(j) or {}
         rows.append([j, fmt(pj.get("rom_rad"), ".4f"), fmt(pj.get("rom_min_rad"), ".4f"),
                      fmt(pj.get("rom_max_rad"), ".4f"), fmt(pj.get("velocity_peak_rad_s"), ".3f")])
     return table(["joint", "ROM [rad]", "min [rad]", "max [rad]", "peak |qdot| [rad/s]"], rows)
 
 
-def _torque_table(result: dict[str, Any]) -> str:
+def _torque_table(result: BagAnalysis) -> str:
     rows = []
     for j in result.get("all_joints", result["joints"]):
-        tq = result.get("torques", {}).get(j, {})
+        tq: Mapping[str, Any] = result["torques"].get(j) or {}
         robot = tq.get("applied") or tq.get("command") or {}
         patient = tq.get("patient") or {}
         est = tq.get("patient_estimated") or {}
@@ -68,7 +70,7 @@ def _torque_table(result: dict[str, Any]) -> str:
                   "patient est. rms", "robot work [J]", "patient work [J]"], rows)
 
 
-def _forces(result: dict[str, Any]) -> list[str]:
+def _forces(result: BagAnalysis) -> list[str]:
     lines = []
     forces = result.get("forces") or {}
     if forces:
@@ -89,7 +91,7 @@ def _forces(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _safety(result: dict[str, Any]) -> list[str]:
+def _safety(result: BagAnalysis) -> list[str]:
     lines = []
     s = result.get("safety")
     if s:
@@ -113,7 +115,7 @@ def _safety(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _segments(result: dict[str, Any], detail: bool) -> list[str]:
+def _segments(result: BagAnalysis, detail: bool) -> list[str]:
     lines = []
     joints = result["joints"] or result.get("all_joints", [])
     for kind, seg in (result.get("segments") or {}).items():
@@ -148,7 +150,7 @@ def time_line(time: dict[str, str]) -> str:
     return "time: " + "; ".join(f"{source}: {', '.join(topics)}" for source, topics in by_source(time).items())
 
 
-def format_missing(result: dict[str, Any]) -> str:
+def format_missing(result: BagAnalysis) -> str:
     """The figures the bag lacks the topics for, one line each ('' if none)."""
     missing = result.get("missing") or []
     if not missing:
@@ -159,7 +161,7 @@ def format_missing(result: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def format_analysis(result: dict[str, Any], segments_detail: bool = False) -> str:
+def format_analysis(result: BagAnalysis, segments_detail: bool = False) -> str:
     """The whole analysis as text: indices, ROM and torques, forces, safety, segments, missing figures."""
     parts = [format_summary(result)] if result["joints"] else [
         f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, faults {faults_text(result['faults'])}"]
@@ -195,3 +197,42 @@ def format_analysis(result: dict[str, Any], segments_detail: bool = False) -> st
         parts.append("")
         parts.append(missing)
     return "\n".join(parts)
+
+
+def _fmt(value: object, spec: str) -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, spec)
+
+
+def faults_text(faults: int | None) -> str:
+    """The fault count, or that it is unknown (a bag without /diagnostics)."""
+    return f"unknown (no {DIAGNOSTICS})" if faults is None else str(faults)
+
+
+def format_summary(result: BagAnalysis) -> str:
+    """A small table of :func:`analyze_bag`'s result, one row per joint."""
+    head = (
+        f"{result['bag']}: {result['samples']} samples, {result['duration_s']:.3f} s, "
+        f"faults {faults_text(result['faults'])}, torque from {result.get('torque_source', '?')}"
+    )
+    cols = [
+        ("joint", None, ""),
+        ("MAE [rad]", "mae_rad", ".5f"),
+        ("SAE [rad]", "sae_rad", ".4f"),
+        ("RMS [rad]", "rms_rad", ".5f"),
+        (f"MAE t>={result['after_s']:g}s", "mae_after_rad", ".5f"),
+        ("MAT [Nm]", "mat_nm", ".3f"),
+        ("MART [Nm/s]", "mart_nm_s", ".1f"),
+        ("MART0.1s [Nm/s]", "mart_0p1s_nm_s", ".2f"),
+    ]
+    rows = [[c[0] for c in cols]]
+    for name in result["joints"]:
+        idx: Mapping[str, object] = result["per_joint"][name]
+        rows.append([name] + [_fmt(idx[str(key)], spec) for _, key, spec in cols[1:]])
+    widths = [max(len(r[k]) for r in rows) for k in range(len(cols))]
+    lines = [head]
+    for i, r in enumerate(rows):
+        cells = [r[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(r[1:], widths[1:], strict=False)]
+        lines.append("  ".join(cells))
+        if i == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)

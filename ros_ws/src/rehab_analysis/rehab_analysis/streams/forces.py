@@ -1,7 +1,7 @@
 """Interaction forces at the force/torque sensors: one accumulator per WrenchStamped topic."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,9 +11,8 @@ from rehab_analysis.streaming import RunningStats
 __all__ = ["WrenchResult", "WrenchStats"]
 
 
-@dataclass(frozen=True)
-class WrenchResult:
-    """|F| [N] and |M| [N m] figures of one sensor; None without samples."""
+class WrenchResult(TypedDict):
+    """|F| [N] and |M| [N m] figures of one sensor; None without samples (a JSON object as it is)."""
 
     samples: int
     force_peak_n: float | None
@@ -24,8 +23,6 @@ class WrenchResult:
     torque_peak_nm: float | None
     torque_mean_nm: float | None
 
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
 
 
 class WrenchStats:
@@ -36,9 +33,9 @@ class WrenchStats:
         self.torque = RunningStats()
         self.axes = [RunningStats() for _ in range(3)]
 
-    def add(self, force: NDArray, torque: NDArray) -> NDArray[np.float64]:
+    def add(self, force: NDArray[Any], torque: NDArray[Any]) -> NDArray[np.float64]:
         """Force [N] and torque [N m] at the sensor, (n, 3) each; returns |F| per row."""
-        fm = np.linalg.norm(force, axis=1)
+        fm = np.asarray(np.linalg.norm(force, axis=1), dtype=np.float64)
         self.force.add(fm)
         self.torque.add(np.linalg.norm(torque, axis=1))
         for k in range(3):
@@ -47,4 +44,5 @@ class WrenchStats:
 
     def result(self) -> WrenchResult:
         f, m = self.force, self.torque
-        return WrenchResult(f.n, f.peak, f.mean, f.rms, [a.peak for a in self.axes], m.peak, m.mean)
+        return {"samples": f.n, "force_peak_n": f.peak, "force_mean_n": f.mean, "force_rms_n": f.rms,
+                "force_axis_peak_n": [a.peak for a in self.axes], "torque_peak_nm": m.peak, "torque_mean_nm": m.mean}

@@ -5,7 +5,7 @@ are in :mod:`rehab_analysis.streams.torques`.)
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,9 +16,8 @@ from rehab_contracts.codes import INTERACTION_MODES
 __all__ = ["InteractionResult", "InteractionStats"]
 
 
-@dataclass(frozen=True)
-class InteractionResult:
-    """Forces [N] of the interaction stream and the share of samples per mode."""
+class InteractionResult(TypedDict):
+    """Forces [N] of the interaction stream and the share of samples per mode (a JSON object as it is)."""
 
     samples: int
     measured_force_peak_n: float | None
@@ -29,10 +28,6 @@ class InteractionResult:
     #: INTERACTION_MODES name -> share of the samples
     share: dict[str, float]
 
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
-
-
 class InteractionStats:
     def __init__(self) -> None:
         self.measured = RunningStats()
@@ -41,11 +36,11 @@ class InteractionStats:
         self.modes = np.zeros(3, dtype=np.int64)
         self.n = 0
 
-    def add(self, vforce: NDArray, static: NDArray, measured: NDArray, mode: NDArray) -> NDArray[np.float64]:
+    def add(self, vforce: NDArray[Any], static: NDArray[Any], measured: NDArray[Any], mode: NDArray[Any]) -> NDArray[np.float64]:
         """Voluntary force (n, 3) [N], static and measured pressing force (n,) [N], mode (n,);
         returns |voluntary force| per row."""
         self.n += len(mode)
-        fv = np.linalg.norm(vforce, axis=1)
+        fv = np.asarray(np.linalg.norm(vforce, axis=1), dtype=np.float64)
         self.vforce.add(fv)
         self.static.add(static)
         self.measured.add(measured)
@@ -58,6 +53,7 @@ class InteractionStats:
         if not self.n:
             return None
         total = int(self.modes.sum()) or 1
-        return InteractionResult(
-            self.n, self.measured.peak, self.measured.mean, self.static.mean, self.vforce.peak,
-            self.vforce.mean, {INTERACTION_MODES[k]: float(self.modes[k]) / total for k in range(3)})
+        return {"samples": self.n, "measured_force_peak_n": self.measured.peak,
+                "measured_force_mean_n": self.measured.mean, "static_force_mean_n": self.static.mean,
+                "voluntary_force_peak_n": self.vforce.peak, "voluntary_force_mean_n": self.vforce.mean,
+                "share": {INTERACTION_MODES[k]: float(self.modes[k]) / total for k in range(3)}}

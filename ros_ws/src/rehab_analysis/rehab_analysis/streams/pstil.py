@@ -1,7 +1,7 @@
 """``/rehab/pstil``: pan2013's ρ_max and the share of samples per disturbance level."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,17 +12,14 @@ from rehab_contracts.codes import PSTIL_LEVELS
 __all__ = ["PstilResult", "PstilStats"]
 
 
-@dataclass(frozen=True)
-class PstilResult:
+class PstilResult(TypedDict):
+    """ρ_max figures of the PSTIL stream and the share of samples per level (a JSON object as it is)."""
+
     samples: int
     rho_max_peak: float | None
     rho_max_mean: float | None
     #: PSTIL_LEVELS name -> share of the samples
     share: dict[str, float]
-
-    def to_dict(self) -> dict[str, object]:
-        return asdict(self)
-
 
 class PstilStats:
     def __init__(self) -> None:
@@ -30,7 +27,7 @@ class PstilStats:
         self.n = 0
         self.levels = np.zeros(3, dtype=np.int64)
 
-    def add(self, rho_max: NDArray, level: NDArray[np.int64]) -> None:
+    def add(self, rho_max: NDArray[Any], level: NDArray[np.int64]) -> None:
         """ρ_max in [0, 1] and the level (n,)."""
         self.n += level.size
         self.rho_max.add(rho_max)
@@ -40,5 +37,5 @@ class PstilStats:
         """None without samples."""
         if not self.n:
             return None
-        return PstilResult(self.n, self.rho_max.peak, self.rho_max.mean,
-                           {PSTIL_LEVELS[k]: float(self.levels[k]) / self.n for k in range(3)})
+        return {"samples": self.n, "rho_max_peak": self.rho_max.peak, "rho_max_mean": self.rho_max.mean,
+                "share": {PSTIL_LEVELS[k]: float(self.levels[k]) / self.n for k in range(3)}}

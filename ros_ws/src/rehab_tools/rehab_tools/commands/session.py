@@ -18,17 +18,32 @@ sessions as a PNG.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+from collections.abc import Callable, Mapping
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import yaml
 
 from rehab_tools.hmi_db import add_db_argument, format_sessions, open_db
 
+if TYPE_CHECKING:
+    from rehab_tools.nodeset import NodeSet
+    from rehab_tools.runner import RunResult
 
-def cmd_start(args) -> int:
+
+class SessionOutput(TypedDict):
+    """``rehab session start --json``: the session as the database holds it (rehab_hmi.core.database's
+    record: id, patient, exercise, parameters, outcome, results, stops, ...) and the node set's problems."""
+
+    session: dict[str, Any] | None
+    problems: list[str]
+
+
+def cmd_start(args: argparse.Namespace) -> int:
     from rehab_hmi.core.exercise_plan import ExerciseRequest, Refusal, plan_exercise
     from rehab_hmi.core.rules import RuleError, load_rules
     from rehab_hmi.hmi_node import start_request
@@ -118,7 +133,8 @@ def cmd_start(args) -> int:
             out(f"[rehab session] stored teaching {tid} ({len(t['t'])} samples, max force {t['max_force_n']:.1f} N)")
         s = db.session(sid)
     if args.json:
-        print(json.dumps({"session": s, "problems": res.problems}, default=str))
+        output: SessionOutput = {"session": s, "problems": res.problems}
+        print(json.dumps(output, default=str))
     else:
         print(format_session(s))
         if res.problems:
@@ -126,7 +142,8 @@ def cmd_start(args) -> int:
     return 0 if outcome in ("completed", "stopped") else 1
 
 
-def run_through_service(request, ns, duration: float, bag: Path, overrides: list[str], log):
+def run_through_service(request: Any, ns: NodeSet, duration: float, bag: Path, overrides: list[str],
+                        log: Callable[[str], None]) -> tuple[RunResult, str]:
     """Bring up the node set (the hmi without an exercise) and start the exercise through the hmi's
     /rehab/hmi/start_exercise, as the screen does; (the run's result, the hmi's refusal or "")."""
     import os
@@ -138,9 +155,10 @@ def run_through_service(request, ns, duration: float, bag: Path, overrides: list
 
     with DomainLease() as lease:
         saved = dict(os.environ)
+        assert lease.domain_id is not None   # held from DomainLease.__enter__ on
         os.environ.update(isolated_env(lease.domain_id))
         stop = threading.Event()
-        out: dict = {}
+        out: dict[str, Any] = {}
 
         def run() -> None:
             try:
@@ -166,13 +184,13 @@ def run_through_service(request, ns, duration: float, bag: Path, overrides: list
     return out["result"], ("" if accepted else reason)
 
 
-def format_session(s: dict) -> str:
+def format_session(s: Mapping[str, Any]) -> str:
     p = s["parameters"]
     lines = [f"session {s['id']}: patient {s['patient_id']}, {s['exercise']} on {s['movement']}, {s['outcome']}"
              + (f" ({s['reason']})" if s["reason"] else ""),
              f"  started {s['started_at']}, ended {s['ended_at'] or '-'}; bag {s['bag_path'] or '-'}"]
     if p:
-        def fmt(v):
+        def fmt(v: object) -> str:
             if isinstance(v, float):
                 return f"{v:g}" if abs(v) >= 1e-3 else "0"
             if isinstance(v, list):
@@ -195,14 +213,14 @@ def format_session(s: dict) -> str:
     return "\n".join(lines)
 
 
-def cmd_list(args) -> int:
+def cmd_list(args: argparse.Namespace) -> int:
     with open_db(args) as db:
         rows = db.sessions(args.patient)
     print(format_sessions(rows) if rows else "no sessions yet")
     return 0
 
 
-def plot_history(rows: list[dict], path: Path, title: str) -> None:
+def plot_history(rows: list[dict[str, Any]], path: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -229,7 +247,7 @@ def plot_history(rows: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def cmd_show(args) -> int:
+def cmd_show(args: argparse.Namespace) -> int:
     with open_db(args) as db:
         s = db.session(args.id)
         if s is None:
@@ -243,7 +261,7 @@ def cmd_show(args) -> int:
     return 0
 
 
-def cmd_web(args) -> int:
+def cmd_web(args: argparse.Namespace) -> int:
     """The therapist's screen with the graph behind it (rehab_tools.web_session)."""
     import os
 
@@ -260,6 +278,7 @@ def cmd_web(args) -> int:
         print(f"rehab session web: {exc}", file=sys.stderr)
         return 2
     try:
+        assert lease.domain_id is not None   # held from DomainLease.__enter__ on
         os.environ.update(isolated_env(lease.domain_id))
         launcher = GraphLauncher(lease, rules, Path(args.bags).resolve(), mode=args.mode,
                                  scenario=Path(args.scenario) if args.scenario else None, rules_file=args.rules,
@@ -275,7 +294,7 @@ def cmd_web(args) -> int:
         lease.__exit__(None, None, None)
 
 
-def register(sub) -> None:
+def register(sub: Any) -> None:
     p = sub.add_parser("session", help="therapy sessions: start (on the simulated robot, recorded), list, show")
     ps = p.add_subparsers(dest="session_command", required=True)
     st = ps.add_parser("start", help="run an exercise for a patient on the simulated robot and record it")
