@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
   <exec_depend>rehab_contracts</exec_depend>
   <exec_depend>rehab_hw_sim</exec_depend>
+  <exec_depend>rehab_control</exec_depend>
+  <exec_depend>rehab_analysis</exec_depend>
+  <exec_depend>rehab_tools</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <export>

@@ -13,6 +13,8 @@ import can
 
 DEFAULT_VIRTUAL_CHANNEL = "rehab"
 DEFAULT_MULTICAST_GROUP = "239.74.163.2"
+#: a canopen Network's notifier receive timeout: how long closing the bus may wait for its thread [s]
+NOTIFIER_CYCLE_S = 0.1
 
 
 def parse_spec(spec: str) -> tuple[str, str | None]:

@@ -51,6 +51,7 @@ from rehab_contracts.hardware_interface import (
 )
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_canopen import cia402 as od
+from rehab_hw_canopen.bus import NOTIFIER_CYCLE_S, open_bus
 from rehab_hw_canopen.cia402 import Command, Mode, State, decode_state, next_command_to_enable
 from rehab_hw_canopen.config import CanopenConfig, ConfigError, DriveConfig, parse_config
 from rehab_hw_canopen.error_codes import error_name
@@ -232,12 +233,11 @@ class CanopenHardware:
         if problems:
             raise HardwareFault(self.name, "PDO layout not supported by the drive type: " + " | ".join(problems))
         try:
-            from rehab_hw_canopen.bus import open_bus
-
             bus = self._external_bus or open_bus(self.config.bus, self.config.bitrate)
         except ValueError as exc:
             raise HardwareFault(self.name, str(exc)) from exc
         self.network = canopen.Network(bus)
+        self.network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S
         self.network.connect()
         self.axes = []
         try:
@@ -245,7 +245,7 @@ class CanopenHardware:
                 node = canopen.RemoteNode(d.node_id, dictionaries[d.joint])
                 self.network.add_node(node)
                 node.sdo.RESPONSE_TIMEOUT = self.config.sdo_timeout_s
-                node.sdo.MAX_RETRIES = 0
+                node.sdo.MAX_RETRIES = 1            # (canopen counts the first try as one)
                 axis = _Axis(d, node)
                 self.axes.append(axis)
                 self.network.subscribe(0x700 + d.node_id, lambda _i, data, _t, a=axis: self._on_heartbeat(a, data))
@@ -380,11 +380,12 @@ class CanopenHardware:
                 time.sleep(0.01)
 
     def on_deactivate(self) -> None:
+        """Quick stop (the drives brake the motion), then voltage off (transition 12)."""
         self._send_quick_stop("deactivate")
         for axis in self.axes:
             try:
-                self._sdo_write(axis, od.CONTROLWORD, Command.SHUTDOWN)
-                axis.controlword = int(Command.SHUTDOWN)
+                self._sdo_write(axis, od.CONTROLWORD, Command.DISABLE_VOLTAGE)
+                axis.controlword = int(Command.DISABLE_VOLTAGE)
             except HardwareFault as exc:
                 log.warning("deactivate: %s", exc)
         self.lifecycle = Lifecycle.INACTIVE

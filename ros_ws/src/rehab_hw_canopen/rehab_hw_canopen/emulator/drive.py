@@ -95,17 +95,24 @@ class EmulatedDrive:
         network.add_node(self.node)
         self.node.nmt.send_command(0x80)                   # INITIALISING -> PRE-OPERATIONAL
         network.send_message(0x700 + self.node_id, bytes([0]))   # boot-up
+        network.subscribe(0, self._on_nmt)                 # after the NMT slave's own handler
         self._remap()
 
     def detach(self) -> None:
         self.node.nmt.stop_heartbeat()
         net = self.node.network
+        net.unsubscribe(0, self._on_nmt)
         for cob in self._rpdo_subscriptions:
             net.unsubscribe(cob, self._on_rpdo)
         self._rpdo_subscriptions = []
         if self.consumer is not None:
             net.unsubscribe(0x700 + self.consumer[0], self._on_consumer_heartbeat)
         self.consumer = None
+
+    def _on_nmt(self, can_id: int, data: bytearray, timestamp: float) -> None:  # noqa: ARG002
+        """Entering OPERATIONAL: the PDOs as the master mapped them."""
+        if len(data) >= 2 and data[1] in (0, self.node_id) and self.operational:
+            self._remap()
 
     @property
     def operational(self) -> bool:

@@ -31,7 +31,7 @@ import numpy as np
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_canopen import cia402 as od
-from rehab_hw_canopen.bus import open_bus
+from rehab_hw_canopen.bus import NOTIFIER_CYCLE_S, open_bus
 from rehab_hw_canopen.config import CanopenConfig
 from rehab_hw_canopen.emulator.drive import DriveOptions, EmulatedDrive
 from rehab_hw_canopen.units import AxisScaling
@@ -82,6 +82,7 @@ class EmulatedRobot:
     def start(self) -> EmulatedRobot:
         bus = self._bus or open_bus(self._bus_spec or self.config.bus, self.config.bitrate)
         self.network = canopen.Network(bus)
+        self.network.NOTIFIER_CYCLE = NOTIFIER_CYCLE_S
         self.network.connect()
         for drive in self.present:
             drive.attach(self.network)

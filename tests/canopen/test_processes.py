@@ -1,0 +1,73 @@
+"""The emulated drives in a process of their own, the master in another, on
+python-can's udp_multicast bus (this host only): when the master dies
+(SIGKILL, no goodbye), every drive's heartbeat consumer catches it and the
+drives stop: FAULT 0x8130 with the brakes holding the joints."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import canopen
+from rehab_hw_canopen import cia402 as od
+from rehab_hw_canopen.bench import multicast_spec, start_drives_process
+from rehab_hw_canopen.bus import open_bus
+from rehab_hw_canopen.cia402 import State, decode_state
+from rehab_hw_canopen.config import CONFIG_DIR
+from rig import START, TIMEOUT_S, wait_until
+
+
+def observer(spec: str) -> tuple[canopen.Network, list[canopen.RemoteNode]]:
+    """A second master on the bus that only reads, by SDO."""
+    net = canopen.Network(open_bus(spec))
+    net.connect()
+    nodes = []
+    for node_id in (1, 2):
+        node = canopen.RemoteNode(node_id, str(CONFIG_DIR.parent / "eds" / "cia402_servo.eds"))
+        net.add_node(node)
+        node.sdo.RESPONSE_TIMEOUT = 2.0
+        nodes.append(node)
+    return net, nodes
+
+
+def test_drives_quick_stop_when_the_master_is_killed() -> None:
+    spec = multicast_spec()
+    drives = start_drives_process(spec, "zhang2011_leg", list(START), 200.0)
+    master = None
+    net = None
+    try:
+        master = subprocess.Popen(
+            [sys.executable, "-m", "rehab_hw_canopen.bench", "--bus", spec, "--rate", "100", "--seconds", "600",
+             "--ready"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+        assert master.stdout is not None
+        deadline = time.monotonic() + 60
+        line = ""
+        while time.monotonic() < deadline and line.strip() != "ready":
+            line = master.stdout.readline()
+            assert line or master.poll() is None, master.stderr.read() if master.stderr else ""
+        assert line.strip() == "ready"
+        net, nodes = observer(spec)
+        # the master runs the session: both drives enabled, the leg moving on the circle
+        wait_until(lambda: all(decode_state(n.sdo[od.STATUSWORD].raw) == State.OPERATION_ENABLED for n in nodes),
+                   timeout_s=TIMEOUT_S, what="drives enabled by the master")
+        p0 = [n.sdo[od.POSITION_ACTUAL].raw for n in nodes]
+        wait_until(lambda: [n.sdo[od.POSITION_ACTUAL].raw for n in nodes] != p0, what="the leg moving")
+        master.send_signal(signal.SIGKILL)
+        master.wait(10)
+        # the drives' consumer of the master's heartbeat (0x1016, written by the master at configure)
+        wait_until(lambda: all(decode_state(n.sdo[od.STATUSWORD].raw) == State.FAULT for n in nodes),
+                   timeout_s=TIMEOUT_S, what="both drives in FAULT after the master died")
+        assert [n.sdo[od.ERROR_CODE].raw for n in nodes] == [0x8130, 0x8130]
+        assert all(n.sdo[od.CONSUMER_HEARTBEAT_TIME][1].raw >> 16 == 127 for n in nodes)
+        held = [n.sdo[od.POSITION_ACTUAL].raw for n in nodes]
+        time.sleep(0.2)            # (nothing decides on this sleep: the position must simply not change)
+        assert [n.sdo[od.POSITION_ACTUAL].raw for n in nodes] == held
+    finally:
+        if master is not None and master.poll() is None:
+            master.kill()
+        if net is not None:
+            net.disconnect()
+        drives.terminate()
+        drives.wait(10)

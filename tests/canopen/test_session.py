@@ -1,0 +1,26 @@
+"""A lockstep zhang2011 session over the emulated bus against the same
+session on the simulated plant: tracking within one encoder increment."""
+from __future__ import annotations
+
+import numpy as np
+from rehab_hw_canopen.session import compare_with_simulation, run_canopen_session
+
+from rehab_tools.inprocess import run_inprocess
+from rehab_tools.nodeset import load_nodeset
+
+DURATION_S = 2.0
+
+
+def test_lockstep_session_tracks_like_the_simulated_plant() -> None:
+    can = run_canopen_session("zhang2011", DURATION_S)
+    sim = run_inprocess(load_nodeset("zhang2011"), DURATION_S)
+    assert can.extras["faults"] == []
+    cmp = compare_with_simulation(sim, can)
+    res = 2 * np.pi / 2**17
+    assert cmp.resolution_rad == [res, res]
+    assert cmp.within_counts(1.0), "\n".join(cmp.lines())
+    # the runs are the same session step by step, not merely alike on average
+    assert max(cmp.max_position_difference) <= 1.0 * res + 1e-12, "\n".join(cmp.lines())
+    # and the leg really moved along the circle (both runs track, neither sits still)
+    assert np.ptp(can.q[:, 0]) > 0.1
+    np.testing.assert_allclose(can.tau, sim.tau, atol=1.0)
