@@ -11,12 +11,13 @@ import sys
 import time
 
 import canopen
+import yaml
 from rehab_hw_canopen import cia402 as od
 from rehab_hw_canopen.bench import multicast_spec, start_drives_process
 from rehab_hw_canopen.bus import open_bus
 from rehab_hw_canopen.cia402 import State, decode_state
 from rehab_hw_canopen.config import CONFIG_DIR
-from rig import START, TIMEOUT_S, wait_until
+from rig import START, TIMEOUT_S, drives_yaml, wait_until
 
 
 def observer(spec: str) -> tuple[canopen.Network, list[canopen.RemoteNode]]:
@@ -32,15 +33,21 @@ def observer(spec: str) -> tuple[canopen.Network, list[canopen.RemoteNode]]:
     return net, nodes
 
 
-def test_drives_quick_stop_when_the_master_is_killed() -> None:
+def test_drives_quick_stop_when_the_master_is_killed(tmp_path) -> None:
     spec = multicast_spec()
     drives = start_drives_process(spec, "zhang2011_leg", list(START), 200.0)
+    # a master that survives a loaded machine (late TPDOs, slow heartbeats) until it is killed
+    config = drives_yaml(bus=spec)
+    config["heartbeat"] = {"master_period_ms": 10, "drive_period_ms": 10, "drive_timeout_ms": 1000,
+                           "master_timeout_ms": 3000}
+    (tmp_path / "drives.yaml").write_text(yaml.safe_dump(config))
     master = None
     net = None
     try:
         master = subprocess.Popen(
             [sys.executable, "-m", "rehab_hw_canopen.bench", "--bus", spec, "--rate", "100", "--seconds", "600",
-             "--ready"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+             "--ready", "--drives-yaml", str(tmp_path / "drives.yaml")], stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True, env=dict(os.environ))
         assert master.stdout is not None
         deadline = time.monotonic() + 60
         line = ""
@@ -67,6 +74,47 @@ def test_drives_quick_stop_when_the_master_is_killed() -> None:
     finally:
         if master is not None and master.poll() is None:
             master.kill()
+        if net is not None:
+            net.disconnect()
+        drives.terminate()
+        drives.wait(10)
+
+
+def test_emcy_from_a_drive_in_another_process_quick_stops_every_drive() -> None:
+    from rehab_hw_canopen.driver import CanopenHardware
+    from rig import MODEL
+
+    from rehab_contracts.hardware_interface import HardwareCommand, HardwareFault, HardwareState
+
+    spec = multicast_spec()
+    period = 0.01
+    drives = start_drives_process(spec, "zhang2011_leg", list(START), 1 / period)
+    hw = CanopenHardware.from_config(MODEL, drives_yaml(bus=spec), period)
+    net = None
+    try:
+        hw.on_configure()
+        hw.on_activate()
+        state, command = HardwareState.for_info(hw.info), HardwareCommand.for_info(hw.info)
+        for _ in range(10):
+            hw.read(0.0, period, state)
+            command.effort[:] = MODEL.gravity(state.position) * 0.8
+            hw.write(0.0, period, command)
+        drives.send_signal(signal.SIGUSR1)
+        try:
+            for _ in range(100000):
+                hw.read(0.0, period, state)
+                hw.write(0.0, period, command)
+            raise AssertionError("no fault")
+        except HardwareFault as exc:
+            fault = exc
+        assert fault.code == 0x2310 and "joint hip_flexion (node 1): emergency 0x2310" in str(fault)
+        assert hw.quick_stops
+        net, nodes = observer(spec)
+        states = [decode_state(n.sdo[od.STATUSWORD].raw) for n in nodes]
+        assert states == [State.FAULT, State.QUICK_STOP_ACTIVE]      # stopped before anything is shut down
+        hw.on_error(str(fault))
+    finally:
+        hw.shutdown()
         if net is not None:
             net.disconnect()
         drives.terminate()

@@ -22,9 +22,11 @@ import random
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from rehab_contracts.hardware_interface import HardwareCommand, HardwareFault, HardwareState
 from rehab_contracts.robot_model import RobotModel
@@ -66,7 +68,7 @@ def start_drives_process(bus: str, robot: str, initial: list[float], rate_hz: fl
 
 
 def run_loop(rate_hz: float = 500.0, seconds: float = 10.0, drives: str = "process", nodeset: str = "zhang2011",
-             bus: str | None = None, ready: bool = False) -> dict[str, Any]:
+             bus: str | None = None, ready: bool = False, drives_yaml: str = "") -> dict[str, Any]:
     """The realtime loop's figures (see module doc); `ready` prints ``ready`` once active (for tests)."""
     ns = load_nodeset(nodeset)
     pp, cp, ip = (node_parameters(ns, *spec) for spec in (PLANT, CONTROLLER, INTERPOLATOR))
@@ -75,7 +77,7 @@ def run_loop(rate_hz: float = 500.0, seconds: float = 10.0, drives: str = "proce
     cp = dict(cp, rate_hz=rate_hz)
     core = ControllerCore.from_params(RobotModel.from_urdf_string(model.urdf), cp)
     stream = build_stream(RobotModel.from_urdf_string(model.urdf), dict(ip, rate_hz=rate_hz), period)
-    raw = default_drives_config(pp["robot"])
+    raw = yaml.safe_load(Path(drives_yaml).read_text()) if drives_yaml else default_drives_config(pp["robot"])
     proc, robot = None, None
     initial = list(pp.get("initial_positions") or [])
     if drives == "process":
@@ -166,13 +168,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--drives", choices=("process", "inprocess"), default="process")
     ap.add_argument("--bus", default=None, help="run the loop only, against drives already on this bus")
     ap.add_argument("--ready", action="store_true", help="print 'ready' once the drives are enabled")
+    ap.add_argument("--drives-yaml", default="", help="--bus: the drives YAML (default: the robot's shipped one)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.seconds <= 0:
         print("--seconds must be positive", file=sys.stderr)
         return 2
     if args.bus:
-        r = run_loop(args.rate[0] if args.rate else 500.0, args.seconds, "process", bus=args.bus, ready=args.ready)
+        r = run_loop(args.rate[0] if args.rate else 500.0, args.seconds, "process", bus=args.bus, ready=args.ready,
+                     drives_yaml=args.drives_yaml)
         print(json.dumps(r))
         return 0 if not r["fault"] else 1
     run_canopen_bench(args.seconds, tuple(args.rate or (500.0, 1000.0)), args.drives, args.json)

@@ -5,7 +5,8 @@
 
 One LocalNode per joint of the drives' YAML, sharing the simulated plant of
 the robot (the plant's default parameters; the patient relaxed: no
-reference crosses the bus). It prints ``ready`` once the drives are on the
+reference crosses the bus). SIGUSR1 trips the first joint's drive (EMCY
+0x2310), for tests. It prints ``ready`` once the drives are on the
 bus and runs until SIGTERM or SIGINT. With python-can's ``udp_multicast``
 interface the drives and the master are separate processes of this host
 without a kernel CAN module (hop limit 0: nothing leaves the machine); on a
@@ -26,6 +27,9 @@ from rehab_hw_canopen.config import CONFIG_DIR, parse_config
 from rehab_hw_canopen.emulator.robot import EmulatedRobot
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.simulation import PlantConfig
+
+#: the error code SIGUSR1 trips the first drive with (CiA 402: continuous over-current)
+INJECTED_FAULT = 0x2310
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,7 +52,10 @@ def main(argv: list[str] | None = None) -> int:
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     signal.signal(signal.SIGINT, lambda *_: done.set())
-    with EmulatedRobot(model, plant, config, bus=args.bus):
+    with EmulatedRobot(model, plant, config, bus=args.bus) as robot:
+        # SIGUSR1: the first joint's drive trips (continuous over-current), as a test's fault
+        signal.signal(signal.SIGUSR1, lambda *_: threading.Thread(
+            target=robot.drives[0].fault, args=(INJECTED_FAULT, "SIGUSR1: injected over-current")).start())
         print("ready", flush=True)
         done.wait()
     return 0
