@@ -42,6 +42,7 @@ from rehab_tools.nodeset import NodeSet, NodeSetError, load_nodeset
 _channels = itertools.count()
 #: heartbeat timeouts of a lockstep session [ms] (a loaded machine may pause a thread for long)
 LOCKSTEP_HEARTBEAT_TIMEOUT_MS = 3000
+LOCKSTEP_SDO_TIMEOUT_S = 2.0
 
 
 def default_drives_config(robot: str) -> dict[str, Any]:
@@ -75,6 +76,7 @@ def run_canopen_session(ns: NodeSet | str, duration_s: float | None = None, driv
     raw["bus"] = f"virtual:rehab-session-{next(_channels)}"
     raw["tpdo_timeout_s"] = tpdo_timeout_s
     # lockstep is not realtime: the heartbeats only say the other side lives
+    raw["sdo_timeout_s"] = max(float(raw.get("sdo_timeout_s", 0.5)), LOCKSTEP_SDO_TIMEOUT_S)
     raw["heartbeat"] = dict(raw.get("heartbeat") or {}, drive_timeout_ms=LOCKSTEP_HEARTBEAT_TIMEOUT_MS,
                             master_timeout_ms=LOCKSTEP_HEARTBEAT_TIMEOUT_MS)
     config = parse_config(raw, model.joint_names)
@@ -90,6 +92,7 @@ def run_canopen_session(ns: NodeSet | str, duration_s: float | None = None, driv
     shape = (steps + 1, n)
     out = {k: np.zeros(shape) for k in ("q", "v", "patient", "qd", "qd_dot", "qd_ddot", "tau", "tau_voluntary")}
     method = np.zeros(steps + 1, dtype=int)
+    effort = np.zeros(shape)             # the drives' torque actual 0x6077 (applied over the last period)
     with EmulatedRobot(model, plant, config) as robot:
         hw = CanopenHardware(model, config, dt)
         state, command = HardwareState.for_info(hw.info), HardwareCommand.for_info(hw.info)
@@ -108,6 +111,7 @@ def run_canopen_session(ns: NodeSet | str, duration_s: float | None = None, driv
                 r = refs.pop(k)
                 c = core.step(t, ctrl_dt, q, v, r.q, r.qd, r.qdd, pedal if needs_force else None)
                 out["q"][k], out["v"][k], out["patient"][k] = q, v, robot.sim.patient_torque
+                effort[k] = state.effort
                 out["qd"][k], out["qd_dot"][k], out["qd_ddot"][k] = r.q, r.qd, r.qdd
                 out["tau"][k], out["tau_voluntary"][k] = c.tau, c.tau_voluntary
                 method[k] = r.method
@@ -121,6 +125,7 @@ def run_canopen_session(ns: NodeSet | str, duration_s: float | None = None, driv
             hw.shutdown()
     return InProcessRun(joint_names=list(model.joint_names), t=np.arange(steps + 1) * dt, method=method,
                         extras={"quick_stops": list(hw.quick_stops), "faults": [str(f) for f in hw.faults],
+                                "effort": effort,
                                 "encoder_resolution_rad": [a.scaling.resolution for a in hw.axes]},
                         **out)
 
