@@ -103,3 +103,13 @@ def test_yaml_mistakes_are_named(change, match) -> None:
     change(raw)
     with pytest.raises(ConfigError, match=match):
         parse_config(raw, MODEL.joint_names)
+
+
+def test_a_drive_with_a_screw_lead_is_a_prismatic_joint() -> None:
+    raw = drives_yaml()
+    raw["drives"][0]["lead_m"] = 0.005
+    config = parse_config(raw, MODEL.joint_names)
+    hip = config.drive_for("hip_flexion")
+    assert hip.prismatic and not config.drive_for("knee_flexion").prismatic
+    s = hip.scaling(2000)
+    assert s.prismatic and s.counts(0.005) == 4096 * 32      # one screw turn = 32 motor turns

@@ -6,8 +6,8 @@ checked settings with one clear message per mistake (no CAN I/O here).
     heartbeat:
       master_period_ms: 10       # the master's heartbeat producer
       drive_period_ms: 10        # each drive's producer, 0x1017
-      drive_timeout_ms: 50       # each drive's consumer of the master, 0x1016
-      master_timeout_ms: 50      # the master's consumer of each drive
+      drive_timeout_ms: 100      # each drive's consumer of the master, 0x1016
+      master_timeout_ms: 100     # the master's consumer of each drive
     sdo_timeout_s: 0.5
     tpdo_timeout_s: 0.0          # 0 = one period (realtime); lockstep runs give more
     drives:
@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rehab_hw_canopen.units import VELOCITY_UNITS
+from rehab_hw_canopen.units import VELOCITY_UNITS, AxisScaling
 
 EDS_DIR = Path(__file__).resolve().parent / "eds"
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -60,15 +60,24 @@ class DriveConfig:
     offset_counts: int = 0
     torque_limit_nm: float | None = None       # None: the URDF's effort limit
     velocity_unit: str = "increments_per_s"
-    lead_m: float = 0.0
+    lead_m: float = 0.0                        # > 0: a prismatic joint (metres per output turn)
+
+    @property
+    def prismatic(self) -> bool:
+        return self.lead_m > 0
+
+    def scaling(self, rated_torque_mnm: float) -> AxisScaling:
+        """This drive's joint <-> drive units, with the motor's rated torque (0x6076) [mN m]."""
+        return AxisScaling(self.encoder_counts_per_rev, self.gear_ratio, rated_torque_mnm / 1000.0, self.direction,
+                           self.offset_counts, self.prismatic, self.lead_m, self.velocity_unit)
 
 
 @dataclass(frozen=True)
 class HeartbeatConfig:
     master_period_ms: int = 10
     drive_period_ms: int = 10
-    drive_timeout_ms: int = 50
-    master_timeout_ms: int = 50
+    drive_timeout_ms: int = 100
+    master_timeout_ms: int = 100
 
 
 @dataclass(frozen=True)

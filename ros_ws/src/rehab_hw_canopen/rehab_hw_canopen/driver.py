@@ -97,7 +97,8 @@ class CanopenHardware:
         if not (math.isfinite(period_s) and period_s > 0):
             raise ValueError(f"period_s must be > 0, got {period_s}")
         self.model, self.config, self.period_s = model, config, float(period_s)
-        self.info = HardwareInfo(tuple(model.joint_names), tuple(JointKind.REVOLUTE for _ in model.joint_names))
+        self.info = HardwareInfo(tuple(model.joint_names), tuple(
+            JointKind.PRISMATIC if config.drive_for(j).prismatic else JointKind.REVOLUTE for j in model.joint_names))
         self.lifecycle = Lifecycle.UNCONFIGURED
         self._external_bus = bus
         self.network: canopen.Network | None = None
@@ -293,8 +294,7 @@ class CanopenHardware:
                               "mN m in the YAML: which motor is this?")
         if rated <= 0:
             raise self._fault(axis, "rated torque 0x6076 is 0: set it on the drive or give rated_torque_mnm")
-        axis.scaling = AxisScaling(d.encoder_counts_per_rev, d.gear_ratio, rated / 1000.0, d.direction,
-                                   d.offset_counts, False, d.lead_m, d.velocity_unit)
+        axis.scaling = d.scaling(rated)
         j = list(self.model.joint_names).index(d.joint)
         limit = d.torque_limit_nm if d.torque_limit_nm is not None else float(self.model.effort_limit[j])
         axis.limit_per_mille = axis.scaling.limit_per_mille(limit)

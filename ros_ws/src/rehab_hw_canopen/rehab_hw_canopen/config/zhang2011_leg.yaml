@@ -8,8 +8,8 @@ master_node_id: 127
 heartbeat:
   master_period_ms: 10
   drive_period_ms: 10
-  drive_timeout_ms: 50
-  master_timeout_ms: 50
+  drive_timeout_ms: 100    # the drives quick-stop 100 ms after the master's last heartbeat
+  master_timeout_ms: 100
 sdo_timeout_s: 0.5
 drives:
   - joint: hip_flexion

@@ -32,8 +32,9 @@ import numpy as np
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_canopen import cia402 as od
 from rehab_hw_canopen.bus import NOTIFIER_CYCLE_S, open_bus
-from rehab_hw_canopen.config import CanopenConfig
+from rehab_hw_canopen.config import CanopenConfig, DriveConfig
 from rehab_hw_canopen.emulator.drive import DriveOptions, EmulatedDrive
+from rehab_hw_canopen.od_check import load_od
 from rehab_hw_canopen.units import AxisScaling
 from rehab_hw_sim.core.integrator import rk4_step_floats
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
@@ -43,15 +44,12 @@ SYNC_COB_ID = 0x80
 MONITOR_PERIOD_S = 0.001
 
 
-def scaling_for(drive, prismatic: bool = False) -> AxisScaling:
+def scaling_for(drive: DriveConfig) -> AxisScaling:
     """A drive entry's joint ↔ drive units (its rated torque: the YAML's, else the EDS default 0x6076)."""
     rated = drive.rated_torque_mnm
     if rated is None:
-        from rehab_hw_canopen.od_check import load_od
-
         rated = float(load_od(drive.eds, drive.node_id)[od.MOTOR_RATED_TORQUE].default)
-    return AxisScaling(drive.encoder_counts_per_rev, drive.gear_ratio, rated / 1000.0, drive.direction,
-                       drive.offset_counts, prismatic, drive.lead_m, drive.velocity_unit)
+    return drive.scaling(rated)
 
 
 class EmulatedRobot:
