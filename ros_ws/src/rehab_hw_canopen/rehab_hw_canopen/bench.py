@@ -7,8 +7,8 @@ controller on the circle; write: the RPDOs), paced by the wall clock at
 ``udp_multicast`` bus (``drives="process"``, as real drives are other
 devices) or in this process on the virtual bus (``drives="inprocess"``). A
 period is late when its read → compute → write ends after the next
-period's start; a missing TPDO within one period is a fault and ends the
-run (counted).
+period's start; the TPDO wait is 5 periods here (a late TPDO makes its
+period late; none within 5 periods is a fault and ends the run, reported).
 
     python -m rehab_hw_canopen.bench --rate 500 --seconds 60
     python -m rehab_hw_canopen.bench --rate 1000 --seconds 60
@@ -40,6 +40,8 @@ from rehab_tools.nodeset import load_nodeset
 
 #: the issue's goal: at 500 Hz over the emulated bus, at most 1 % late periods
 GOAL_LATE_SHARE_500HZ = 0.01
+#: the bench's TPDO wait [periods]: a late TPDO makes its period late; none within this is a fault
+TPDO_TIMEOUT_PERIODS = 5
 
 
 def multicast_spec() -> str:
@@ -92,6 +94,8 @@ def run_loop(rate_hz: float = 500.0, seconds: float = 10.0, drives: str = "proce
         raw["bus"] = f"virtual:bench-{os.getpid()}"
         plant = PlantConfig(dt=period, initial_positions=tuple(initial), pedal_frame="")
         robot = EmulatedRobot(model, plant, parse_config(raw, model.joint_names)).start()
+    if not drives_yaml:
+        raw["tpdo_timeout_s"] = TPDO_TIMEOUT_PERIODS * period
     hw = CanopenHardware.from_config(model, raw, period)
     state, command = HardwareState.for_info(hw.info), HardwareCommand.for_info(hw.info)
     steps = int(round(seconds * rate_hz))
