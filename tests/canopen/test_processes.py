@@ -1,5 +1,5 @@
 """The emulated drives in a process of their own, the master in another, on
-python-can's udp_multicast bus (this host only): when the master dies
+the loopback bus (TCP on 127.0.0.1): when the master dies
 (SIGKILL, no goodbye), every drive's heartbeat consumer catches it and the
 drives stop: FAULT 0x8130 with the brakes holding the joints."""
 from __future__ import annotations
@@ -13,7 +13,7 @@ import time
 import canopen
 import yaml
 from rehab_hw_canopen import cia402 as od
-from rehab_hw_canopen.bench import multicast_spec, start_drives_process
+from rehab_hw_canopen.bench import loopback_spec, start_drives_process
 from rehab_hw_canopen.bus import open_bus
 from rehab_hw_canopen.cia402 import State, decode_state
 from rehab_hw_canopen.config import CONFIG_DIR
@@ -34,7 +34,7 @@ def observer(spec: str) -> tuple[canopen.Network, list[canopen.RemoteNode]]:
 
 
 def test_drives_quick_stop_when_the_master_is_killed(tmp_path) -> None:
-    spec = multicast_spec()
+    spec = loopback_spec()
     drives = start_drives_process(spec, "zhang2011_leg", list(START), 200.0)
     # a master that survives a loaded machine (late TPDOs, slow heartbeats) until it is killed
     config = drives_yaml(bus=spec)
@@ -86,7 +86,7 @@ def test_emcy_from_a_drive_in_another_process_quick_stops_every_drive() -> None:
 
     from rehab_contracts.hardware_interface import HardwareCommand, HardwareFault, HardwareState
 
-    spec = multicast_spec()
+    spec = loopback_spec()
     period = 0.01
     drives = start_drives_process(spec, "zhang2011_leg", list(START), 1 / period)
     hw = CanopenHardware.from_config(MODEL, drives_yaml(bus=spec), period)

@@ -3,8 +3,8 @@ over emulated drives (printed, never asserted).
 
 The loop is the session's (read: SYNC and the TPDOs; the zhang2011
 controller on the circle; write: the RPDOs), paced by the wall clock at
-`rate_hz`; the emulated drives run in their own process on python-can's
-``udp_multicast`` bus (``drives="process"``, as real drives are other
+`rate_hz`; the emulated drives run in their own process on the loopback bus
+(:mod:`rehab_hw_canopen.loopback_bus`) (``drives="process"``, as real drives are other
 devices) or in this process on the virtual bus (``drives="inprocess"``). A
 period is late when its read → compute → write ends after the next
 period's start; the TPDO wait is 5 periods here (a late TPDO makes its
@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import subprocess
 import sys
 import time
@@ -44,9 +43,13 @@ GOAL_LATE_SHARE_500HZ = 0.01
 TPDO_TIMEOUT_PERIODS = 5
 
 
-def multicast_spec() -> str:
-    """A udp_multicast bus of its own (a random group in 239.74.0.0/16)."""
-    return f"udp_multicast:239.74.{random.randint(1, 254)}.{random.randint(1, 254)}"
+def loopback_spec() -> str:
+    """A loopback bus of its own (a random free port on 127.0.0.1)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"loopback:{s.getsockname()[1]}"
 
 
 def start_drives_process(bus: str, robot: str, initial: list[float], rate_hz: float,
@@ -83,7 +86,7 @@ def run_loop(rate_hz: float = 500.0, seconds: float = 10.0, drives: str = "proce
     proc, robot = None, None
     initial = list(pp.get("initial_positions") or [])
     if drives == "process":
-        raw["bus"] = bus or multicast_spec()
+        raw["bus"] = bus or loopback_spec()
         if bus is None:
             proc = start_drives_process(raw["bus"], pp["robot"], initial, rate_hz)
     else:

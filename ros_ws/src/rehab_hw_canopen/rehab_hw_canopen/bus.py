@@ -1,9 +1,8 @@
 """Opening a python-can bus from the ``--can`` spec.
 
     virtual[:channel]        python-can's in-process virtual bus (default channel "rehab")
-    udp_multicast[:group]    python-can's UDP multicast bus between processes of this
-                             host (no kernel CAN module needed); the hop limit is 0, so
-                             no datagram leaves the machine
+    loopback[:port]          between processes of this host, TCP on 127.0.0.1
+                             (rehab_hw_canopen.loopback_bus; no kernel CAN module needed)
     socketcan:can0           a real bus (Linux SocketCAN), or any python-can
                              "interface:channel" (pcan:PCAN_USBBUS1, kvaser:0, ...)
 """
@@ -12,7 +11,6 @@ from __future__ import annotations
 import can
 
 DEFAULT_VIRTUAL_CHANNEL = "rehab"
-DEFAULT_MULTICAST_GROUP = "239.74.163.2"
 #: a canopen Network's notifier receive timeout: how long closing the bus may wait for its thread [s]
 NOTIFIER_CYCLE_S = 0.1
 
@@ -21,7 +19,7 @@ def parse_spec(spec: str) -> tuple[str, str | None]:
     """'interface[:channel]' -> (interface, channel or None)."""
     spec = spec.strip()
     if not spec:
-        raise ValueError("the CAN bus spec is empty (e.g. 'virtual', 'udp_multicast', 'socketcan:can0')")
+        raise ValueError("the CAN bus spec is empty (e.g. 'virtual', 'loopback', 'socketcan:can0')")
     interface, _, channel = spec.partition(":")
     return interface, (channel or None)
 
@@ -33,9 +31,10 @@ def open_bus(spec: str, bitrate: int = 1_000_000) -> can.BusABC:
         if interface == "virtual":
             return can.Bus(interface="virtual", channel=channel or DEFAULT_VIRTUAL_CHANNEL,
                            receive_own_messages=False)
-        if interface == "udp_multicast":
-            # hop limit 0: the kernel loops the datagrams back to this host's sockets only
-            return can.Bus(interface="udp_multicast", channel=channel or DEFAULT_MULTICAST_GROUP, hop_limit=0)
+        if interface == "loopback":
+            from rehab_hw_canopen.loopback_bus import DEFAULT_PORT, LoopbackBus
+
+            return LoopbackBus(channel or DEFAULT_PORT)
         return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
     except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as exc:
         raise ValueError(f"cannot open CAN bus {spec!r}: {exc}") from exc

@@ -1,16 +1,15 @@
 """The emulated drives in a process of their own (``emulated_drives``).
 
-    emulated_drives --bus udp_multicast:239.74.163.2 --robot zhang2011_leg \\
+    emulated_drives --bus loopback:47402 --robot zhang2011_leg \\
                     [--drives drives.yaml] [--initial 0.49,-0.99] [--rate 1000]
 
 One LocalNode per joint of the drives' YAML, sharing the simulated plant of
 the robot (the plant's default parameters; the patient relaxed: no
 reference crosses the bus). SIGUSR1 trips the first joint's drive (EMCY
 0x2310), for tests. It prints ``ready`` once the drives are on the
-bus and runs until SIGTERM or SIGINT. With python-can's ``udp_multicast``
-interface the drives and the master are separate processes of this host
-without a kernel CAN module (hop limit 0: nothing leaves the machine); on a
-real bus this process is the real drives.
+bus and runs until SIGTERM or SIGINT. On the ``loopback`` bus (TCP on
+127.0.0.1) the drives and the master are separate processes of this host
+without a kernel CAN module; on a real bus this process is the real drives.
 """
 from __future__ import annotations
 
@@ -34,7 +33,7 @@ INJECTED_FAULT = 0x2310
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="emulated_drives", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--bus", default="udp_multicast", help="python-can bus spec (default udp_multicast)")
+    ap.add_argument("--bus", default="loopback", help="bus spec (default loopback, TCP on 127.0.0.1)")
     ap.add_argument("--robot", default="zhang2011_leg", help="robot URDF name (rehab_hw_sim/urdf)")
     ap.add_argument("--drives", default="", help="drives YAML (default: the shipped one of the robot)")
     ap.add_argument("--initial", default="", help="initial joint positions [rad], comma separated")
