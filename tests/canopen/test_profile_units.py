@@ -113,3 +113,17 @@ def test_a_drive_with_a_screw_lead_is_a_prismatic_joint() -> None:
     assert hip.prismatic and not config.drive_for("knee_flexion").prismatic
     s = hip.scaling(2000)
     assert s.prismatic and s.counts(0.005) == 4096 * 32      # one screw turn = 32 motor turns
+
+
+def test_component_refuses_a_bad_yaml_and_names_an_unopenable_bus() -> None:
+    from rehab_hw_canopen.driver import CanopenHardware
+
+    from rehab_contracts.hardware_interface import HardwareFault
+
+    raw = drives_yaml()
+    raw["drives"][0]["gear_ratio"] = -2
+    with pytest.raises(ValueError, match=r"canopen hardware_config: drives\[0\] \(hip_flexion\): gear_ratio must be > 0"):
+        CanopenHardware.from_config(MODEL, raw, 0.001)
+    hw = CanopenHardware.from_config(MODEL, drives_yaml(bus="no_such_interface:x"), 0.001)
+    with pytest.raises(HardwareFault, match="cannot open CAN bus 'no_such_interface:x'"):
+        hw.on_configure()
