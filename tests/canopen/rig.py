@@ -9,13 +9,13 @@ from collections.abc import Callable
 from typing import Any
 
 import yaml
+
+from rehab_contracts.hardware_interface import HardwareCommand, HardwareState
+from rehab_contracts.robot_model import RobotModel
 from rehab_hw_canopen.config import CONFIG_DIR, parse_config
 from rehab_hw_canopen.driver import CanopenHardware
 from rehab_hw_canopen.emulator.drive import DriveOptions
 from rehab_hw_canopen.emulator.robot import EmulatedRobot
-
-from rehab_contracts.hardware_interface import HardwareCommand, HardwareState
-from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.simulation import PlantConfig
 

@@ -11,12 +11,12 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-from rehab_hw_canopen.cia402 import Mode, State
-from rehab_hw_canopen.config import EDS_DIR
-from rehab_hw_canopen.emulator.drive import DriveOptions
 from rig import MODEL, PERIOD_S, Rig, drives_yaml, wait_until
 
 from rehab_contracts.hardware_interface import HardwareFault, Lifecycle
+from rehab_hw_canopen.cia402 import Mode, State
+from rehab_hw_canopen.config import EDS_DIR
+from rehab_hw_canopen.emulator.drive import DriveOptions
 
 STOPPED = (State.QUICK_STOP_ACTIVE, State.FAULT, State.SWITCH_ON_DISABLED)
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rehab_hw_canopen.cia402 import State
-from rehab_hw_canopen.emulated import EmulatedCanopenHardware
 from rig import MODEL, START, drives_yaml
 
 from rehab_contracts.hardware_interface import HardwareCommand, HardwareInterface, HardwareState, Lifecycle
+from rehab_hw_canopen.cia402 import State
+from rehab_hw_canopen.emulated import EmulatedCanopenHardware
 
 
 def test_from_config_runs_the_drives_and_the_patient() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import can
 import pytest
+
 from rehab_hw_canopen.bench import loopback_spec
 from rehab_hw_canopen.bus import open_bus
 

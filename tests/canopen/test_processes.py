@@ -12,12 +12,13 @@ import time
 
 import canopen
 import yaml
+from rig import START, TIMEOUT_S, drives_yaml, wait_until
+
 from rehab_hw_canopen import cia402 as od
 from rehab_hw_canopen.bench import loopback_spec, start_drives_process
 from rehab_hw_canopen.bus import open_bus
 from rehab_hw_canopen.cia402 import State, decode_state
 from rehab_hw_canopen.config import CONFIG_DIR
-from rig import START, TIMEOUT_S, drives_yaml, wait_until
 
 
 def observer(spec: str) -> tuple[canopen.Network, list[canopen.RemoteNode]]:
@@ -81,10 +82,10 @@ def test_drives_quick_stop_when_the_master_is_killed(tmp_path) -> None:
 
 
 def test_emcy_from_a_drive_in_another_process_quick_stops_every_drive() -> None:
-    from rehab_hw_canopen.driver import CanopenHardware
     from rig import MODEL
 
     from rehab_contracts.hardware_interface import HardwareCommand, HardwareFault, HardwareState
+    from rehab_hw_canopen.driver import CanopenHardware
 
     spec = loopback_spec()
     period = 0.01

@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 
 import pytest
+from rig import MODEL, drives_yaml
+
 from rehab_hw_canopen import cia402
 from rehab_hw_canopen.cia402 import Command, State, decode_state, next_command_to_enable, transition
 from rehab_hw_canopen.config import ConfigError, parse_config
 from rehab_hw_canopen.error_codes import error_name
 from rehab_hw_canopen.units import AxisScaling
-from rig import MODEL, drives_yaml
 
 
 @pytest.mark.parametrize("state", list(State))
@@ -116,9 +117,8 @@ def test_a_drive_with_a_screw_lead_is_a_prismatic_joint() -> None:
 
 
 def test_component_refuses_a_bad_yaml_and_names_an_unopenable_bus() -> None:
-    from rehab_hw_canopen.driver import CanopenHardware
-
     from rehab_contracts.hardware_interface import HardwareFault
+    from rehab_hw_canopen.driver import CanopenHardware
 
     raw = drives_yaml()
     raw["drives"][0]["gear_ratio"] = -2

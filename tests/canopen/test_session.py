@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rehab_hw_canopen.session import compare_with_simulation, run_canopen_session
 
+from rehab_hw_canopen.session import compare_with_simulation, run_canopen_session
 from rehab_tools.inprocess import run_inprocess
 from rehab_tools.nodeset import load_nodeset
 
@@ -28,10 +28,9 @@ def test_lockstep_session_tracks_like_the_simulated_plant() -> None:
 
 
 def test_session_bag_is_analysed_like_a_recorded_one(tmp_path) -> None:
-    from rehab_hw_canopen.session_bag import write_session_bag
-
     from rehab_analysis.bag_analysis import analyze_bag
     from rehab_analysis.metrics import joint_indices
+    from rehab_hw_canopen.session_bag import write_session_bag
 
     run = run_canopen_session("zhang2011", 0.5)
     bag = write_session_bag(run, tmp_path / "canopen_session")
