@@ -42,6 +42,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.hardware_interface import HardwareFault
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import declare_parameters
 from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, peer_fault_reason, read_peer_deaths
@@ -446,7 +447,7 @@ class PlantNode(RehabNode):
         ref = self.references.pop(k, None)
         if ref is None and self.need_reference and not force:
             return
-        self.sim.step(self.command, ref)
+        self.step_sim(self.command, ref)
         for old in [s for s in self.references if s <= k]:
             del self.references[old]
         self.command, self.command_resolved = None, False
@@ -470,9 +471,18 @@ class PlantNode(RehabNode):
             self.last_command = cmd
         self.command = None
         ref = self.references.pop(self.sim.step_index, None) or self.last_reference
-        self.sim.step(cmd, ref, fresh=fresh)
+        self.step_sim(cmd, ref, fresh=fresh)
         self.references = {s: r for s, r in self.references.items() if s >= self.sim.step_index}
         self.after_step()
+
+    def step_sim(self, command, ref, fresh: bool | None = None) -> None:
+        """One step of the simulation; a non-finite state is the plant's own
+        fault (HardwareFault, in the safe state already): recorded as such."""
+        try:
+            self.sim.step(command, ref, fresh=fresh)
+        except HardwareFault as fault:
+            self.diag.report(ERROR, "plant fault", str(fault), stamp=self.stamp())
+            self.publish_safety(force=True)
 
     def after_step(self) -> None:
         self.wait_since = time.monotonic()

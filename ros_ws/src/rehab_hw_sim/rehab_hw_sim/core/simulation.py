@@ -19,10 +19,12 @@ Order of one step k (period dt, time t_k = k dt):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from rehab_contracts.hardware_interface import HardwareFault
 from rehab_contracts.params import setting, settings_from
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.zhang2011_model import DEFAULT_PARAMS as LEG
@@ -60,8 +62,9 @@ class PlantConfig:
     velocity_limits: tuple[float, ...] = ()
     watchdog_s: float = setting(0.05, "no valid command for this long (simulated time) -> latched safe hold [s]",
                                 0.001, 10.0)
-    hold_kp: float = setting(2000.0, "safe-hold stiffness [N m/rad]", 1.0, 1e5)
-    hold_kd: float = setting(100.0, "safe-hold damping [N m s/rad]", 0.0, 1e4)
+    hold_kp: float = setting(1e5, "ceiling of the safe hold's stiffness [N m/rad] (below it the hold is derived "
+                             "from the robot's inertia, the period and the joint limits)", 1.0, 1e5)
+    hold_kd: float = setting(1e4, "ceiling of the safe hold's damping [N m s/rad]", 0.0, 1e4)
     force_sensor: str = setting("pedal", "force sensor model at pedal_frame: pedal (zhang2011 eq. 6, 2-link leg) "
                                 "or contact (any robot: what the patient's torque adds, plus the resting limb's "
                                 "weight)", choices=("pedal", "contact"))
@@ -160,8 +163,9 @@ class PlantSimulation:
         effort = np.asarray(c.effort_limits or self.model.effort_limit, dtype=float)
         velocity = np.asarray(c.velocity_limits or self.model.velocity_limit, dtype=float)
         self.safety = SafetyLayer(
-            SafetyLimits(effort, self.model.lower, self.model.upper, velocity, c.watchdog_s, c.hold_kp, c.hold_kd),
-            gravity=self.model.gravity,
+            SafetyLimits(effort, self.model.lower, self.model.upper, velocity, c.watchdog_s, c.hold_kp, c.hold_kd,
+                         period_s=c.dt),
+            gravity=self.model.gravity, mass_matrix=self.model.mass_matrix,
         )
         q0 = np.asarray(c.initial_positions, dtype=float) if len(c.initial_positions) else np.zeros(n)
         if q0.shape != (n,):
@@ -195,7 +199,9 @@ class PlantSimulation:
         """Advance one period with `command` (None: missing/rejected) and the
         patient following `reference` = (qd, qd_dot, qd_ddot) (None: relaxed).
         `fresh` says whether the command arrived for this step (default: it
-        did when it is not None); only fresh commands feed the watchdog."""
+        did when it is not None); only fresh commands feed the watchdog.
+        Raises :class:`HardwareFault` (in the safe state already) when the
+        dynamics give a non-finite state."""
         tau, brakes = self.safety.apply(self.t, self.q, self.v, command, fresh)
         if brakes:
             self.v = np.zeros_like(self.v)
@@ -212,5 +218,24 @@ class PlantSimulation:
             total = (tau + self.patient_torque).tolist()
             q, v = rk4_step_floats(lambda q, v: self.plant.acceleration_floats(q, v, total),
                                    self.q.tolist(), self.v.tolist(), self.config.dt)
+            if not all(math.isfinite(x) for x in q + v):
+                self._non_finite(q, v, total)
             self.q, self.v = np.array(q), np.array(v)
         self.step_index += 1
+
+    def _non_finite(self, q: list[float], v: list[float], total: list[float]) -> None:
+        """The dynamics gave a non-finite state: the plant's own fault (the
+        commands are finite, the safety layer checked them), never the
+        commander's. The state is unusable, so the safe state is the brakes:
+        the limb stays at its last finite position, at rest, torque off; the
+        period counts as done and :class:`HardwareFault` says what happened."""
+        k = self.step_index
+        fault = HardwareFault("plant", f"non-finite state from the dynamics in step {k} (q {q}, qdot {v}, "
+                                       f"torque {total}): the simulated plant's own fault, not the commander's; "
+                                       "brakes on, torque off")
+        self.safety.emergency_stop(self.t, str(fault), keep_torque=False)
+        self.v = np.zeros_like(self.v)
+        self.effort = np.zeros_like(self.effort)
+        self.patient_torque = np.zeros_like(self.patient_torque)
+        self.step_index += 1
+        raise fault
