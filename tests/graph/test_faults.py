@@ -349,3 +349,83 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
     assert np.all(peak_after <= 1.05 * peak_before + 0.5), (peak_after, peak_before)   # the pre-stop envelope
     assert np.all(step_after <= step_before + 0.5), (step_after, step_before)
     assert recovered is not None and recovered < 1000
+
+
+# ---------------------------------------------------------------- (f) rehab up killed, or with SIGINT ignored
+def wait_for_session(bag: Path, logs: Path) -> dict[int, str]:
+    """The session's node pids, once it records and its commander holds the claim (+2 s)."""
+    def granted() -> bool:
+        return any("granted" in f.read_text(errors="replace") for f in logs.glob("*.log"))
+
+    end = time.monotonic() + 60
+    while time.monotonic() < end and not (any(bag.glob("*.mcap")) and granted()):
+        time.sleep(0.1)
+    pids = node_pids(logs)
+    assert pids, "no node process started"
+    time.sleep(2.0)
+    return pids
+
+
+def last_safety_is_the_hold(bag: Path) -> tuple:
+    """The bag is closed and readable; its last safety status is the plant's stop in the safe hold."""
+    from rosbags.highlevel import AnyReader
+
+    from rehab_bag.typestore import rehab_typestore
+
+    assert (bag / "metadata.yaml").is_file()
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+    got = read_bag(bag)
+    last = got["safety"][-1]
+    assert counts["/joint_states"] > 100
+    assert last.state == int(SafetyState.SAFE_HOLD) and "stopped" in last.reason, (last.state_name, last.reason)
+    return counts["/joint_states"], last
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_sigkilled_rehab_up_leaves_no_orphan_and_a_closed_bag(tmp_path, layout):
+    """SIGKILL of `rehab up` itself (it can neither stop its nodes nor wait
+    for the recorder): every node notices its runner's death, stops in the
+    safe state, the recorder drains and closes the bag."""
+    bag = tmp_path / f"orphan_{layout}"
+    logs = bag.parent / (bag.name + ".logs")
+    extra = ["--distributed"] if layout == "distributed" else []
+    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    try:
+        pids = wait_for_session(bag, logs)
+        p.kill()
+        p.wait(timeout=10)
+        end = time.monotonic() + 40
+        while time.monotonic() < end and node_pids(logs):
+            time.sleep(0.1)
+        alive = node_pids(logs)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        for pid in node_pids(logs):    # never leave one behind, even when the test fails
+            os.kill(pid, signal.SIGKILL)
+    assert alive == {}, alive
+    states, last = last_safety_is_the_hold(bag)
+    print(f"\nrehab up SIGKILLed ({layout}, {len(pids)} node process(es)): all ended, bag closed, {states} states, "
+          f"last safety {last.state_name} {last.reason!r}")
+
+
+def test_sigint_stops_rehab_up_started_with_sigint_ignored(tmp_path):
+    """A background job of a script starts with SIGINT ignored; `rehab up`
+    installs its handler anyway, so SIGINT stops it as Ctrl-C does."""
+    bag = tmp_path / "sigint_ignored"
+    logs = bag.parent / (bag.name + ".logs")
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    p = subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", "zhang2011", "--duration", "60", "--bag",
+                          str(bag)], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # noqa: PLW1509
+    try:
+        wait_for_session(bag, logs)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert "Ctrl-C" in out + err
+    assert node_pids(logs) == {}
+    last_safety_is_the_hold(bag)

@@ -358,3 +358,25 @@ def test_estop_of_the_loop_resumes_bumplessly(harness):
     assert recovered is not None and recovered < 1000
     assert not [e for _, e in plant.sim.safety.events if e.startswith("safe hold")]
     assert plant.sim.safety.state == SafetyState.OK and not controller.frozen
+
+
+def test_a_non_finite_state_is_the_plants_own_fault(harness):
+    """The dynamics give NaN (as a moving link without mass did) at step 50:
+    the plant names itself ("plant: non-finite state"), goes to its safe
+    state (brakes, torque off), never publishes the NaN, never blames the
+    commander, and the session steps on with the brakes on."""
+    holder = Holder(harness)
+    plant = make_plant(harness)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 50, timeout=20)
+    plant.sim.plant.acceleration_floats = lambda q, v, tau: [math.nan] * len(q)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 150, timeout=20)
+    s = plant.sim.safety
+    assert s.state == SafetyState.ESTOP and s.reason.startswith("plant: non-finite state"), s.reason
+    assert harness.spin_until(lambda: holder.diag_messages("plant fault"), timeout=5)
+    assert holder.diag_messages("plant fault")[0].startswith("plant: non-finite state")
+    assert plant.counters["commander_faults"] == 0 and plant.counters["lockstep_timeouts"] == 0
+    assert not holder.diag_messages("commander lost")
+    assert all(np.all(np.isfinite(x.position)) and np.all(np.isfinite(x.velocity)) and np.all(np.isfinite(x.effort))
+               for x in holder.states)
+    assert harness.spin_until(lambda: any(m.state == SafetyState.ESTOP and "non-finite" in m.reason
+                                          for m in holder.safety), timeout=5)

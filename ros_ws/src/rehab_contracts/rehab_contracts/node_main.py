@@ -18,6 +18,8 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from rehab_contracts.parent_watch import die_with_parent, parent_gone
+
 # Nodes run on sim time; timers that supervise the graph itself (readiness,
 # lockstep timeouts) must use the wall clock, since sim time stands still
 # while the graph waits.
@@ -78,6 +80,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
 
     for sig in STOP_SIGNALS:
         signal.signal(sig, on_signal)
+    die_with_parent()   # a session's node stops (safe state, bag closed) when its runner dies
     nodes: list[Node] = []
     code = 0
     profile = None
@@ -122,6 +125,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             if not n % 64 and not rclpy.ok():   # rclpy.ok() costs tens of µs: not every spin
                 break
         if stop["flag"]:
+            if parent_gone() and nodes:
+                nodes[0].get_logger().warning("the session's runner is gone: stopping in the safe state")
             for node in nodes:   # stopped mid-session: the loop goes quiet, so what is queued drains
                 _hook(node, "stopping", None)
         lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])

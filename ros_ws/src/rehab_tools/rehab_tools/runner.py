@@ -29,6 +29,7 @@ from pathlib import Path
 
 import yaml
 
+from rehab_contracts.parent_watch import PARENT_PID_ENV
 from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, PEER_FAULT_FILE_ENV, PeerDeath, write_peer_deaths
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
@@ -158,6 +159,7 @@ def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep"
             log(f"[rehab up] {lease.note}")
         env = isolated_env(lease.domain_id)
         env[PEER_FAULT_FILE_ENV] = str(logs / "peer_fault.txt")
+        env[PARENT_PID_ENV] = str(os.getpid())      # the nodes stop when this process dies, even by SIGKILL
         result = RunResult(ns.name, bag, logs, 0.0, domain_id=lease.domain_id)
         _run(plans, env, result, log=log, mode=mode, duration=duration, stop_timeout_s=stop_timeout_s,
              wall_timeout_s=wall_timeout_s, fault_grace_s=fault_grace_s, stop=stop)
@@ -176,10 +178,14 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
     def on_stop(signum, frame):  # noqa: ARG001
         raise Stopped(signal.Signals(signum).name)
 
-    # SIGTERM/SIGHUP stop the session, when the runner owns the process's
-    # signals (its main thread; a study running sessions from threads keeps its own)
+    # SIGTERM/SIGHUP stop the session, and SIGINT is Ctrl-C even when the
+    # runner was started with it ignored (a background job of a script), when
+    # the runner owns the process's signals (its main thread; a study running
+    # sessions from threads keeps its own)
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {s: signal.signal(s, on_stop) for s in STOP_SIGNALS} if main_thread else {}
+    if main_thread:
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
     plant_procs = [p.name for p in plans if p.has_plant]
     try:
         for plan in plans:
