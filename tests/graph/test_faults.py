@@ -429,3 +429,55 @@ def test_sigint_stops_rehab_up_started_with_sigint_ignored(tmp_path):
     assert "Ctrl-C" in out + err
     assert node_pids(logs) == {}
     last_safety_is_the_hold(bag)
+
+
+# ---------------------------------------------------------------- (g) loopback only
+def udp_sockets(pid: int) -> list[str]:
+    """The local addresses (a.b.c.d:port) of every UDP socket process `pid` holds."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for table in ("udp", "udp6"):
+        for line in Path(f"/proc/{pid}/net/{table}").read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[9] in inodes:
+                addr, port = fields[1].split(":")
+                if table == "udp":
+                    ip = ".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0))
+                else:
+                    ip = "ipv6:" + addr
+                found.append(f"{ip}:{int(port, 16)}")
+    return found
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
+    """Every process of a running session, and a tester's process in its
+    domain: UDP sockets on 127.0.0.1 only (none on 0.0.0.0, none on the
+    machine's external addresses, no multicast group)."""
+    bag = tmp_path / f"sockets_{layout}"
+    logs = bag.parent / (bag.name + ".logs")
+    extra = ["--distributed"] if layout == "distributed" else []
+    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    try:
+        pids = wait_for_session(bag, logs)
+        sockets = {re.search(r"(\w+)\.params\.yaml", cmd).group(1): udp_sockets(pid) for pid, cmd in pids.items()}
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    total = sum(len(s) for s in sockets.values())
+    wide = {name: [s for s in socks if not s.startswith("127.0.0.1:")] for name, socks in sockets.items()}
+    print(f"\nsockets of a {layout} session: {len(sockets)} process(es), {total} UDP sockets; "
+          f"not on loopback: {sum(len(w) for w in wide.values())} ({wide})")
+    assert total >= 2 * len(sockets)
+    assert all(not w for w in wide.values()), wide
+    # and the session still works: the plant ran, the bag recorded its states
+    last_safety_is_the_hold(bag)

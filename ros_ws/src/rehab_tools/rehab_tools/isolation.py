@@ -5,11 +5,16 @@
   sessions on one machine never share a domain. A requested id
   (``rehab up --domain-id``) that another session holds is refused; an
   exported ``ROS_DOMAIN_ID`` is used when free, else a free one is taken.
-- :func:`isolated_env` sets localhost-only discovery and a Fast DDS profile
-  (``FASTRTPS_DEFAULT_PROFILES_FILE``, the only variable Fast DDS 2.14 reads)
-  whose transports are shared memory plus UDP bound to 127.0.0.1, so no node
-  opens a socket on the machine's external addresses; the participant lease
-  is short (1 s), so a killed process leaves the graph within about a second.
+- :func:`isolated_env` sets a Fast DDS profile (``FASTRTPS_DEFAULT_PROFILES_FILE``,
+  the only variable Fast DDS 2.14 reads) whose transports are shared memory
+  plus UDP bound to 127.0.0.1, whose discovery and data locators are
+  127.0.0.1 (unicast, no multicast group), and whose initial peers cover the
+  first 32 participants on 127.0.0.1, so no node opens a socket on 0.0.0.0
+  or on the machine's external addresses; the participant lease is short
+  (1 s), so a killed process leaves the graph within about a second. The
+  profile alone decides: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``
+  (rmw_fastrtps' LOCALHOST range adds a participant-wide UDP transport of its
+  own, with sockets on 0.0.0.0 and the Ethernet address; OFF finds no peer).
 """
 from __future__ import annotations
 
@@ -24,7 +29,7 @@ from rehab_tools.nodeset import NodeSetError
 DOMAIN_IDS = range(1, 102)
 
 FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<!-- rehab stack: shared memory + UDP on loopback only; short participant lease -->
+<!-- rehab stack: shared memory + UDP on loopback only (unicast); short participant lease -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
@@ -35,6 +40,7 @@ FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
       <transport_id>rehab_udp_loopback</transport_id>
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+      <maxInitialPeersRange>32</maxInitialPeersRange>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="rehab_loopback" is_default_profile="true">
@@ -44,11 +50,17 @@ FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         <transport_id>rehab_udp_loopback</transport_id>
       </userTransports>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <defaultUnicastLocatorList>
+        <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+      </defaultUnicastLocatorList>
       <builtin>
         <discovery_config>
           <leaseDuration><sec>1</sec></leaseDuration>
           <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
         </discovery_config>
+        <metatrafficUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </metatrafficUnicastLocatorList>
         <initialPeersList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
         </initialPeersList>
@@ -133,7 +145,10 @@ def fastdds_profile() -> Path:
 def isolated_env(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(fastdds_profile()))
+    # the profile decides (module doc); nothing else may widen it
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
+    for widening in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY", "ROS_DISCOVERY_SERVER"):
+        env.pop(widening, None)
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile())
     env["PYTHONUNBUFFERED"] = "1"
     return env
