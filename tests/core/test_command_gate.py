@@ -49,3 +49,32 @@ def test_a_second_answer_with_the_holders_identity_is_an_impersonation():
     gate.claim.holder = ""
     assert gate.claim.request("controller2", lambda _name: False)[0]
     assert gate.check("controller2", 2, 7, 7, NAMES, [0.0, 0.0]).kind is None
+
+
+def test_a_command_is_due_only_once_its_steps_state_is_out():
+    """The plant has stepped to 8 but not yet published state 8: a command
+    for step 8 (sent ahead, by anyone) is not due; once state 8 is out it is."""
+    gate = held_gate()
+    gate.publish(7)
+    assert gate.check("controller", 1, 7, 7, NAMES, [0.0, 0.0]).kind is None
+    early = gate.check("controller", 1, 8, 8, NAMES, [1.0, 1.0])     # the plant is at 8, state 8 not out
+    assert early.kind == WRONG_STEP and "not due" in early.reason and not early.impersonation
+    gate.publish(8)
+    v = gate.check("controller", 1, 8, 8, NAMES, [2.0, 2.0])         # the holder's own answer is not blocked
+    assert v.kind is None and np.array_equal(v.tau, [2.0, 2.0])
+    assert gate.rejected == {FOREIGN: 0, WRONG_STEP: 1, INVALID: 0}
+
+
+def test_rejections_are_reported_first_one_by_one_then_in_summaries():
+    from rehab_hw_sim.core.command_gate import RejectionDigest
+
+    d = RejectionDigest(first=3, period_s=1.0)
+    alone = [d.note(FOREIGN, f"r{i}") for i in range(1000)]
+    assert alone[:3] == [True] * 3 and not any(alone[3:])
+    assert d.due(0.0) == []                                    # the period starts
+    assert d.note(WRONG_STEP, "w")                             # each kind's first ones alone
+    assert d.due(0.5) == []
+    assert d.due(1.0) == [(FOREIGN, 997, "r999")]              # every one accounted for
+    assert d.due(5.0) == []
+    d.note(FOREIGN, "last")
+    assert d.due(5.1, force=True) == [(FOREIGN, 1, "last")]

@@ -97,7 +97,7 @@ def test_a_second_commander_wins_no_step_and_is_counted(harness):
     holder = Holder(harness)
     plant = make_plant(harness)
     intruder = Intruder(harness, plausible)
-    harness.spin_for(2.0)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 300 and intruder.sent > 300, timeout=60)
     settle(harness, intruder, plant, FOREIGN)
     applied = applied_by_step(holder)
     steps = sorted(applied)
@@ -126,7 +126,7 @@ def test_bad_foreign_commands_never_displace_the_holders(harness):
         return bad[n["i"] % len(bad)](state)
 
     intruder = Intruder(harness, rotating)
-    harness.spin_for(1.5)
+    assert harness.spin_until(lambda: plant.sim.step_index >= 300 and intruder.sent > 300, timeout=60)
     settle(harness, intruder, plant, FOREIGN)
     applied = applied_by_step(holder)
     assert len(applied) > 200

@@ -36,6 +36,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.duration import Duration
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -64,7 +65,7 @@ from rehab_contracts.topics import (
     TARE_SERVICE,
     WRENCH_PREFIX,
 )
-from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate
+from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate, RejectionDigest
 from rehab_hw_sim.core.latency import LatencyStats
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
@@ -74,6 +75,14 @@ from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand, StopReset
 
 __all__ = ["PARAMETERS", "PlantNode", "main"]
+
+REJECTED = {FOREIGN: "rejected foreign command", WRONG_STEP: "rejected command (wrong step)",
+            INVALID: "rejected command"}
+# The command reader keeps every sample until the plant takes it (reliable
+# flow control holds a flooding writer back), so no command reaches the
+# plant uncounted and a flood never overwrites the holder's.
+COMMAND_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=LOOP_QOS.reliability,
+                                durability=LOOP_QOS.durability)
 
 
 class PlantNode(RehabNode):
@@ -99,7 +108,8 @@ class PlantNode(RehabNode):
 
             self.limb = attach(self.sim, LimbInteraction.from_file(self.model, p["limb_scenario"]))
         self.names = list(self.model.joint_names)
-        self.gate = CommandGate(self.names)
+        self.gate = CommandGate(self.names, published=-1)   # commands are due once their step's state is out
+        self.rejections = RejectionDigest()                   # rejection WARNs: the first few, then summaries
         self.name_index = self.gate.index
         self.lockstep = p["mode"] == "lockstep"
         self.max_steps = int(round(p["duration_s"] * self.rate_hz)) if p["duration_s"] > 0 else None
@@ -124,7 +134,7 @@ class PlantNode(RehabNode):
         # Inputs. Composed with its commander, the holder's commands come
         # directly; what DDS still delivers is foreign traffic (or the copy
         # of a direct command), handled by on_dds_command.
-        self.sub_cmd = self.loop_subscription(EffortCommand, COMMAND, self.on_command,
+        self.sub_cmd = self.loop_subscription(EffortCommand, COMMAND, self.on_command, COMMAND_READER_QOS,
                                               dds_callback=self.on_dds_command)
         # The reference is read only when the patient model follows it.
         self.sub_ref = (self.loop_subscription(Reference, REFERENCE, self.on_reference)
@@ -261,9 +271,16 @@ class PlantNode(RehabNode):
             self._draining = False
 
     def reject(self, kind: str, reason: str) -> None:
-        what = {FOREIGN: "rejected foreign command", WRONG_STEP: "rejected command (wrong step)",
-                INVALID: "rejected command"}[kind]
-        self.diag.report(WARN, what, reason, stamp=self.stamp())
+        """Counted by the gate already; reported one by one only at first
+        (a flood must not flood /diagnostics), then in summaries."""
+        if self.rejections.note(kind, reason):
+            self.diag.report(WARN, REJECTED[kind], reason, stamp=self.stamp())
+
+    def report_rejections(self, force: bool = False) -> None:
+        for kind, n, last in self.rejections.due(time.monotonic(), force):
+            self.diag.report(WARN, REJECTED[kind], f"{n} more since the last report ({self.gate.rejected[kind]} in "
+                             f"all); the last: {last}", stamp=self.stamp(), values={"since_last_report": n},
+                             log=False)
 
     def on_reference(self, msg: Reference) -> None:
         n = len(self.names)
@@ -366,6 +383,7 @@ class PlantNode(RehabNode):
         step with the hold torque when it is silent or gone."""
         if self.finished:
             return
+        self.report_rejections()
         now = time.monotonic()
         if not self.started:
             self.wait_for_graph(now)
@@ -495,6 +513,7 @@ class PlantNode(RehabNode):
 
     def finish(self) -> None:
         self.finished = True
+        self.report_rejections(force=True)
         self.publish_episodes()
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
@@ -526,6 +545,7 @@ class PlantNode(RehabNode):
         js.velocity = m.v.tolist()
         js.effort = m.effort.tolist()
         self.published_ns = time.perf_counter_ns()
+        self.gate.publish(m.step)          # its commands are due from now (not before: never a step twice)
         self.pub_state.publish(js)
         if self.pub_wrench is not None:
             w = self.msg_wrench

@@ -7,6 +7,19 @@ step never counts as this step's answer. Every rejection is counted by kind
 (``rejected_foreign``, ``rejected_wrong_step``, ``rejected_invalid`` of
 rehab_msgs/SafetyStatus) and none is dropped uncounted.
 
+A command is due only once the state it answers is out: the plant marks
+each step's state as published (:meth:`CommandGate.publish`, just before it
+goes out), and a command for a later step is a wrong-step rejection even
+when its id is the plant's current step (the plant has stepped, the state
+not yet sent: a command sent ahead by anyone, taken while the plant drains
+its queue, would make it step twice and publish that step never).
+
+Rejections are counted exactly, each one; what the plant *reports* of them
+is digested (:class:`RejectionDigest`): the first few of each kind one by
+one, then one summary per kind and period, so a flood of thousands per
+second never floods /diagnostics (and never pushes a fault out of the
+recorder's queue).
+
 The holder's name and claim id are on the wire, so a process may copy them.
 The holder answers each step once; a second command with its identity for a
 step already answered means another process uses that identity (or the
@@ -43,6 +56,8 @@ class CommandGate:
     rejected: dict[str, int] = field(default_factory=lambda: {FOREIGN: 0, WRONG_STEP: 0, INVALID: 0})
     #: (claim, step) the holder's identity answered lately (a second answer is an impersonation)
     answered: deque = field(default_factory=lambda: deque(maxlen=64))
+    #: the last step whose state was published (commands up to it are due); None: not tracked
+    published: int | None = None
 
     def __post_init__(self) -> None:
         self.index = {nm: i for i, nm in enumerate(self.names)}
@@ -50,6 +65,10 @@ class CommandGate:
     @property
     def rejected_total(self) -> int:
         return sum(self.rejected.values())
+
+    def publish(self, step: int) -> None:
+        """Step `step`'s state goes out now: commands for it are due."""
+        self.published = step
 
     def check(self, commander: str, claim: int, step: int, expected_step: int,
               names: Sequence[str], efforts: Sequence[float]) -> Verdict:
@@ -65,6 +84,9 @@ class CommandGate:
         if step != expected_step:
             what = "stale" if step < expected_step else "future"
             return self._reject(WRONG_STEP, f"{what} command for step {step} (plant is at step {expected_step})")
+        if self.published is not None and step > self.published:
+            return self._reject(WRONG_STEP, f"command for step {step} before that step's state was published "
+                                            f"(last published: step {self.published}): not due")
         self.answered.append((claim, step))     # answered, validly or not: the holder answers each step once
         reason = self.invalid(names, efforts)
         if reason is not None:
@@ -91,3 +113,38 @@ class CommandGate:
     def _reject(self, kind: str, reason: str) -> Verdict:
         self.rejected[kind] += 1
         return Verdict(kind, reason)
+
+
+@dataclass
+class RejectionDigest:
+    """What of the counted rejections is reported: the first `first` of each
+    kind one by one, then at most one summary per kind every `period_s`."""
+
+    first: int = 5
+    period_s: float = 1.0
+    seen: dict[str, int] = field(default_factory=dict)
+    pending: dict[str, tuple[int, str]] = field(default_factory=dict)   # kind -> (not yet reported, last reason)
+    last_summary: float | None = None
+
+    def note(self, kind: str, reason: str) -> bool:
+        """Count one rejection; True when it is to be reported on its own now."""
+        n = self.seen.get(kind, 0) + 1
+        self.seen[kind] = n
+        if n <= self.first:
+            return True
+        count, _ = self.pending.get(kind, (0, ""))
+        self.pending[kind] = (count + 1, reason)
+        return False
+
+    def due(self, now: float, force: bool = False) -> list[tuple[str, int, str]]:
+        """(kind, rejections since the last report, the last one's reason) to
+        summarise now: every `period_s` (from the first call), or all at once
+        with `force` (the session ends, a fault is about to be reported)."""
+        if self.last_summary is None:
+            self.last_summary = now
+        if not self.pending or (not force and now - self.last_summary < self.period_s):
+            return []
+        self.last_summary = now
+        out = [(kind, n, reason) for kind, (n, reason) in self.pending.items()]
+        self.pending.clear()
+        return out
