@@ -7,6 +7,13 @@
         is at step N, hold S seconds of simulated time (the lockstep loop goes on stepping with
         the brakes on), call /rehab/reset; print {"stop_step", "reset_step"}
 
+    fault_agent.py impersonate --after-step N --seconds S   the holder's name and claim copied: on
+        every /joint_states k, commands for steps k+1..k+8; print {"sent": ...}
+    fault_agent.py flood-random --after-step N --seconds S --rate R [--estop-after E]   a foreign
+        commander sending R commands per second with random step ids (a reliable keep-all writer:
+        none lost on the way, so the plant must count every one); after E seconds of it, an
+        emergency stop; print {"sent": ..., "rate": ..., "stop_step": ...}
+
 Run with the session's environment (its ROS_DOMAIN_ID and DDS profile).
 """
 from __future__ import annotations
@@ -31,7 +38,9 @@ RATE = 1000.0
 
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=("flood", "estop"))
+    ap.add_argument("what", choices=("flood", "estop", "impersonate", "flood-random"))
+    ap.add_argument("--rate", type=float, default=5000.0)
+    ap.add_argument("--estop-after", type=float, default=-1.0)
     ap.add_argument("--after-step", type=int, default=1000)
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--hold", type=float, default=2.5)
@@ -39,7 +48,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--timeout", type=float, default=60.0)
     a = ap.parse_args(argv)
     rclpy.init()
-    node = rclpy.create_node(f"fault_agent_{a.what}")
+    node = rclpy.create_node(f"fault_agent_{a.what.replace('-', '_')}")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     last: dict = {"state": None}
@@ -85,6 +94,68 @@ def main(argv: list[str]) -> int:
             sent["on"] = False
             out.update(sent=sent["n"], last_step=step())
             pub_done = time.monotonic() + 1.0   # stay a moment: reliable delivery of the last ones completes
+            while time.monotonic() < pub_done:
+                ex.spin_once(timeout_sec=0.01)
+        elif a.what == "impersonate":
+            pub = node.create_publisher(EffortCommand, COMMAND, LOOP_QOS)
+            sent = {"n": 0, "on": True}
+
+            def ahead(s: JointState) -> None:
+                if not sent["on"]:
+                    return
+                k = step_of(s.header.stamp, RATE)
+                for j in range(k + 1, k + 9):
+                    c = EffortCommand(commander="controller", claim=1, law="impostor")
+                    c.header.stamp = s.header.stamp
+                    c.step = j
+                    c.name = list(s.name)
+                    c.effort = [e + a.offset_nm for e in s.effort]
+                    pub.publish(c)
+                    sent["n"] += 1
+
+            node.create_subscription(JointState, JOINT_STATES, ahead, LOOP_QOS)
+            end = time.monotonic() + a.seconds
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.001)
+            sent["on"] = False
+            out.update(sent=sent["n"], last_step=step())
+            pub_done = time.monotonic() + 1.0
+            while time.monotonic() < pub_done:
+                ex.spin_once(timeout_sec=0.01)
+        elif a.what == "flood-random":
+            import random
+
+            from rclpy.qos import HistoryPolicy, QoSProfile
+
+            keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=LOOP_QOS.reliability,
+                                  durability=LOOP_QOS.durability)
+            pub = node.create_publisher(EffortCommand, COMMAND, keep_all)
+            stop = node.create_client(StopReset, ESTOP_SERVICE)
+            rng = random.Random(7)
+            names = list(last["state"].name)
+            n, failed, t0 = 0, 0, time.monotonic()
+            fut = None
+            end = t0 + a.seconds
+            while (now := time.monotonic()) < end:
+                due = int((now - t0) * a.rate)
+                while n + failed < due:
+                    c = EffortCommand(commander="intruder", claim=rng.randrange(1, 5), law="flood")
+                    c.step = rng.randrange(0, 1 << 31)
+                    c.name = names
+                    c.effort = [rng.uniform(-50.0, 50.0) for _ in names]
+                    try:
+                        pub.publish(c)
+                        n += 1
+                    except Exception:  # noqa: BLE001 - the reader's queue full past the writer's blocking time
+                        failed += 1
+                if fut is None and a.estop_after >= 0 and now - t0 >= a.estop_after:
+                    fut = stop.call_async(StopReset.Request(requester="fault_agent", reason="test: stop in a flood"))
+                    out["stop_step"] = step()
+                ex.spin_once(timeout_sec=0.0005)
+            out.update(sent=n, failed=failed, rate=n / a.seconds, last_step=step())
+            if fut is not None:
+                assert spin_until(fut.done, 20.0) and fut.result().success
+            pub_done = time.monotonic() + 2.0   # reliable delivery of the last ones completes
             while time.monotonic() < pub_done:
                 ex.spin_once(timeout_sec=0.01)
         else:

@@ -481,3 +481,88 @@ def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
     assert all(not w for w in wide.values()), wide
     # and the session still works: the plant ran, the bag recorded its states
     last_safety_is_the_hold(bag)
+
+
+# ---------------------------------------------------------------- (h) commands sent ahead, a random flood
+def states_per_step(bag: Path) -> dict[int, int]:
+    """Step -> how many /joint_states the bag holds for it."""
+    counts: dict[int, int] = {}
+    with BagStream(bag) as b:
+        for _, _, m in b.decoded(["/joint_states"]):
+            k = round((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) * 1e-9 * RATE)
+            counts[k] = counts.get(k, 0) + 1
+    return counts
+
+
+def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_path):
+    """Distributed lockstep zhang2011; a process copies the holder's name and
+    claim and answers every state k for steps k+1..k+8 (2 s). None is due
+    when it arrives: no step is won, and every step is published exactly once."""
+    bag = tmp_path / "ahead"
+    agent = Agent("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30")
+    try:
+        run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, bag=bag, log=agent.log, wall_timeout_s=120,
+                    distributed=True)
+        ahead = agent.result()
+    finally:
+        agent.kill()
+    got = read_bag(bag)
+    per_step = states_per_step(bag)
+    steps = sorted(per_step)
+    missing = steps[-1] + 1 - len(steps)
+    twice = [k for k, n in per_step.items() if n > 1]
+    hold = first_state(got["safety"], SafetyState.SAFE_HOLD)
+    k_hold = int(hold.step) if hold is not None else steps[-1] + 1
+    won = [k for k, (_, tau, _) in got["cmd"].items() if k + 1 in got["effort"] and k < k_hold - 1
+           and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    last = got["safety"][-1]
+    print(f"\ncommands sent ahead: {ahead['sent']} over steps up to {ahead['last_step']}; steps won {len(won)} "
+          f"before the safe hold at step {k_hold}; "
+          f"/joint_states missing {missing}, published twice {len(twice)}; rejected_wrong_step "
+          f"{last.rejected_wrong_step}; last safety {last.state_name} {last.reason!r}")
+    assert ahead["sent"] > 500
+    assert missing == 0 and twice == []
+    # a command that came in after its state (a late copy) may win one step, then the holder's
+    # answer is a second one: caught, safe hold. Nothing sent ahead is ever applied.
+    assert len(won) <= 1 and (not won or (hold is not None and "impersonated" in hold.reason)), (won, hold)
+    assert last.rejected_commands >= ahead["sent"] - len(won)      # every other one counted
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path, layout):
+    """Lockstep zhang2011; a foreign process sends ~5000 commands per second
+    with random step ids and claims for 3 s, and presses the e-stop 2 s into
+    it: the holder answers every step in time, every flood command is counted,
+    the stop (an ERROR) reaches the bag, every state is in it."""
+    bag = tmp_path / f"random_flood_{layout}"
+    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "2")
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=120,
+                          distributed=layout == "distributed")
+        flood = agent.result()
+    finally:
+        agent.kill()
+    got = read_bag(bag)
+    per_step = states_per_step(bag)
+    steps = sorted(per_step)
+    last = got["safety"][-1]
+    stop = first_state(got["safety"], SafetyState.ESTOP)
+    won = [k for k, (_, tau, _) in got["cmd"].items()
+           if k + 1 in got["effort"] and stop is not None and k < stop.step - 1
+           and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    unanswered = [k for k in got["effort"] if k >= 1 and k - 1 not in got["cmd"]]
+    print(f"\nrandom flood ({layout}): {flood['sent']} commands ({flood['rate']:.0f}/s, {flood['failed']} refused by "
+          f"the writer); rejected_foreign {last.rejected_foreign}, rejected_commands {last.rejected_commands}; "
+          f"lockstep timeouts {last.lockstep_timeouts}; steps won {len(won)}, unanswered {len(unanswered)}; "
+          f"e-stop at step {stop.step if stop else None}, ERRORs in the bag {got['diag_errors']}; /joint_states "
+          f"missing {steps[-1] + 1 - len(steps)}; problems {res.problems}")
+    assert flood["sent"] > 3000
+    assert last.rejected_foreign == flood["sent"] == last.rejected_commands      # every one, exactly
+    assert last.lockstep_timeouts == 0 and won == []
+    if layout == "composed":
+        # (distributed, the recorder's own /rehab/command reader takes the flood too and may lose
+        # some of the controller's commands from the bag: the plant's counters above say it had them)
+        assert unanswered == []
+    assert stop is not None and "fault_agent" in stop.reason and got["diag_errors"] >= 1
+    assert last.state == int(SafetyState.ESTOP)
+    assert steps[-1] + 1 == len(steps) and all(n == 1 for n in per_step.values())
