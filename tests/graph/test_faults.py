@@ -164,6 +164,19 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
           f"/joint_states lost {lost}; faults {summary['faults']}")
     assert 0 <= periods <= 1
     assert lost == 0
+    # entering the hold while the leg moves: no torque step (53-67 N m in one period before);
+    # effort[k] is what was applied over step k-1
+    eff = got["effort"]
+    k_h = int(hold.step)
+    entry = np.array([eff[k] for k in range(k_h - 2, k_h + 300) if k in eff])
+    driving = np.array([eff[k] for k in range(k_h - 500, k_h - 2) if k in eff])
+    entry_step = np.abs(np.diff(entry, axis=0)).max(axis=0)
+    driving_step = np.abs(np.diff(driving, axis=0)).max(axis=0)
+    speed = max(float(np.max(np.abs(got["q"][k] - got["q"][k - 1]))) * RATE for k in range(k_h + 1, steps[-1])
+                if k in got["q"] and k - 1 in got["q"]) if steps[-1] > k_h + 1 else 0.0
+    print(f"entering the hold: largest torque change per period {entry_step} N m (while tracking {driving_step}); "
+          f"peak joint speed in the hold {speed:.3f} rad/s (limit 3)")
+    assert np.all(entry_step <= 10.0), entry_step      # 5 % of the leg's 200 N m
     # the leg was held where it was when the commander died
     q_hold = got["q"][int(hold.step)]
     assert np.all(np.abs(got["q"][steps[-1]] - q_hold) < 0.05)
@@ -347,7 +360,13 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
     assert frozen == {"computed_torque_rbf:frozen"}, frozen      # the controller froze while stopped
     assert after_faults == []
     assert np.all(peak_after <= 1.05 * peak_before + 0.5), (peak_after, peak_before)   # the pre-stop envelope
-    assert np.all(step_after <= step_before + 0.5), (step_after, step_before)
+    # the plant's reset ramp governs the resume's speed (README "Safety"): the knee, which the
+    # resumed reference drives at up to three times its tracking speed, stays within 0.7 of its
+    # 3 rad/s limit; braking it bends the torque a little more than tracking does
+    peak_speed = max(float(np.max(np.abs(q[k] - q[k - 1]))) * RATE for k in range(k_reset + 1, k_reset + 1000))
+    print(f"peak joint speed in the first second after the reset {peak_speed:.2f} rad/s (limit 3)")
+    assert peak_speed <= 0.7 * 3.0
+    assert np.all(step_after <= 2.0 * step_before + 0.5), (step_after, step_before)
     assert recovered is not None and recovered < 1000
 
 

@@ -34,8 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 #: the hold's natural frequency times the period, at most (the sampled loop
-#: of a critically damped PD is stable up to w·dt ~ 1; this keeps a margin of 10)
-SAMPLE_SHARE = 0.1
+#: of a critically damped PD is stable up to w·dt ~ 1; this keeps a margin of
+#: 25, and at 1 kHz gives 40 rad/s, about what the old fixed gains gave the
+#: zhang2011 hip, so encoder quanta and model error are not amplified)
+SAMPLE_SHARE = 0.04
 #: the gains are sized for at least this share of the velocity limit
 MIN_SPEED_SHARE = 0.1
 #: the share of a joint's range kept between a hold target and the limit switch

@@ -51,7 +51,7 @@ from rehab_hw_sim.core import safe_hold
 from rehab_hw_sim.core.safe_hold import HoldGains
 
 #: after a reset, the command's share falls this many times faster than it grows while the limb is too fast
-RAMP_BACK_RATE = 3.0
+RAMP_BACK_RATE = 1.0
 
 
 @dataclass
@@ -69,7 +69,7 @@ class SafetyLimits:
     hold_saturation_s: float = 0.1       # a hold torque clipped this long -> category-0 stop [s]
     hold_overspeed_share: float = 0.1    # a joint this much faster than its limit (and than at the hold's
     #                                      start) during the hold -> category-0 stop
-    reset_speed_share: float = 0.5       # the reset ramp advances only below this share of every speed limit
+    reset_speed_share: float = 0.6       # the reset ramp advances only below this share of every speed limit
 
     def __post_init__(self) -> None:
         for name in ("effort", "lower", "upper", "velocity"):
