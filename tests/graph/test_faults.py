@@ -196,8 +196,8 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
         end = time.monotonic() + 60
         while time.monotonic() < end:
             pids = list(node_pids(logs))
-            if pids and any(bag.glob("*.mcap")):
-                time.sleep(3.0)
+            # ~1200 steps recorded (a fixed wait gave 22 states on a loaded machine)
+            if pids and sum(f.stat().st_size for f in bag.glob("*.mcap")) >= 1_500_000:
                 os.kill(pids[0], signal.SIGKILL)
                 return
             time.sleep(0.05)
@@ -233,12 +233,7 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     extra = ["--distributed"] if layout == "distributed" else []
     p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
     try:
-        end = time.monotonic() + 60
-        while time.monotonic() < end and not any(bag.glob("*.mcap")):
-            time.sleep(0.1)
-        pids = node_pids(logs)
-        assert pids, "no node process started"
-        time.sleep(2.0)
+        pids = wait_for_session(bag, logs)
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
@@ -371,17 +366,14 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
 
 
 # ---------------------------------------------------------------- (f) rehab up killed, or with SIGINT ignored
-def wait_for_session(bag: Path, logs: Path) -> dict[int, str]:
-    """The session's node pids, once it records and its commander holds the claim (+2 s)."""
-    def granted() -> bool:
-        return any("granted" in f.read_text(errors="replace") for f in logs.glob("*.log"))
-
-    end = time.monotonic() + 60
-    while time.monotonic() < end and not (any(bag.glob("*.mcap")) and granted()):
+def wait_for_session(bag: Path, logs: Path, recorded_bytes: int = 400_000) -> dict[int, str]:
+    """The session's node pids, once its bag holds `recorded_bytes` (~300 steps of
+    the zhang2011 loop: it is stepping, however slowly this machine runs)."""
+    end = time.monotonic() + 120
+    while time.monotonic() < end and sum(f.stat().st_size for f in bag.glob("*.mcap")) < recorded_bytes:
         time.sleep(0.1)
     pids = node_pids(logs)
     assert pids, "no node process started"
-    time.sleep(2.0)
     return pids
 
 
@@ -554,7 +546,7 @@ def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path
     it: the holder answers every step in time, every flood command is counted,
     the stop (an ERROR) reaches the bag, every state is in it."""
     bag = tmp_path / f"random_flood_{layout}"
-    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "2")
+    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-at-step", "1200")
     try:
         res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=120,
                           distributed=layout == "distributed")

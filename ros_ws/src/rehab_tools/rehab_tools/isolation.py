@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -133,8 +134,12 @@ class DomainLease:
 
 
 def fastdds_profile() -> Path:
-    """The loopback profile, written once per user to the temp directory."""
-    path = Path(tempfile.gettempdir()) / f"rehab_fastdds_loopback_{os.getuid()}.xml"
+    """The loopback profile, written once per user and version to the temp
+    directory (its name carries a hash of its text: another checkout of the
+    stack on this machine, with another profile, never rewrites it under a
+    running session)."""
+    digest = hashlib.sha256(FASTDDS_PROFILE.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"rehab_fastdds_loopback_{os.getuid()}_{digest}.xml"
     if not path.is_file() or path.read_text() != FASTDDS_PROFILE:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(FASTDDS_PROFILE)
