@@ -9,10 +9,10 @@
 
     fault_agent.py impersonate --after-step N --seconds S   the holder's name and claim copied: on
         every /joint_states k, commands for steps k+1..k+8; print {"sent": ...}
-    fault_agent.py flood-random --after-step N --seconds S --rate R [--estop-at-step E]   a foreign
+    fault_agent.py flood-random --after-step N --seconds S --rate R [--estop-after E]   a foreign
         commander sending R commands per second with random step ids (a reliable keep-all writer:
-        none lost on the way, so the plant must count every one); once the plant is at step E,
-        an emergency stop; print {"sent": ..., "rate": ..., "stop_step": ...}
+        none lost on the way, so the plant must count every one); E seconds into it, an
+        emergency stop; print {"sent": ..., "rate": ..., "stop_step": ...}
 
 Run with the session's environment (its ROS_DOMAIN_ID and DDS profile).
 """
@@ -40,7 +40,7 @@ def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("what", choices=("flood", "estop", "impersonate", "flood-random"))
     ap.add_argument("--rate", type=float, default=5000.0)
-    ap.add_argument("--estop-at-step", type=int, default=-1)
+    ap.add_argument("--estop-after", type=float, default=-1.0)
     ap.add_argument("--after-step", type=int, default=1000)
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--hold", type=float, default=2.5)
@@ -148,11 +148,12 @@ def main(argv: list[str]) -> int:
                         n += 1
                     except Exception:  # noqa: BLE001 - the reader's queue full past the writer's blocking time
                         failed += 1
-                if fut is None and 0 <= a.estop_at_step <= step():
+                if fut is None and 0 <= a.estop_after <= now - t0:
                     fut = stop.call_async(StopReset.Request(requester="fault_agent", reason="test: stop in a flood"))
                     out["stop_step"] = step()
                 ex.spin_once(timeout_sec=0.0005)
             out.update(sent=n, failed=failed, rate=n / a.seconds, last_step=step())
+            assert a.estop_after < 0 or fut is not None
             if fut is not None:
                 assert spin_until(fut.done, 20.0) and fut.result().success
             pub_done = time.monotonic() + 2.0   # reliable delivery of the last ones completes

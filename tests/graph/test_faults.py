@@ -542,13 +542,13 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
 @pytest.mark.parametrize("layout", ["composed", "distributed"])
 def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path, layout):
     """Lockstep zhang2011; a foreign process sends ~5000 commands per second
-    with random step ids and claims for 3 s, and presses the e-stop 2 s into
-    it: the holder answers every step in time, every flood command is counted,
+    with random step ids and claims for 3 s, and presses the e-stop 1.5 s into
+    it (the session is long enough to be running then): the holder answers every step in time, every flood command is counted,
     the stop (an ERROR) reaches the bag, every state is in it."""
     bag = tmp_path / f"random_flood_{layout}"
-    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-at-step", "1200")
+    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "1.5")
     try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=120,
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=20.0, bag=bag, log=agent.log, wall_timeout_s=180,
                           distributed=layout == "distributed")
         flood = agent.result()
     finally:

@@ -384,6 +384,8 @@ class PlantNode(RehabNode):
         if self.finished:
             return
         self.report_rejections()
+        if self.started:
+            self.drain_commands()   # waiting for the holder: take what DDS queued (a flood) here, not one per turn
         now = time.monotonic()
         if not self.started:
             self.wait_for_graph(now)
