@@ -13,7 +13,7 @@ model's M(q), Pinocchio's CRBA)::
 with the natural frequency w_i the largest that respects all of
 
 * the sampling: w_i·dt <= ``sample_share`` (well inside the discrete loop's
-  stability for any inertia);
+  stability for any inertia), and w_i <= ``OMEGA_MAX_RPS``;
 * the joint's effort limit: the hold's peak torque beyond gravity, m_i w_i
   |qdot_i| (see below), fits in effort_i - |g_i(q)| at the joint's speed
   when the hold began (at least ``MIN_SPEED_SHARE`` of its velocity limit,
@@ -34,10 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 
 #: the hold's natural frequency times the period, at most (the sampled loop
-#: of a critically damped PD is stable up to w·dt ~ 1; this keeps a margin of
-#: 25, and at 1 kHz gives 40 rad/s, about what the old fixed gains gave the
-#: zhang2011 hip, so encoder quanta and model error are not amplified)
-SAMPLE_SHARE = 0.04
+#: of a critically damped PD is stable up to w·dt ~ 1: a margin of 5)
+SAMPLE_SHARE = 0.2
+#: the hold's natural frequency at most [rad/s]: about what the old fixed
+#: gains gave the zhang2011 hip, so encoder quanta and model error are not
+#: amplified into the torque
+OMEGA_MAX_RPS = 40.0
 #: the gains are sized for at least this share of the velocity limit
 MIN_SPEED_SHARE = 0.1
 #: the share of a joint's range kept between a hold target and the limit switch
@@ -71,7 +73,7 @@ def hold_gains(mass_matrix: np.ndarray, gravity: np.ndarray, effort: np.ndarray,
     headroom = np.maximum(np.asarray(effort, dtype=float) - np.abs(np.asarray(gravity, dtype=float)), 0.0)
     v_ref = np.maximum(np.abs(np.asarray(speed, dtype=float)), MIN_SPEED_SHARE * np.asarray(velocity, dtype=float))
     bounds = np.vstack([
-        np.full(m.shape, sample_share / period_s),
+        np.full(m.shape, min(sample_share / period_s, OMEGA_MAX_RPS)),
         headroom / (m * v_ref),
         np.sqrt(kp_max / m),
         kd_max / (2.0 * m),
