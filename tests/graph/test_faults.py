@@ -130,8 +130,8 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
         while time.monotonic() < end:
             pids = [p for p, c in node_pids(logs).items() if "controller.params.yaml" in c]
             log = logs / "controller.log"
-            if pids and log.is_file() and "granted" in log.read_text(errors="replace"):
-                time.sleep(1.5)
+            recorded = sum(f.stat().st_size for f in bag.glob("*.mcap"))   # ~300 steps: the leg moves
+            if pids and log.is_file() and "granted" in log.read_text(errors="replace") and recorded >= 400_000:
                 os.kill(pids[0], signal.SIGKILL)
                 killed["t"] = time.time()
                 return
