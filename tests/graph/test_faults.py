@@ -469,9 +469,9 @@ def udp_sockets(pid: int) -> list[str]:
 
 @pytest.mark.parametrize("layout", ["composed", "distributed"])
 def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
-    """Every process of a running session, and a tester's process in its
-    domain: UDP sockets on 127.0.0.1 only (none on 0.0.0.0, none on the
-    machine's external addresses, no multicast group)."""
+    """Every process of a running session: UDP sockets on 127.0.0.1 only
+    (none on 0.0.0.0, none on the machine's external addresses, no
+    multicast group), and the session still records."""
     bag = tmp_path / f"sockets_{layout}"
     logs = bag.parent / (bag.name + ".logs")
     extra = ["--distributed"] if layout == "distributed" else []
