@@ -577,3 +577,35 @@ def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path
     assert stop is not None and "fault_agent" in stop.reason and got["diag_errors"] >= 1
     assert last.state == int(SafetyState.ESTOP)
     assert steps[-1] + 1 == len(steps) and all(n == 1 for n in per_step.values())
+
+
+# ---------------------------------------------------------------- (i) a moving link without mass
+def test_a_moving_link_without_mass_is_the_plants_own_fault(tmp_path):
+    """Distributed zhang2011 with the crus's mass and inertia removed (the
+    knee moves a link without mass: the dynamics cannot be integrated). The
+    plant either refuses the model when it loads, or names the non-finite
+    state as its own fault, in the safe state; it never publishes NaN and
+    never blames the controller."""
+    leg = (ROOT / "ros_ws/src/rehab_hw_sim/urdf/zhang2011_leg.urdf").read_text()
+    i = leg.index('<link name="crus">')
+    urdf = tmp_path / "massless_crus.urdf"
+    urdf.write_text(leg[:i] + '<link name="crus"/>' + leg[leg.index("</link>", i) + len("</link>"):])
+    bag = tmp_path / "massless"
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=3.0, bag=bag, log=lambda m: None, distributed=True,
+                      wall_timeout_s=120, overrides=[f"plant.robot={urdf}"])
+    plant_log = (bag.parent / (bag.name + ".logs") / "plant.log").read_text(errors="replace")
+    refused = any("plant" in p and "exited early with code 2" in p for p in res.problems)
+    if refused:                                  # the model refused at load: nothing ran on it
+        print(f"\nmassless moving link: refused at load: {res.problems}")
+        assert "mass" in plant_log
+        return
+    got = read_bag(bag)
+    faults = [s for s in got["safety"] if s.state in (SafetyState.SAFE_HOLD, SafetyState.ESTOP)]
+    print(f"\nmassless moving link: first fault {faults[0].state_name if faults else None} "
+          f"{faults[0].reason[:120] if faults else ''!r}; {len(got['q'])} states, all finite "
+          f"{all(np.all(np.isfinite(q)) for q in got['q'].values())}")
+    assert faults and faults[0].state == int(SafetyState.ESTOP), [(s.state_name, s.reason) for s in faults[:3]]
+    assert faults[0].reason.startswith("plant: non-finite state") and "not the commander's" in faults[0].reason
+    assert "plant fault" in plant_log and "commander lost" not in plant_log
+    assert all(np.all(np.isfinite(q)) for q in got["q"].values())
+    assert all(np.all(np.isfinite(e)) for e in got["effort"].values())
