@@ -130,8 +130,8 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
         while time.monotonic() < end:
             pids = [p for p, c in node_pids(logs).items() if "controller.params.yaml" in c]
             log = logs / "controller.log"
-            if pids and log.is_file() and "granted" in log.read_text(errors="replace"):
-                time.sleep(1.5)
+            recorded = sum(f.stat().st_size for f in bag.glob("*.mcap"))   # ~300 steps: the leg moves
+            if pids and log.is_file() and "granted" in log.read_text(errors="replace") and recorded >= 400_000:
                 os.kill(pids[0], signal.SIGKILL)
                 killed["t"] = time.time()
                 return
@@ -164,6 +164,19 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
           f"/joint_states lost {lost}; faults {summary['faults']}")
     assert 0 <= periods <= 1
     assert lost == 0
+    # entering the hold while the leg moves: no torque step (53-67 N m in one period before);
+    # effort[k] is what was applied over step k-1
+    eff = got["effort"]
+    k_h = int(hold.step)
+    entry = np.array([eff[k] for k in range(k_h - 2, k_h + 300) if k in eff])
+    driving = np.array([eff[k] for k in range(k_h - 500, k_h - 2) if k in eff])
+    entry_step = np.abs(np.diff(entry, axis=0)).max(axis=0)
+    driving_step = np.abs(np.diff(driving, axis=0)).max(axis=0)
+    speed = max(float(np.max(np.abs(got["q"][k] - got["q"][k - 1]))) * RATE for k in range(k_h + 1, steps[-1])
+                if k in got["q"] and k - 1 in got["q"]) if steps[-1] > k_h + 1 else 0.0
+    print(f"entering the hold: largest torque change per period {entry_step} N m (while tracking {driving_step}); "
+          f"peak joint speed in the hold {speed:.3f} rad/s (limit 3)")
+    assert np.all(entry_step <= 10.0), entry_step      # 5 % of the leg's 200 N m
     # the leg was held where it was when the commander died
     q_hold = got["q"][int(hold.step)]
     assert np.all(np.abs(got["q"][steps[-1]] - q_hold) < 0.05)
@@ -183,8 +196,8 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
         end = time.monotonic() + 60
         while time.monotonic() < end:
             pids = list(node_pids(logs))
-            if pids and any(bag.glob("*.mcap")):
-                time.sleep(3.0)
+            # ~1200 steps recorded (a fixed wait gave 22 states on a loaded machine)
+            if pids and sum(f.stat().st_size for f in bag.glob("*.mcap")) >= 1_500_000:
                 os.kill(pids[0], signal.SIGKILL)
                 return
             time.sleep(0.05)
@@ -220,12 +233,7 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     extra = ["--distributed"] if layout == "distributed" else []
     p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
     try:
-        end = time.monotonic() + 60
-        while time.monotonic() < end and not any(bag.glob("*.mcap")):
-            time.sleep(0.1)
-        pids = node_pids(logs)
-        assert pids, "no node process started"
-        time.sleep(2.0)
+        pids = wait_for_session(bag, logs)
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
@@ -347,5 +355,257 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
     assert frozen == {"computed_torque_rbf:frozen"}, frozen      # the controller froze while stopped
     assert after_faults == []
     assert np.all(peak_after <= 1.05 * peak_before + 0.5), (peak_after, peak_before)   # the pre-stop envelope
-    assert np.all(step_after <= step_before + 0.5), (step_after, step_before)
+    # the plant's reset ramp governs the resume's speed (README "Safety"): the knee, which the
+    # resumed reference drives at up to three times its tracking speed, stays within 0.7 of its
+    # 3 rad/s limit; braking it bends the torque a little more than tracking does
+    peak_speed = max(float(np.max(np.abs(q[k] - q[k - 1]))) * RATE for k in range(k_reset + 1, k_reset + 1000))
+    print(f"peak joint speed in the first second after the reset {peak_speed:.2f} rad/s (limit 3)")
+    assert peak_speed <= 0.7 * 3.0
+    assert np.all(step_after <= 2.0 * step_before + 0.5), (step_after, step_before)
     assert recovered is not None and recovered < 1000
+
+
+# ---------------------------------------------------------------- (f) rehab up killed, or with SIGINT ignored
+def wait_for_session(bag: Path, logs: Path, recorded_bytes: int = 400_000) -> dict[int, str]:
+    """The session's node pids, once its bag holds `recorded_bytes` (~300 steps of
+    the zhang2011 loop: it is stepping, however slowly this machine runs)."""
+    end = time.monotonic() + 120
+    while time.monotonic() < end and sum(f.stat().st_size for f in bag.glob("*.mcap")) < recorded_bytes:
+        time.sleep(0.1)
+    pids = node_pids(logs)
+    assert pids, "no node process started"
+    return pids
+
+
+def last_safety_is_the_hold(bag: Path) -> tuple:
+    """The bag is closed and readable; its last safety status is the plant's stop in the safe hold."""
+    from rosbags.highlevel import AnyReader
+
+    from rehab_bag.typestore import rehab_typestore
+
+    assert (bag / "metadata.yaml").is_file()
+    with AnyReader([bag], default_typestore=rehab_typestore()) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+    got = read_bag(bag)
+    last = got["safety"][-1]
+    assert counts["/joint_states"] > 100
+    assert last.state == int(SafetyState.SAFE_HOLD) and "stopped" in last.reason, (last.state_name, last.reason)
+    return counts["/joint_states"], last
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_sigkilled_rehab_up_leaves_no_orphan_and_a_closed_bag(tmp_path, layout):
+    """SIGKILL of `rehab up` itself (it can neither stop its nodes nor wait
+    for the recorder): every node notices its runner's death, stops in the
+    safe state, the recorder drains and closes the bag."""
+    bag = tmp_path / f"orphan_{layout}"
+    logs = bag.parent / (bag.name + ".logs")
+    extra = ["--distributed"] if layout == "distributed" else []
+    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    try:
+        pids = wait_for_session(bag, logs)
+        p.kill()
+        p.wait(timeout=10)
+        end = time.monotonic() + 40
+        while time.monotonic() < end and node_pids(logs):
+            time.sleep(0.1)
+        alive = node_pids(logs)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        for pid in node_pids(logs):    # never leave one behind, even when the test fails
+            os.kill(pid, signal.SIGKILL)
+    assert alive == {}, alive
+    states, last = last_safety_is_the_hold(bag)
+    print(f"\nrehab up SIGKILLed ({layout}, {len(pids)} node process(es)): all ended, bag closed, {states} states, "
+          f"last safety {last.state_name} {last.reason!r}")
+
+
+def test_sigint_stops_rehab_up_started_with_sigint_ignored(tmp_path):
+    """A background job of a script starts with SIGINT ignored; `rehab up`
+    installs its handler anyway, so SIGINT stops it as Ctrl-C does."""
+    bag = tmp_path / "sigint_ignored"
+    logs = bag.parent / (bag.name + ".logs")
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    p = subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", "zhang2011", "--duration", "60", "--bag",
+                          str(bag)], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))  # noqa: PLW1509
+    try:
+        wait_for_session(bag, logs)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert "Ctrl-C" in out + err
+    assert node_pids(logs) == {}
+    last_safety_is_the_hold(bag)
+
+
+# ---------------------------------------------------------------- (g) loopback only
+def udp_sockets(pid: int) -> list[str]:
+    """The local addresses (a.b.c.d:port) of every UDP socket process `pid` holds."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for table in ("udp", "udp6"):
+        for line in Path(f"/proc/{pid}/net/{table}").read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[9] in inodes:
+                addr, port = fields[1].split(":")
+                if table == "udp":
+                    ip = ".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0))
+                else:
+                    ip = "ipv6:" + addr
+                found.append(f"{ip}:{int(port, 16)}")
+    return found
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
+    """Every process of a running session: UDP sockets on 127.0.0.1 only
+    (none on 0.0.0.0, none on the machine's external addresses, no
+    multicast group), and the session still records."""
+    bag = tmp_path / f"sockets_{layout}"
+    logs = bag.parent / (bag.name + ".logs")
+    extra = ["--distributed"] if layout == "distributed" else []
+    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    try:
+        pids = wait_for_session(bag, logs)
+        sockets = {re.search(r"(\w+)\.params\.yaml", cmd).group(1): udp_sockets(pid) for pid, cmd in pids.items()}
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    total = sum(len(s) for s in sockets.values())
+    wide = {name: [s for s in socks if not s.startswith("127.0.0.1:")] for name, socks in sockets.items()}
+    print(f"\nsockets of a {layout} session: {len(sockets)} process(es), {total} UDP sockets; "
+          f"not on loopback: {sum(len(w) for w in wide.values())} ({wide})")
+    assert total >= 2 * len(sockets)
+    assert all(not w for w in wide.values()), wide
+    # and the session still works: the plant ran, the bag recorded its states
+    last_safety_is_the_hold(bag)
+
+
+# ---------------------------------------------------------------- (h) commands sent ahead, a random flood
+def states_per_step(bag: Path) -> dict[int, int]:
+    """Step -> how many /joint_states the bag holds for it."""
+    counts: dict[int, int] = {}
+    with BagStream(bag) as b:
+        for _, _, m in b.decoded(["/joint_states"]):
+            k = round((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) * 1e-9 * RATE)
+            counts[k] = counts.get(k, 0) + 1
+    return counts
+
+
+def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_path):
+    """Distributed lockstep zhang2011; a process copies the holder's name and
+    claim and answers every state k for steps k+1..k+8 (2 s). None is due
+    when it arrives: no step is won, and every step is published exactly once."""
+    bag = tmp_path / "ahead"
+    agent = Agent("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30")
+    try:
+        run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, bag=bag, log=agent.log, wall_timeout_s=120,
+                    distributed=True)
+        ahead = agent.result()
+    finally:
+        agent.kill()
+    got = read_bag(bag)
+    per_step = states_per_step(bag)
+    steps = sorted(per_step)
+    missing = steps[-1] + 1 - len(steps)
+    twice = [k for k, n in per_step.items() if n > 1]
+    hold = first_state(got["safety"], SafetyState.SAFE_HOLD)
+    k_hold = int(hold.step) if hold is not None else steps[-1] + 1
+    won = [k for k, (_, tau, _) in got["cmd"].items() if k + 1 in got["effort"] and k < k_hold - 1
+           and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    last = got["safety"][-1]
+    print(f"\ncommands sent ahead: {ahead['sent']} over steps up to {ahead['last_step']}; steps won {len(won)} "
+          f"before the safe hold at step {k_hold}; "
+          f"/joint_states missing {missing}, published twice {len(twice)}; rejected_wrong_step "
+          f"{last.rejected_wrong_step}; last safety {last.state_name} {last.reason!r}")
+    assert ahead["sent"] > 500
+    assert missing == 0 and twice == []
+    # a command that came in after its state (a late copy) may win one step, then the holder's
+    # answer is a second one: caught, safe hold. Nothing sent ahead is ever applied.
+    assert len(won) <= 1 and (not won or (hold is not None and "impersonated" in hold.reason)), (won, hold)
+    assert last.rejected_commands >= ahead["sent"] - len(won)      # every other one counted
+
+
+@pytest.mark.parametrize("layout", ["composed", "distributed"])
+def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path, layout):
+    """Lockstep zhang2011; a foreign process sends ~5000 commands per second
+    with random step ids and claims for 3 s, and presses the e-stop 1.5 s into
+    it (the session is long enough to be running then): the holder answers every step in time, every flood command is counted,
+    the stop (an ERROR) reaches the bag, every state is in it."""
+    bag = tmp_path / f"random_flood_{layout}"
+    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "1.5")
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=20.0, bag=bag, log=agent.log, wall_timeout_s=180,
+                          distributed=layout == "distributed")
+        flood = agent.result()
+    finally:
+        agent.kill()
+    got = read_bag(bag)
+    per_step = states_per_step(bag)
+    steps = sorted(per_step)
+    last = got["safety"][-1]
+    stop = first_state(got["safety"], SafetyState.ESTOP)
+    won = [k for k, (_, tau, _) in got["cmd"].items()
+           if k + 1 in got["effort"] and stop is not None and k < stop.step - 1
+           and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    unanswered = [k for k in got["effort"] if k >= 1 and k - 1 not in got["cmd"]]
+    print(f"\nrandom flood ({layout}): {flood['sent']} commands ({flood['rate']:.0f}/s, {flood['failed']} refused by "
+          f"the writer); rejected_foreign {last.rejected_foreign}, rejected_commands {last.rejected_commands}; "
+          f"lockstep timeouts {last.lockstep_timeouts}; steps won {len(won)}, unanswered {len(unanswered)}; "
+          f"e-stop at step {stop.step if stop else None}, ERRORs in the bag {got['diag_errors']}; /joint_states "
+          f"missing {steps[-1] + 1 - len(steps)}; problems {res.problems}")
+    assert flood["sent"] > 3000
+    assert last.rejected_foreign == flood["sent"] == last.rejected_commands      # every one, exactly
+    assert last.lockstep_timeouts == 0 and won == []
+    if layout == "composed":
+        # (distributed, the recorder's own /rehab/command reader takes the flood too and may lose
+        # some of the controller's commands from the bag: the plant's counters above say it had them)
+        assert unanswered == []
+    assert stop is not None and "fault_agent" in stop.reason and got["diag_errors"] >= 1
+    assert last.state == int(SafetyState.ESTOP)
+    assert steps[-1] + 1 == len(steps) and all(n == 1 for n in per_step.values())
+
+
+# ---------------------------------------------------------------- (i) a moving link without mass
+def test_a_moving_link_without_mass_is_the_plants_own_fault(tmp_path):
+    """Distributed zhang2011 with the crus's mass and inertia removed (the
+    knee moves a link without mass: the dynamics cannot be integrated). The
+    plant either refuses the model when it loads, or names the non-finite
+    state as its own fault, in the safe state; it never publishes NaN and
+    never blames the controller."""
+    leg = (ROOT / "ros_ws/src/rehab_hw_sim/urdf/zhang2011_leg.urdf").read_text()
+    i = leg.index('<link name="crus">')
+    urdf = tmp_path / "massless_crus.urdf"
+    urdf.write_text(leg[:i] + '<link name="crus"/>' + leg[leg.index("</link>", i) + len("</link>"):])
+    bag = tmp_path / "massless"
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=3.0, bag=bag, log=lambda m: None, distributed=True,
+                      wall_timeout_s=120, overrides=[f"plant.robot={urdf}"])
+    plant_log = (bag.parent / (bag.name + ".logs") / "plant.log").read_text(errors="replace")
+    refused = any("plant" in p and "exited early with code 2" in p for p in res.problems)
+    if refused:                                  # the model refused at load: nothing ran on it
+        print(f"\nmassless moving link: refused at load: {res.problems}")
+        assert "mass" in plant_log
+        return
+    got = read_bag(bag)
+    faults = [s for s in got["safety"] if s.state in (SafetyState.SAFE_HOLD, SafetyState.ESTOP)]
+    print(f"\nmassless moving link: first fault {faults[0].state_name if faults else None} "
+          f"{faults[0].reason[:120] if faults else ''!r}; {len(got['q'])} states, all finite "
+          f"{all(np.all(np.isfinite(q)) for q in got['q'].values())}")
+    assert faults and faults[0].state == int(SafetyState.ESTOP), [(s.state_name, s.reason) for s in faults[:3]]
+    assert faults[0].reason.startswith("plant: non-finite state") and "not the commander's" in faults[0].reason
+    assert "plant fault" in plant_log and "commander lost" not in plant_log
+    assert all(np.all(np.isfinite(q)) for q in got["q"].values())
+    assert all(np.all(np.isfinite(e)) for e in got["effort"].values())

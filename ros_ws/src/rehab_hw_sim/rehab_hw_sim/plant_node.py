@@ -36,12 +36,14 @@ import time
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.duration import Duration
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.hardware_interface import HardwareFault
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import declare_parameters
 from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, peer_fault_reason, read_peer_deaths
@@ -63,7 +65,7 @@ from rehab_contracts.topics import (
     TARE_SERVICE,
     WRENCH_PREFIX,
 )
-from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate
+from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate, RejectionDigest
 from rehab_hw_sim.core.latency import LatencyStats
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
@@ -73,6 +75,14 @@ from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand, StopReset
 
 __all__ = ["PARAMETERS", "PlantNode", "main"]
+
+REJECTED = {FOREIGN: "rejected foreign command", WRONG_STEP: "rejected command (wrong step)",
+            INVALID: "rejected command"}
+# The command reader keeps every sample until the plant takes it (reliable
+# flow control holds a flooding writer back), so no command reaches the
+# plant uncounted and a flood never overwrites the holder's.
+COMMAND_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=LOOP_QOS.reliability,
+                                durability=LOOP_QOS.durability)
 
 
 class PlantNode(RehabNode):
@@ -98,7 +108,8 @@ class PlantNode(RehabNode):
 
             self.limb = attach(self.sim, LimbInteraction.from_file(self.model, p["limb_scenario"]))
         self.names = list(self.model.joint_names)
-        self.gate = CommandGate(self.names)
+        self.gate = CommandGate(self.names, published=-1)   # commands are due once their step's state is out
+        self.rejections = RejectionDigest()                   # rejection WARNs: the first few, then summaries
         self.name_index = self.gate.index
         self.lockstep = p["mode"] == "lockstep"
         self.max_steps = int(round(p["duration_s"] * self.rate_hz)) if p["duration_s"] > 0 else None
@@ -123,7 +134,7 @@ class PlantNode(RehabNode):
         # Inputs. Composed with its commander, the holder's commands come
         # directly; what DDS still delivers is foreign traffic (or the copy
         # of a direct command), handled by on_dds_command.
-        self.sub_cmd = self.loop_subscription(EffortCommand, COMMAND, self.on_command,
+        self.sub_cmd = self.loop_subscription(EffortCommand, COMMAND, self.on_command, COMMAND_READER_QOS,
                                               dds_callback=self.on_dds_command)
         # The reference is read only when the patient model follows it.
         self.sub_ref = (self.loop_subscription(Reference, REFERENCE, self.on_reference)
@@ -260,9 +271,16 @@ class PlantNode(RehabNode):
             self._draining = False
 
     def reject(self, kind: str, reason: str) -> None:
-        what = {FOREIGN: "rejected foreign command", WRONG_STEP: "rejected command (wrong step)",
-                INVALID: "rejected command"}[kind]
-        self.diag.report(WARN, what, reason, stamp=self.stamp())
+        """Counted by the gate already; reported one by one only at first
+        (a flood must not flood /diagnostics), then in summaries."""
+        if self.rejections.note(kind, reason):
+            self.diag.report(WARN, REJECTED[kind], reason, stamp=self.stamp())
+
+    def report_rejections(self, force: bool = False) -> None:
+        for kind, n, last in self.rejections.due(time.monotonic(), force):
+            self.diag.report(WARN, REJECTED[kind], f"{n} more since the last report ({self.gate.rejected[kind]} in "
+                             f"all); the last: {last}", stamp=self.stamp(), values={"since_last_report": n},
+                             log=False)
 
     def on_reference(self, msg: Reference) -> None:
         n = len(self.names)
@@ -365,6 +383,9 @@ class PlantNode(RehabNode):
         step with the hold torque when it is silent or gone."""
         if self.finished:
             return
+        self.report_rejections()
+        if self.started:
+            self.drain_commands()   # waiting for the holder: take what DDS queued (a flood) here, not one per turn
         now = time.monotonic()
         if not self.started:
             self.wait_for_graph(now)
@@ -446,7 +467,7 @@ class PlantNode(RehabNode):
         ref = self.references.pop(k, None)
         if ref is None and self.need_reference and not force:
             return
-        self.sim.step(self.command, ref)
+        self.step_sim(self.command, ref)
         for old in [s for s in self.references if s <= k]:
             del self.references[old]
         self.command, self.command_resolved = None, False
@@ -470,9 +491,18 @@ class PlantNode(RehabNode):
             self.last_command = cmd
         self.command = None
         ref = self.references.pop(self.sim.step_index, None) or self.last_reference
-        self.sim.step(cmd, ref, fresh=fresh)
+        self.step_sim(cmd, ref, fresh=fresh)
         self.references = {s: r for s, r in self.references.items() if s >= self.sim.step_index}
         self.after_step()
+
+    def step_sim(self, command, ref, fresh: bool | None = None) -> None:
+        """One step of the simulation; a non-finite state is the plant's own
+        fault (HardwareFault, in the safe state already): recorded as such."""
+        try:
+            self.sim.step(command, ref, fresh=fresh)
+        except HardwareFault as fault:
+            self.diag.report(ERROR, "plant fault", str(fault), stamp=self.stamp())
+            self.publish_safety(force=True)
 
     def after_step(self) -> None:
         self.wait_since = time.monotonic()
@@ -485,6 +515,7 @@ class PlantNode(RehabNode):
 
     def finish(self) -> None:
         self.finished = True
+        self.report_rejections(force=True)
         self.publish_episodes()
         wall = time.monotonic() - self.wall_start
         rtf = self.sim.t / wall if wall > 0 else float("inf")
@@ -516,6 +547,7 @@ class PlantNode(RehabNode):
         js.velocity = m.v.tolist()
         js.effort = m.effort.tolist()
         self.published_ns = time.perf_counter_ns()
+        self.gate.publish(m.step)          # its commands are due from now (not before: never a step twice)
         self.pub_state.publish(js)
         if self.pub_wrench is not None:
             w = self.msg_wrench
