@@ -11,7 +11,8 @@ SRC = ROOT / "ros_ws" / "src"
 # the shared launch-free harness (tests/ros_harness.py)
 if str(Path(__file__).resolve().parent) not in sys.path:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-for pkg in ("rehab_contracts", "rehab_control", "rehab_hw_sim", "rehab_hmi", "rehab_bag", "rehab_analysis", "rehab_tools"):
+for pkg in ("rehab_contracts", "rehab_control", "rehab_hw_sim", "rehab_hmi", "rehab_bag", "rehab_analysis", "rehab_tools",
+            "rehab_studies"):
     p = str(SRC / pkg)
     if p not in sys.path:
         sys.path.insert(0, p)

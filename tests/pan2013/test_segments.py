@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rehab_analysis import segments as sg
-from rehab_tools.repro import pan2013 as study
+from rehab_studies.repro.pan2013 import claims as study
 
 T = np.arange(0, 2001) * 1e-3
 EPISODES = [{"kind": "twitch", "start_s": 0.5, "duration_s": 0.2}, {"kind": "push", "start_s": 1.5, "duration_s": 0.1}]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -71,7 +72,16 @@ def node_parameters(ns: NodeSet, package: str, executable: str) -> dict[str, Any
     return params
 
 
-def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[str] | None = None) -> InProcessRun:
+#: what the reference stream is given as the limb's position at step k: f(controller core, measured q)
+StreamPosition = Callable[[ControllerCore, np.ndarray], np.ndarray]
+
+
+def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[str] | None = None,
+                  stream_position: StreamPosition | None = None) -> InProcessRun:
+    """One run of the node set. ``stream_position`` (a study's reading; the
+    graph's interpolator always gets the measured position) replaces the
+    position the reference stream sees — e.g. pulse linear's sign against
+    the impedance-shaped reference instead of the bare linear point."""
     if overrides:
         ns.apply_overrides(overrides)
     duration = duration_s if duration_s is not None else ns.duration_s
@@ -115,10 +125,11 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
     needs_force = uses_force and (core.compensate_voluntary or getattr(core.law, "uses_force", False))
     for k in range(steps + 1):
         m = sim.measure()
+        seen = m.q if stream_position is None else stream_position(core, m.q)
         if k == 0:
-            refs[0] = stream.sample(0, m.q)
-        refs[k + 1] = stream.sample(k + 1, m.q, pstil.pop(k, None)) if needs_pstil and k >= 1 \
-            else stream.sample(k + 1, m.q)
+            refs[0] = stream.sample(0, seen)
+        refs[k + 1] = stream.sample(k + 1, seen, pstil.pop(k, None)) if needs_pstil and k >= 1 \
+            else stream.sample(k + 1, seen)
         r = refs.pop(k)
         # (the graph's wrench message carries the same float64 values)
         c = core.step((k * period_ns) * 1e-9, ctrl_dt, m.q, m.v, r.q, r.qd, r.qdd,

@@ -1,6 +1,7 @@
 """Readings of pan2013 that the paper leaves open, each a named variant of the
 reproduction decided by a run (``rehab repro pan2013 --reading NAME``,
-``--with PARAM=VALUE``), and the study's claim-map hooks (``--map``).
+``--with PARAM=VALUE``); the claim maps vary them
+(:mod:`rehab_studies.repro.pan2013.maps`).
 
 A reading is a dict of the parameters below. Run parameters change the
 simulated sessions; evaluation parameters (``sae_rate_hz``, ``error_vs``)
@@ -13,6 +14,11 @@ only how Table 2 is read from the same runs.
   (:mod:`rehab_control.core.interpolation.pulse_readings`: offset or
   accumulating, per control step or per interpolation point) and n_k's rate
   (0 = the control rate).
+- ``pulse_sign_vs``: what eq. 3's sgn(θ_l − θ_a) takes the limb against:
+  the bare linear point θ_l (``linear``, the equation as printed), or the
+  reference the PID actually tracks, θ_l plus the position-based
+  impedance's yield Δq of eq. 4 (``impedance``: sgn(θ_l + Δq − θ_a)). The
+  graph's interpolator does not see Δq: in-process only (maps, ``--no-graph``).
 - ``damping_ratio``: the arm's damping under the paper's PID, ζ = (K_d + b) /
   (2 √(K_p J)) with J the arm's inertia about J3 and b the plant's viscous
   friction, which this sets (0 = the node set's friction, ζ ≈ 0.09).
@@ -36,10 +42,14 @@ from typing import Any
 import numpy as np
 
 from rehab_control.core.interpolation.pulse_readings import CONTROL as PULSE_CONTROL
+from rehab_studies.repro.pan2013.config import NODESET
+from rehab_studies.repro.pan2013.summary import SAE_RATES_HZ
 
 PARAMS: dict[str, tuple[Any, str]] = {
     "sweeps": (4, "sweeps of the +-0.45 rad range in the session (node set: 4)"),
     "pulse": ("offset_step", "eq. 3: offset_step | offset_point | accumulate_step | accumulate_point"),
+    "pulse_sign_vs": ("linear", "eq. 3's sign against: linear (theta_l) | impedance (theta_l + the impedance's "
+                                "yield; in-process only)"),
     "point_rate_hz": (0.0, "eq. 3's interpolation points per second (0 = the control rate)"),
     "damping_ratio": (0.0, "the arm's damping ratio under the paper's PID via the plant's viscous friction "
                            "(0 = the node set's, zeta ~ 0.09)"),
@@ -51,7 +61,8 @@ PARAMS: dict[str, tuple[Any, str]] = {
 #: only change how the same runs are read
 EVALUATION = ("sae_rate_hz", "error_vs")
 #: change only the runs of the methods that use eq. 3
-PULSE_ONLY = ("pulse", "point_rate_hz")
+PULSE_ONLY = ("pulse", "point_rate_hz", "pulse_sign_vs")
+SIGN_REFERENCES = ("linear", "impedance")
 PULSE_METHODS = ("pulse_linear", "dynamic")
 KINDS = ("mixed", "twitch", "tremor", "push")
 #: the guard's speed ceiling for held interpolation points [rad/s]: a held point jumps by one point's
@@ -79,7 +90,7 @@ NAMED: dict[str, dict[str, Any]] = {
 
 def reading(name: str = DEFAULT, items: list[str] | None = None) -> dict[str, Any]:
     """The reading ``name`` with ``PARAM=VALUE`` items on top, checked."""
-    from rehab_tools.repro.claim_map import parse_value
+    from rehab_studies.claim_map import parse_value
 
     if name not in NAMED:
         raise ValueError(f"unknown reading '{name}' (known: {', '.join(NAMED)})")
@@ -97,8 +108,6 @@ def reading(name: str = DEFAULT, items: list[str] | None = None) -> dict[str, An
 
 def check(r: dict[str, Any]) -> None:
     from rehab_control.core.interpolation.pulse_readings import READINGS
-    from rehab_tools.repro.pan2013 import SAE_RATES_HZ
-
     unknown = [k for k in r if k not in PARAMS and k != "reading"]
     if unknown:
         raise ValueError(f"unknown pan2013 reading parameter(s) {unknown} (known: {', '.join(PARAMS)})")
@@ -106,6 +115,8 @@ def check(r: dict[str, Any]) -> None:
         raise ValueError(f"sweeps must be a whole number >= 1, not {r['sweeps']!r}")
     if r["pulse"] not in READINGS:
         raise ValueError(f"pulse must be one of {', '.join(READINGS)}, not {r['pulse']!r}")
+    if r["pulse_sign_vs"] not in SIGN_REFERENCES:
+        raise ValueError(f"pulse_sign_vs must be one of {', '.join(SIGN_REFERENCES)}, not {r['pulse_sign_vs']!r}")
     if r["disturbance_kind"] not in KINDS:
         raise ValueError(f"disturbance_kind must be one of {', '.join(KINDS)}, not {r['disturbance_kind']!r}")
     for k in ("point_rate_hz", "damping_ratio", "disturbance_size"):
@@ -123,7 +134,7 @@ def run_key(r: dict[str, Any], method: str) -> tuple[tuple[str, Any], ...]:
     return tuple(sorted((k, v) for k, v in r.items() if k not in skip))
 
 
-# ---------------------------------------------------------------------------- runs
+# ---------------------------------------------------------------------------- what a reading changes
 @lru_cache(maxsize=4)
 def _nodeset_facts() -> dict[str, Any]:
     """What the readings derive from the node set: plant, controller and
@@ -132,7 +143,6 @@ def _nodeset_facts() -> dict[str, Any]:
     from rehab_hw_sim.core.robots import resolve_robot_urdf
     from rehab_tools.inprocess import node_parameters
     from rehab_tools.nodeset import load_nodeset
-    from rehab_tools.repro.pan2013 import NODESET
 
     ns = load_nodeset(NODESET)
     pp = node_parameters(ns, "rehab_hw_sim", "plant")
@@ -200,44 +210,6 @@ def run_overrides(r: dict[str, Any], method: str) -> list[str]:
     return out
 
 
-def path_error(run, method: str, interp: dict[str, Any]) -> np.ndarray | None:
-    """Pulse linear's error against its linear path (None for other methods)."""
-    if method != "pulse_linear":
-        return None
-    from rehab_control.core.interpolation.linear import linear
-
-    times = np.asarray([float(x) for x in interp["plan_times_s"]])
-    pos = np.asarray([float(x) for x in interp["plan_positions"]]).reshape(-1, run.q.shape[1])
-    q, _, _ = linear(times, pos).evaluate(np.clip(run.t, times[0], times[-1]))
-    return run.q - q
-
-
-def run_job(job: tuple) -> dict[str, Any]:
-    """One in-process session of a reading: (method, session, session overrides,
-    seed, extra overrides, tail, key[, keep]) -> its summary (``key`` =
-    :func:`run_key`; with ``keep`` also its arrays)."""
-    from rehab_tools.inprocess import node_parameters, run_inprocess
-    from rehab_tools.nodeset import load_nodeset
-    from rehab_tools.repro.pan2013 import NODESET, case_overrides, session_summary
-
-    method, session, session_overrides, seed, extra, tail_s, key = job[:7]
-    keep = bool(job[7]) if len(job) > 7 else False
-    r = {**{k: v for k, (v, _) in PARAMS.items()}, **dict(key)}
-    ns = load_nodeset(NODESET)
-    ns.apply_overrides([*case_overrides(method, list(session_overrides), seed, list(extra)),
-                        *run_overrides(r, method)])
-    run = run_inprocess(ns, None, None)
-    interp = node_parameters(ns, "rehab_control", "interpolator")
-    e = run.q - run.qd
-    episodes = run.extras["disturbance_episodes"]
-    summary = session_summary(run.t, e, run.tau, run.method, episodes, tail_s, path_error(run, method, interp))
-    out = {"method": method, "session": session, "seed": seed, "summary": summary, "episodes": episodes,
-           "safety_events": len(run.extras.get("safety_events", []))}
-    if keep:
-        out["arrays"] = {"t": run.t, "q": run.q, "qd": run.qd, "tau": run.tau, "method": run.method,
-                         "rho_max": run.extras.get("rho_max"), "level": run.extras.get("level")}
-    return out
-
 
 def error_keys(r: dict[str, Any]) -> tuple[str, str]:
     """The summary keys Table 2 is read from under reading r: (MAE, SAE)."""
@@ -247,51 +219,3 @@ def error_keys(r: dict[str, Any]) -> tuple[str, str]:
     return f"mae{suffix}", sae
 
 
-# ---------------------------------------------------------------------------- claim-map hooks
-MAP_SEEDS = 2
-MAP_NODE_PARAMS = True
-MAP_AXES = {k: h for k, (_, h) in PARAMS.items()}
-
-
-def map_base(args) -> dict[str, Any]:
-    return reading(getattr(args, "reading", None) or DEFAULT, getattr(args, "with_", None) or [])
-
-
-def _split(cell: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """A cell's reading and its node-parameter overrides (axes named NODE.NAME)."""
-    r = {k: v for k, v in cell.items() if k in PARAMS or k == "reading"}
-    nodes = [f"{k}={v}" for k, v in cell.items() if k not in r]
-    check(r)
-    return r, nodes
-
-
-def map_jobs(cell: dict[str, Any], seeds: list[int], extra: list[str]) -> list[tuple]:
-    from rehab_tools.repro.pan2013 import experiment
-
-    cfg = experiment()
-    r, nodes = _split(cell)
-    return [(m, s, tuple(cfg["sessions"][s]), seed, tuple([*extra, *nodes]), cfg["tail_s"], run_key(r, m))
-            for m in cfg["methods"] for s in cfg["sessions"] for seed in seeds]
-
-
-def map_run_job(job: tuple) -> dict[str, Any]:
-    return run_job(job)
-
-
-def per_seed_of(r: dict[str, Any], results: dict[tuple, dict[str, Any]], methods: list[str],
-                seeds: list[int]) -> dict[str, list[dict[str, Any]]]:
-    from rehab_tools.repro.pan2013 import combine
-
-    by = {(v["method"], v["session"], v["seed"]): v["summary"] for v in results.values()}
-    mae_key, sae_key = error_keys(r)
-    return {m: [combine(by[(m, "small", s)], by[(m, "large", s)], mae_key, sae_key) for s in seeds]
-            for m in methods}
-
-
-def map_claims(cell: dict[str, Any], results: dict[tuple, dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
-    from rehab_tools.repro.pan2013 import claim_verdicts, experiment
-
-    r, _ = _split(cell)
-    verdicts = claim_verdicts(per_seed_of(r, results, experiment()["methods"], seeds))
-    return {k: {"holds": v["holds"], "margin": float(v["margin"]), "band": float(v["band"]), "what": v["what"]}
-            for k, v in verdicts.items()}

@@ -4,12 +4,13 @@ A study is a module of this package that defines
 
 - ``STUDY = "<id>"`` (the study id of docs/papers.md, e.g. ``pan2013``),
 - ``add_arguments(parser)``: its own options (``rehab repro`` adds the common
-  ``--json``, ``--set NAME=VALUE`` (repeatable) and ``--seeds N`` itself),
+  ``--json``, ``--set NAME=VALUE`` (repeatable), ``--seeds N`` and the batch
+  options of :mod:`rehab_studies.batch` itself),
 - ``run(args) -> int``: the exit code (0 = ran; a claim that is not
   reproduced is reported, not an error).
 
 :data:`STUDIES` maps each id to its ``run`` and :data:`MODULES` to its
-module; both are filled by importing every module of the package that has
+module; both are filled by importing every module (or subpackage) of the package that has
 all three. Modules import their heavy dependencies inside ``run`` so that
 ``rehab --help`` stays fast.
 """

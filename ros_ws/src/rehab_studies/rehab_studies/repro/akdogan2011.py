@@ -1,5 +1,10 @@
 """rehab repro akdogan2011: Physiotherobot's exercise modes under the HMI's rules.
 
+(Over 400 lines: one paper's six experiments, each a short function of its
+section with the figures it needs, then their claims, the report and the
+isotonic claim map; split by experiment, one reading of the paper would be
+scattered over six files that always change together.)
+
 Every experiment runs the HMI's exercise session, the controller core and the
 plant simulation (Physiotherobot + the patient's leg from Winter's table, the
 simulated patient or therapist, the thigh and calf sensors) in-process, in the
@@ -98,33 +103,37 @@ def exp_isometric(rules) -> dict[str, Any]:
 ISOTONIC_FORCE_LIMIT_N = 300.0
 
 
-def exp_isotonic(rules, speeds: dict[str, float]) -> dict[str, Any]:
-    """Run with the knee's safety force limit raised from the rules' 150 N to
-    ISOTONIC_FORCE_LIMIT_N, so that every cell completes its stroke (with 150 N
-    the Very high / fast cell stops at the limit, as the supervisor must)."""
+def isotonic_rules(rules):
+    """The rules with the knee's safety force limit raised from 150 N to
+    ISOTONIC_FORCE_LIMIT_N, so that every isotonic cell completes its stroke
+    (with 150 N the Very high / fast cell stops at the limit, as the
+    supervisor must)."""
     import copy
 
-    from rehab_hmi.core.exercise_plan import ExerciseRequest
     from rehab_hmi.core.rules import RuleBook
+
+    raised = RuleBook(copy.deepcopy(rules.data), rules.source + " (knee force limit raised for the sweep)")
+    raised.data["safety"]["limits"]["knee_flexion"]["force_n"] = ISOTONIC_FORCE_LIMIT_N
+    return raised
+
+
+def isotonic_cell(rules, level: str, name: str, speed: float) -> dict[str, Any]:
+    """One level x speed of Table 8 (``rules`` from :func:`isotonic_rules`)."""
+    from rehab_hmi.core.exercise_plan import ExerciseRequest
     from rehab_tools.exercise_sim import simulate
 
-    rules = RuleBook(copy.deepcopy(rules.data), rules.source + " (knee force limit raised for the sweep)")
-    rules.data["safety"]["limits"]["knee_flexion"]["force_n"] = ISOTONIC_FORCE_LIMIT_N
+    scen = {"patient": {"behaviour": "move", "joint": "knee_flexion", "rom_deg": [20, 80], "speed_deg_s": speed,
+                        "repetitions": 1, "gravity_support": 0.0}}
+    res = simulate(rules, _subject(4), ExerciseRequest("isotonic", "knee_flexion", level=level, rom_deg=(20, 80),
+                                                       speed_deg_s=speed, repetitions=1), scen, 30)
+    m = res.results["metrics"]
+    return {"speed_deg_s": speed, "flexion_peak_n": m["peak_force_positive_motion_n"],
+            "extension_peak_n": m["peak_force_negative_motion_n"],
+            "paper_extension_n": TABLE8[level][name][0], "paper_flexion_n": TABLE8[level][name][1],
+            "outcome": m["outcome"], "stops": [s.as_dict() for s in res.session.supervisor.history]}
 
-    cells: dict[str, dict[str, Any]] = {}
-    for lv in LEVELS:
-        cells[lv] = {}
-        for name, sp in speeds.items():
-            scen = {"patient": {"behaviour": "move", "joint": "knee_flexion", "rom_deg": [20, 80], "speed_deg_s": sp,
-                                "repetitions": 1, "gravity_support": 0.0}}
-            res = simulate(rules, _subject(4), ExerciseRequest("isotonic", "knee_flexion", level=lv, rom_deg=(20, 80),
-                                                               speed_deg_s=sp, repetitions=1), scen, 30)
-            m = res.results["metrics"]
-            stops = [s.as_dict() for s in res.session.supervisor.history]
-            cells[lv][name] = {"speed_deg_s": sp, "flexion_peak_n": m["peak_force_positive_motion_n"],
-                               "extension_peak_n": m["peak_force_negative_motion_n"],
-                               "paper_extension_n": TABLE8[lv][name][0], "paper_flexion_n": TABLE8[lv][name][1],
-                               "outcome": m["outcome"], "stops": stops}
+
+def isotonic_table(cells: dict[str, dict[str, Any]]) -> dict[str, Any]:
     return {"rom_deg": [20, 80], "force_limit_n": ISOTONIC_FORCE_LIMIT_N, "note": "flexion = the knee angle increasing (the calf lowering); peak of the "
             "force at the calf sensor while the limb moves faster than 0.3 x the set speed", "cells": cells}
 
@@ -282,26 +291,49 @@ def evaluate(r: dict[str, Any]) -> dict[str, bool]:
     return c
 
 
-def run(args) -> int:
+def run_step(job: tuple) -> dict[str, Any]:
+    """One experiment of the study (a worker's job): ``(name,)``, or
+    ``("isotonic", level, speed name, speed)`` for one cell of Table 8."""
     from rehab_hmi.core.rules import load_rules
 
-    log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     rules = load_rules()
+    name = job[0]
+    if name == "isotonic":
+        return isotonic_cell(isotonic_rules(rules), *job[1:])
+    if name == "robototherapy":
+        with tempfile.TemporaryDirectory() as tmp:
+            return exp_robototherapy(rules, Path(tmp) / "repro.db")
+    return EXPERIMENTS[name](rules)
+
+
+EXPERIMENTS = {"passive": exp_passive, "isometric": exp_isometric, "isokinetic": exp_isokinetic,
+               "active_assistive": exp_active_assistive}
+
+
+def run(args) -> int:
+    from rehab_studies.batch import Batches, BatchOptions
+    from rehab_studies.map_table import map_verdicts, shipped_maps
+
     t0 = time.monotonic()
     speeds = {k: v for k, v in SPEEDS.items() if not getattr(args, "quick", False) or k != "moderate"}
     report: dict[str, Any] = {"study": STUDY, "subject": {"mass_kg": 80, "height_m": 1.8, "calf_m": 0.55}}
-    with tempfile.TemporaryDirectory() as tmp:
-        steps = [("passive", lambda: exp_passive(rules)), ("isometric", lambda: exp_isometric(rules)),
-                 ("isotonic", lambda: exp_isotonic(rules, speeds)), ("isokinetic", lambda: exp_isokinetic(rules)),
-                 ("active_assistive", lambda: exp_active_assistive(rules)),
-                 ("robototherapy", lambda: exp_robototherapy(rules, Path(tmp) / "repro.db"))]
-        for name, fn in steps:
-            t1 = time.monotonic()
-            report[name] = fn()
-            log(f"[repro akdogan2011] {name}: {time.monotonic() - t1:.1f} s")
+    jobs = [("passive",), ("isometric",), *[("isotonic", lv, name, sp) for lv in LEVELS for name, sp in speeds.items()],
+            ("isokinetic",), ("active_assistive",), ("robototherapy",)]
+    try:
+        options = BatchOptions.from_args(args)
+    except ValueError as exc:
+        print(f"rehab repro akdogan2011: {exc}", file=sys.stderr)
+        return 2
+    with Batches(options) as batches:
+        out = batches.map(run_step, jobs, "akdogan2011", on_result=lambda i, r: {"experiment": list(jobs[i])})
+    cells: dict[str, dict[str, Any]] = {lv: {} for lv in LEVELS}
+    for job, result in zip(jobs, out, strict=True):
+        if job[0] == "isotonic":
+            cells[job[1]][job[2]] = result
+        else:
+            report[job[0]] = result
+    report["isotonic"] = isotonic_table(cells)
     report["claims"] = evaluate(report)
-    from rehab_tools.repro.claim_map import map_verdicts, shipped_maps
-
     report["maps"] = map_verdicts(shipped_maps(STUDY))
     report["wall_s"] = round(time.monotonic() - t0, 1)
     if args.json:
@@ -316,7 +348,7 @@ def _f(v, nd=1) -> str:
 
 
 def format_report(r: dict[str, Any]) -> str:
-    from rehab_tools.repro.claim_map import format_map_verdicts
+    from rehab_studies.map_table import format_map_verdicts
 
     L = ["akdogan2011 — Physiotherobot exercise modes (in-process: plant + controller + HMI cores), subject "
          "80 kg, 1.80 m, calf 0.55 m", ""]
@@ -382,7 +414,10 @@ def format_report(r: dict[str, Any]) -> str:
 
 
 # ---------------------------------------------------------------------------- claim map (``--map``)
-MAP_SEEDS = 1          # the simulated patient and plant have no random part
+#: the simulated patient is deterministic; the seed draws the thigh and calf sensors' noise
+MAP_SEEDS = 1
+#: a tie is rerun with this many seeds (the sensors' noise is the only random part)
+MAP_TIE_SEEDS = 5
 MAP_AXES = {
     "limb_gravity": "isotonic rule limb_gravity: 1 = the robot also carries the leg's weight, through the calf "
                     "sensor (the rules' isotonic); 0 = it compensates only the mechanism",
@@ -405,49 +440,54 @@ def map_jobs(cell: dict[str, Any], seeds: list[int], extra: list[str]) -> list[t
     support = float(cell["patient_gravity_support"])
     if not 0.0 <= support <= 1.0:
         raise ValueError(f"patient_gravity_support must be in [0, 1], not {support}")
-    return [(cell["level"], name, sp, int(cell["limb_gravity"]), support) for name, sp in SPEEDS.items()]
+    return [(cell["level"], name, sp, int(cell["limb_gravity"]), support, seed)
+            for name, sp in SPEEDS.items() for seed in seeds]
 
 
 def map_run_job(job: tuple) -> dict[str, Any]:
-    """One isotonic stroke (as exp_isotonic runs it) with the rules' limb_gravity
-    and the patient's own gravity support: the peak forces in flexion and extension."""
-    import copy
-
+    """One isotonic stroke (as the study runs it) with the rules' limb_gravity,
+    the patient's own gravity support and the sensors' seed: the peak forces
+    in flexion and extension."""
     from rehab_hmi.core.exercise_plan import ExerciseRequest
-    from rehab_hmi.core.rules import RuleBook, load_rules
+    from rehab_hmi.core.rules import load_rules
     from rehab_tools.exercise_sim import simulate
 
-    level, name, sp, limb_gravity, support = job
-    base = load_rules()
-    rules = RuleBook(copy.deepcopy(base.data), base.source + " (knee force limit raised for the sweep)")
-    rules.data["safety"]["limits"]["knee_flexion"]["force_n"] = ISOTONIC_FORCE_LIMIT_N
+    level, name, sp, limb_gravity, support, seed = job
+    rules = isotonic_rules(load_rules())
     rules.data["exercises"]["isotonic"]["limb_gravity"] = limb_gravity
     scen = {"patient": {"behaviour": "move", "joint": "knee_flexion", "rom_deg": [20, 80], "speed_deg_s": sp,
                         "repetitions": 1, "gravity_support": support}}
     res = simulate(rules, _subject(4), ExerciseRequest("isotonic", "knee_flexion", level=level, rom_deg=(20, 80),
-                                                       speed_deg_s=sp, repetitions=1), scen, 30)
+                                                       speed_deg_s=sp, repetitions=1), scen, 30, seed=seed)
     m = res.results["metrics"]
-    return {"speed": name, "flexion": m["peak_force_positive_motion_n"], "extension": m["peak_force_negative_motion_n"],
-            "stopped": bool(res.session.supervisor.history)}
+    return {"speed": name, "seed": seed, "flexion": m["peak_force_positive_motion_n"],
+            "extension": m["peak_force_negative_motion_n"], "stopped": bool(res.session.supervisor.history)}
 
 
 def map_claims(cell: dict[str, Any], results: dict[tuple, dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
-    by = {r["speed"]: r for r in results.values()}
-    order = [s for s in SPEEDS if s in by]
+    """Per seed the worst step of each claim (relative); over seeds the verdict."""
+    import numpy as np
 
-    def val(sp, d):
-        v = by[sp][d]
+    from rehab_studies.verdicts import seeded_verdict
+
+    by = {(r["speed"], r["seed"]): r for r in results.values()}
+    order = [s for s in SPEEDS if (s, seeds[0]) in by]
+
+    def val(sp: str, d: str, seed: int) -> float:
+        v = by[(sp, seed)][d]
         return -1.0 if v is None else float(v)
+
+    def mean(sp: str, d: str) -> float:
+        return float(np.mean([val(sp, d, s) for s in seeds]))
 
     out: dict[str, Any] = {}
     for d in ("flexion", "extension"):
-        steps = [(val(b, d) - val(a, d)) / max(abs(val(a, d)), 1e-9) for a, b in zip(order[:-1], order[1:],
-                                                                                    strict=False)]
-        out[f"isotonic {d}: force rises with speed"] = {
-            "holds": all(x > 0 for x in steps), "margin": min(steps), "band": 0.0,
-            "what": " < ".join(f"{val(s, d):.1f}" for s in order) + " N"}
-    gaps = [(val(s, "flexion") - val(s, "extension")) / max(abs(val(s, "extension")), 1e-9) for s in order]
-    out["isotonic: flexion above extension"] = {"holds": all(x > 0 for x in gaps), "margin": min(gaps), "band": 0.0,
-                                                "what": ", ".join(f"{s} {val(s, 'flexion'):.1f}/"
-                                                                  f"{val(s, 'extension'):.1f} N" for s in order)}
+        worst = [min((val(b, d, s) - val(a, d, s)) / max(abs(val(a, d, s)), 1e-9)
+                     for a, b in zip(order[:-1], order[1:], strict=False)) for s in seeds]
+        out[f"isotonic {d}: force rises with speed"] = seeded_verdict(
+            worst, " < ".join(f"{mean(sp, d):.1f}" for sp in order) + " N")
+    gaps = [min((val(sp, "flexion", s) - val(sp, "extension", s)) / max(abs(val(sp, "extension", s)), 1e-9)
+                for sp in order) for s in seeds]
+    out["isotonic: flexion above extension"] = seeded_verdict(
+        gaps, ", ".join(f"{sp} {mean(sp, 'flexion'):.1f}/{mean(sp, 'extension'):.1f} N" for sp in order))
     return out

@@ -59,9 +59,9 @@ def errors_deg(bag: Path) -> dict[str, float]:
 
 
 def run(args) -> int:
+    from rehab_studies.map_table import map_verdicts, shipped_maps
     from rehab_tools.inprocess import node_parameters
     from rehab_tools.nodeset import NodeSetError, load_nodeset
-    from rehab_tools.repro.claim_map import map_verdicts, shipped_maps
     from rehab_tools.runner import run_nodeset
 
     base = Path.cwd() / "bags" / f"repro_pehlivan2013_{datetime.now():%Y%m%d_%H%M%S}"
@@ -105,7 +105,7 @@ def run(args) -> int:
 
 
 def format_report(r: dict[str, Any]) -> str:
-    from rehab_tools.repro.claim_map import format_map_verdicts
+    from rehab_studies.map_table import format_map_verdicts
 
     g = r["gains"]
     lines = [f"pehlivan2013 — wrist 0.95 Hz 0.3 rad sinusoid, errors after {r['settle_s']:g} s, through the graph",
@@ -129,15 +129,21 @@ def format_report(r: dict[str, Any]) -> str:
 # ---------------------------------------------------------------------------- claim map (``--map``)
 #: off the trajectory: the wrist starts this far from the sine's first point [rad] (half its amplitude)
 OFF_START_RAD = 0.15
-MAP_SEEDS = 1          # the pehlivan2013 plant has no random part: one run per case
+#: the pehlivan2013 plant has no random part unless the map adds a tremor: one run per case by default
+MAP_SEEDS = 1
+#: with a tremor (random frequency, phase and size per seed), a tie is rerun with this many seeds
+MAP_TIE_SEEDS = 5
+#: the tremor axis: a burst on the wrist over the judged window (after SETTLE_S), 5-7 Hz (the plant's)
+TREMOR_START_S = SETTLE_S
 MAP_NODE_PARAMS = True
 MAP_AXES = {
     "adaptation_speed": "factor on every adaptation gain (sl_gamma_a, sl_gamma_v, sl_gamma_rbf; 1 = the node set's)",
     "start": f"on (the wrist starts on the trajectory) | off ({OFF_START_RAD:g} rad away)",
     "rbf_count": "Gaussian RBFs per DOF (sl_rbf_count; paper: 80)",
     "load_kg": "the hand load (plant payload_kg; paper: 1)",
+    "tremor_nm": "a seeded tremor burst on the wrist over the judged window [N m] (paper: a relaxed hand, 0)",
 }
-MAP_DEFAULTS = {"adaptation_speed": 1.0, "start": "on", "rbf_count": 80, "load_kg": 1.0}
+MAP_DEFAULTS = {"adaptation_speed": 1.0, "start": "on", "rbf_count": 80, "load_kg": 1.0, "tremor_nm": 0.0}
 
 
 def map_base(args) -> dict[str, Any]:
@@ -158,8 +164,19 @@ def _map_overrides(cell: dict[str, Any], case: str) -> list[str]:
     out += [f"controller.{g}={float(cp[g]) * f:.9g}" for g in ("sl_gamma_a", "sl_gamma_v", "sl_gamma_rbf")]
     if cell["start"] == "off":
         out.append(f"plant.initial_positions=[{OFF_START_RAD}]")
+    tremor = float(cell.get("tremor_nm", 0.0))
+    if not tremor >= 0:
+        raise ValueError(f"tremor_nm must be >= 0, not {tremor}")
+    if tremor > 0:
+        out.append(f"plant.disturbances=tremor {TREMOR_START_S:g} {load_duration_s() - TREMOR_START_S:g} {tremor:g}")
     out += [f"{k}={v}" for k, v in cell.items() if k not in MAP_DEFAULTS]   # NODE.NAME axes
     return out
+
+
+def load_duration_s() -> float:
+    from rehab_tools.nodeset import load_nodeset
+
+    return float(load_nodeset(STUDY).duration_s)
 
 
 def map_jobs(cell: dict[str, Any], seeds: list[int], extra: list[str]) -> list[tuple]:
@@ -180,15 +197,19 @@ def map_run_job(job: tuple) -> dict[str, Any]:
 
 
 def map_claims(cell: dict[str, Any], results: dict[tuple, dict[str, Any]], seeds: list[int]) -> dict[str, Any]:
-    by = {}
-    for r in results.values():
-        by.setdefault(r["case"], []).append(r["mae_deg"])
-    a, p1, p3 = (float(np.mean(by[c])) for c in ("adaptive", "pd_same_gains", "pd_3x_gains"))
-    ratio = max(a, p3) / min(a, p3)
+    """Per seed the margin of each claim; over seeds the verdict (:func:`seeded_verdict`)."""
+    from rehab_studies.verdicts import seeded_verdict
+
+    by: dict[tuple[str, int], float] = {(r["case"], r["seed"]): r["mae_deg"] for r in results.values()}
+    better, within = [], []
+    for s in seeds:
+        a, p1, p3 = (by[(c, s)] for c in ("adaptive", "pd_same_gains", "pd_3x_gains"))
+        better.append((p1 - a) / p1)
+        within.append(FACTOR / (max(a, p3) / min(a, p3)) - 1.0)
+    a, p1, p3 = (float(np.mean([by[(c, s)] for s in seeds])) for c in ("adaptive", "pd_same_gains", "pd_3x_gains"))
     return {
-        "adaptive better than PD with the same gains": {
-            "holds": a < p1, "margin": (p1 - a) / p1, "band": 0.0, "what": f"adaptive {a:.3f} vs PD {p1:.3f} deg"},
-        f"PD at 3x gains within {FACTOR:g}x of adaptive": {
-            "holds": ratio <= FACTOR, "margin": FACTOR / ratio - 1.0, "band": 0.0,
-            "what": f"adaptive {a:.3f} vs PD 3x {p3:.3f} deg (ratio {ratio:.2f})"},
+        "adaptive better than PD with the same gains": seeded_verdict(
+            better, f"adaptive {a:.3f} vs PD {p1:.3f} deg"),
+        f"PD at 3x gains within {FACTOR:g}x of adaptive": seeded_verdict(
+            within, f"adaptive {a:.3f} vs PD 3x {p3:.3f} deg (ratio {max(a, p3) / min(a, p3):.2f})"),
     }

@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from rehab_contracts import topics
+
 STUDY = "zhang2011"
 PAPER_BOUND_RAD = 0.005
 AFTER_S = 9.0
@@ -58,7 +60,7 @@ def evaluate_bag(bag: Path) -> dict[str, Any]:
     t = s.state_t[si] - s.state_t[si][0]
     e = s.q[si] - s.qd[ri_]
     tau_robot = s.tau[ci]
-    p_ns, p_names, p_eff = _joint_topic(bag, "/rehab/patient/effort")
+    p_ns, p_names, p_eff = _joint_topic(bag, topics.PATIENT_EFFORT)
     pidx = {int(ns): i for i, ns in enumerate(p_ns)}
     order = [p_names.index(j) for j in s.joint_names]
     human = np.array([p_eff[pidx[int(ns)]][order] for ns in s.state_ns[si]])
