@@ -1,6 +1,7 @@
-"""The pan2013 reproduction's readings (rehab_tools.repro.pan2013_readings):
-what each reading changes in the runs, which runs it can share, and that the
-control reading runs exactly the reproduction as it was."""
+"""The pan2013 reproduction's readings (rehab_studies.repro.pan2013.readings):
+what each reading changes in the runs — judged on the runs' results, not on
+the overrides it writes —, which runs it can share, and that the control
+reading runs exactly the reproduction as it was."""
 from __future__ import annotations
 
 import math
@@ -8,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from rehab_tools.repro import pan2013 as study
-from rehab_tools.repro import pan2013_readings as rd
+from rehab_studies.repro.pan2013 import readings as rd
+from rehab_studies.repro.pan2013.config import experiment
+from rehab_studies.repro.pan2013.runs import reading_run, run_case, run_job
 
 
 def test_named_readings_and_checks():
@@ -34,35 +36,84 @@ def test_runs_are_shared_where_a_reading_cannot_change_them():
     assert rd.run_key(c, "pulse_linear") == rd.run_key(b, "pulse_linear")
 
 
-def test_sweeps_disturbances_and_damping():
+def _session(items: list[str], method: str = "linear", duration_s: float = 2.9, session: str = "small"):
+    """An in-process session of a reading (before the first disturbance at 3 s unless longer)."""
+    return reading_run(rd.reading("control", items), method, experiment()["sessions"][session], 1, [], duration_s)[1]
+
+
+def test_plan_disturbance_and_damping_helpers():
     pos, times = rd.plan_for(1)
     assert pos == [-0.45, 0.45] and times == [0.0, 18.1]
     pos, times = rd.plan_for(4)
     assert pos == [-0.45, 0.45, -0.45, 0.45, -0.45] and times == pytest.approx([0, 4.525, 9.05, 13.575, 18.1])
-    assert rd.disturbances_for("mixed", 1.0) == "twitch 3.0 1.0 2; tremor 6.0 1.5 1; push 10.5 2.0 2"
-    assert rd.disturbances_for("tremor", 2.0) == "tremor 3.0 1.0 2; tremor 6.0 1.5 2; tremor 10.5 2.0 2"
     b = rd.viscous_friction_for(0.7)
     assert rd.damping_ratio_of(b) == pytest.approx(0.7)
     # the node set's own: (1.5 + 0.91) / (2 sqrt(300 x 0.589)) ~ 0.09
     assert rd.damping_ratio_of(0.91) == pytest.approx(2.41 / (2 * math.sqrt(300 * 0.58899)), rel=1e-3)
     with pytest.raises(ValueError):
         rd.viscous_friction_for(0.01)       # below what the PID's K_d gives alone
-    over = rd.run_overrides(rd.reading("control", ["sweeps=1", "damping_ratio=0.7", "disturbance_kind=push",
-                                                   "pulse=offset_point", "point_rate_hz=100"]), "pulse_linear")
-    assert "interpolator.plan_times_s=[0.0, 18.1]" in over
-    assert any(o.startswith("plant.viscous_friction=") for o in over)
-    assert "interpolator.pulse_points_per_s=100.0" in over and any("max_velocity" in o for o in over)
-    accumulate = rd.reading("pulse_accumulate")
-    assert "interpolator.pulse_reading=accumulate_step" in rd.run_overrides(accumulate, "dynamic")
-    assert not any("pulse_reading" in o for o in rd.run_overrides(accumulate, "linear"))
+
+
+def test_sweeps_set_the_reference_speed_of_the_run():
+    one, four = _session(["sweeps=1"], duration_s=1.0), _session([], duration_s=1.0)
+    # linear: constant speed over the range 0.9 rad, in 18.1 s (one sweep) or 18.1 / 4 s
+    assert one.qd_dot[500, 0] == pytest.approx(0.9 / 18.1, rel=1e-9)
+    assert four.qd_dot[500, 0] == pytest.approx(4 * 0.9 / 18.1, rel=1e-9)
+
+
+def test_damping_ratio_sets_the_arms_friction_in_the_run():
+    """At constant speed v the PID's steady error is b v / K_p: under damping
+    ratio 0.7 it grows by the viscous friction's ratio (the plant got b)."""
+    base, damped = _session(["sweeps=1"]), _session(["sweeps=1", "damping_ratio=0.7"])
+    w = base.t > 1.5
+    ratio = float(np.mean((damped.q - damped.qd)[w, 0]) / np.mean((base.q - base.qd)[w, 0]))
+    assert ratio == pytest.approx(rd.viscous_friction_for(0.7) / 0.91, rel=0.1)
+
+
+def test_disturbance_kind_and_size_reach_the_plant():
+    run = _session(["disturbance_kind=tremor", "disturbance_size=2"], duration_s=0.01)
+    eps = run.extras["disturbance_episodes"]
+    assert [e["kind"] for e in eps] == ["tremor"] * 3
+    # the node set's tremor is 1 N m: x 2, with the plant's seeded jitter of at most 20 %
+    assert all(e["size_nm"] == 2.0 and 1.6 <= e["amplitude_nm"] <= 2.4 for e in eps)
+    mixed = _session([], duration_s=0.01).extras["disturbance_episodes"]
+    assert [e["kind"] for e in mixed] == ["twitch", "tremor", "push"]
+
+
+def test_pulse_readings_change_only_the_methods_that_use_eq3():
+    held = _session(["sweeps=1", "pulse=offset_point", "point_rate_hz=100"], method="pulse_linear", duration_s=1.0)
+    steps = np.diff(held.qd[200:400, 0])
+    moving = np.flatnonzero(np.abs(steps) > 1e-12)
+    assert len(moving) == 19 and np.all(np.diff(moving) == 10)      # a new point every 10 ms, held between
+    every_step = _session(["sweeps=1"], method="pulse_linear", duration_s=1.0)
+    assert np.count_nonzero(np.abs(np.diff(every_step.qd[200:400, 0])) > 1e-12) > 150
+    # linear ignores eq. 3's reading: the same run to the bit
+    a = _session(["sweeps=1", "pulse=accumulate_step"], duration_s=1.0)
+    b = _session(["sweeps=1"], duration_s=1.0)
+    assert a.q.tobytes() == b.q.tobytes() and a.tau.tobytes() == b.tau.tobytes()
     assert rd.error_keys(rd.reading("control", ["sae_rate_hz=100", "error_vs=path"])) == ("mae_path", "sae_path_100hz")
 
 
+def test_pulse_sign_against_the_impedance_shaped_reference():
+    """Under a large push the impedance yields; eq. 3's sign taken against
+    θ_l + Δq then differs from the one against θ_l on some steps, and the
+    reference differs accordingly — linear's run is untouched."""
+    items = ["sweeps=1"]
+    bare = _session(items, method="pulse_linear", duration_s=4.5, session="large")
+    shaped = _session([*items, "pulse_sign_vs=impedance"], method="pulse_linear", duration_s=4.5, session="large")
+    assert bare.qd[:3000].tobytes() == shaped.qd[:3000].tobytes() or \
+        np.max(np.abs(bare.qd[:3000] - shaped.qd[:3000])) <= 2 * 0.9 / 18100 + 1e-12
+    assert np.max(np.abs(bare.qd - shaped.qd)) > 0          # during the twitch (3-4 s) the signs differ
+    lin = _session([*items, "pulse_sign_vs=impedance"], method="linear", duration_s=1.0)
+    ref = _session(items, method="linear", duration_s=1.0)
+    assert lin.q.tobytes() == ref.q.tobytes()
+
+
 def test_control_reading_runs_the_reproduction_as_it_was():
-    cfg = study.experiment()
-    old = study.run_case(("pulse_linear", "large", cfg["sessions"]["large"], 1, [], cfg["tail_s"], False))
+    cfg = experiment()
+    old = run_case(("pulse_linear", "large", cfg["sessions"]["large"], 1, [], cfg["tail_s"], False))
     r = rd.reading("control")
-    new = rd.run_job(("pulse_linear", "large", tuple(cfg["sessions"]["large"]), 1, (), cfg["tail_s"],
+    new = run_job(("pulse_linear", "large", tuple(cfg["sessions"]["large"]), 1, (), cfg["tail_s"],
                       rd.run_key(r, "pulse_linear")))
     for seg in ("disturbed", "undisturbed"):
         for k in ("mae", "sae", "samples"):

@@ -1,17 +1,19 @@
-"""rehab repro STUDY --map (rehab_tools.repro.claim_map): the grid, shared runs,
-verdicts and files on a stand-in study; then a real study's map cells
-checked against individual runs of the same cases."""
+"""rehab repro STUDY --map (rehab_studies.claim_map): the grid, shared runs,
+verdicts and files on a stand-in study; then a real study's map cells, run
+on the embedded Dask cluster, checked against individual runs of the same
+cases."""
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import types
 
 import numpy as np
 import pytest
 
-from rehab_tools.repro import claim_map as cm
+from rehab_studies import claim_map as cm
+from rehab_studies.batch import Batches, BatchOptions
+from rehab_studies.map_table import summarise
 
 CALLS: list[tuple] = []
 
@@ -43,7 +45,7 @@ def _fake_study() -> types.ModuleType:
 
 def test_axes_are_parsed_and_checked():
     assert cm.parse_axes(["x=1,2.5", "y=p,q"]) == [("x", [1, 2.5]), ("y", ["p", "q"])]
-    for bad in (["x"], ["x="], ["x=1", "x=2"], ["a=1", "b=2", "c=3"], []):
+    for bad in (["x"], ["x="], ["x=1", "x=2"], ["a=1", "b=2", "c=3", "d=4"], []):
         with pytest.raises(cm.MapError):
             cm.parse_axes(bad)
     mod = _fake_study()
@@ -60,7 +62,8 @@ def test_cells_share_runs_and_each_says_which_claims_hold():
     cells = cm.cells_of([("x", [1.0, 2.0, 3.0]), ("y", ["p", "q"])], mod.map_base(None))
     assert len(cells) == 6 and cells[0] == {"x": 1.0, "y": "p"} and cells[1] == {"x": 1.0, "y": "q"}
     CALLS.clear()
-    out, runs = cm.run_cells(mod, cells, [1], [], jobs=1)
+    with Batches(BatchOptions(workers=0)) as batches:
+        out, runs = cm.run_cells(mod, cells, [[1]] * len(cells), [], batches)
     assert runs == 4 and len(CALLS) == 4                  # 3 distinct a's + the shared b, each run once
     verdicts = [c["claims"]["a below b"]["holds"] for c in out]
     assert verdicts == [True, True, "tie", "tie", False, False]
@@ -68,15 +71,14 @@ def test_cells_share_runs_and_each_says_which_claims_hold():
     table = {"study": "fake", "axis_names": ["x", "y"], "axes": [{"name": "x", "values": [1.0, 2.0, 3.0]},
                                                                  {"name": "y", "values": ["p", "q"]}],
              "cells": out}
-    s = cm.summarise(table)["a below b"]
+    s = summarise(table)["a below b"]
     assert s["verdict"] == "holds only where the map shows" and len(s["holds_in"]) == 2
     assert {"x": 3.0, "y": "q"} in s["fails_in"]
 
 
 def test_run_map_writes_the_table_and_the_png(tmp_path, capsys):
     mod = _fake_study()
-    sys.modules["fake_study"] = mod   # the workers find the stand-in's run function by its module
-    args = argparse.Namespace(map=["x=1,3", "y=p"], seeds=None, set=[], json=False, jobs=2,
+    args = argparse.Namespace(map=["x=1,3", "y=p"], seeds=None, set=[], json=False, workers=0, no_cache=True,
                               map_out=str(tmp_path))
     assert cm.run_map(mod, args) == 0
     table = json.loads((tmp_path / "fake_x_x_y.json").read_text())
@@ -92,11 +94,12 @@ def test_run_map_writes_the_table_and_the_png(tmp_path, capsys):
 def test_pehlivan2013_map_cells_match_individual_runs(tmp_path):
     """A 1 x 2 map (start on/off the trajectory) and the same six cases run one
     by one with the in-process runner: the same errors, so the same verdicts."""
+    from rehab_studies.repro import pehlivan2013 as study
     from rehab_tools.inprocess import node_parameters, run_inprocess
     from rehab_tools.nodeset import load_nodeset
-    from rehab_tools.repro import pehlivan2013 as study
 
-    args = argparse.Namespace(map=["start=on,off"], seeds=None, set=[], json=True, jobs=2, map_out=str(tmp_path))
+    args = argparse.Namespace(map=["start=on,off"], seeds=None, set=[], json=True, workers=2, no_cache=True,
+                              map_out=str(tmp_path))
     assert cm.run_map(study, args) == 0
     table = json.loads(next(tmp_path.glob("pehlivan2013_*.json")).read_text())
     cp = node_parameters(load_nodeset("pehlivan2013"), "rehab_control", "controller")
@@ -122,17 +125,20 @@ def test_pan2013_map_cell_matches_the_old_runner(tmp_path):
     """One cell of a pan2013 map under the control reading, one seed, against
     the eight sessions run one by one with the study's original runner
     (run_case) and judged by the study's claim logic."""
-    from rehab_tools.repro import pan2013 as study
+    from rehab_studies.repro import pan2013 as study
+    from rehab_studies.repro.pan2013.claims import claim_verdicts, combine
+    from rehab_studies.repro.pan2013.config import experiment
+    from rehab_studies.repro.pan2013.runs import run_case
 
-    args = argparse.Namespace(map=["disturbance_size=1"], seeds=1, set=[], json=True, jobs=2,
-                              map_out=str(tmp_path), reading="control", with_=[])
+    args = argparse.Namespace(map=["disturbance_size=1"], seeds=1, set=[], json=True, workers=2, no_cache=True,
+                              map_out=str(tmp_path), reading="control", with_=[], tie_seeds=0)
     assert cm.run_map(study, args) == 0
     table = json.loads(next(tmp_path.glob("pan2013_*.json")).read_text())
-    cfg = study.experiment()
-    runs = {(m, s): study.run_case((m, s, cfg["sessions"][s], 1, [], cfg["tail_s"], False))["summary"]
+    cfg = experiment()
+    runs = {(m, s): run_case((m, s, cfg["sessions"][s], 1, [], cfg["tail_s"], False))["summary"]
             for m in cfg["methods"] for s in cfg["sessions"]}
-    per_seed = {m: [study.combine(runs[(m, "small")], runs[(m, "large")])] for m in cfg["methods"]}
-    expected = study.claim_verdicts(per_seed)
+    per_seed = {m: [combine(runs[(m, "small")], runs[(m, "large")])] for m in cfg["methods"]}
+    expected = claim_verdicts(per_seed)
     got = table["cells"][0]["claims"]
     assert set(got) == set(expected)
     for name, v in expected.items():

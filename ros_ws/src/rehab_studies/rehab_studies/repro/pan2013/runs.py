@@ -49,21 +49,28 @@ def impedance_shaped_position(core, q: np.ndarray) -> np.ndarray:
     return np.asarray(q, dtype=float) - core.law.dq
 
 
+def reading_run(r: dict[str, Any], method: str, session_overrides: list[str], seed: int, extra: list[str],
+                duration_s: float | None = None):
+    """(node set, in-process run) of one method and session under reading r."""
+    from rehab_tools.inprocess import run_inprocess
+    from rehab_tools.nodeset import load_nodeset
+
+    ns = load_nodeset(NODESET)
+    ns.apply_overrides([*case_overrides(method, list(session_overrides), seed, list(extra)), *run_overrides(r, method)])
+    shaped = r["pulse_sign_vs"] == "impedance" and method in PULSE_METHODS
+    return ns, run_inprocess(ns, duration_s, None, stream_position=impedance_shaped_position if shaped else None)
+
+
 def run_job(job: tuple) -> dict[str, Any]:
     """One in-process session of a reading: (method, session, session overrides,
     seed, extra overrides, tail, key[, keep]) -> its summary (``key`` =
     :func:`run_key`; with ``keep`` also its arrays)."""
-    from rehab_tools.inprocess import node_parameters, run_inprocess
-    from rehab_tools.nodeset import load_nodeset
+    from rehab_tools.inprocess import node_parameters
 
     method, session, session_overrides, seed, extra, tail_s, key = job[:7]
     keep = bool(job[7]) if len(job) > 7 else False
     r = {**{k: v for k, (v, _) in PARAMS.items()}, **dict(key)}
-    ns = load_nodeset(NODESET)
-    ns.apply_overrides([*case_overrides(method, list(session_overrides), seed, list(extra)),
-                        *run_overrides(r, method)])
-    shaped = r["pulse_sign_vs"] == "impedance" and method in PULSE_METHODS
-    run = run_inprocess(ns, None, None, stream_position=impedance_shaped_position if shaped else None)
+    ns, run = reading_run(r, method, list(session_overrides), seed, list(extra))
     interp = node_parameters(ns, "rehab_control", "interpolator")
     e = run.q - run.qd
     episodes = run.extras["disturbance_episodes"]
