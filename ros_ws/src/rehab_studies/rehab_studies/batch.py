@@ -145,6 +145,18 @@ class Batches:
                  + (dash if dash else "unavailable (bokeh is not installed)" if not has_bokeh else "unavailable"))
         return self._client
 
+    def warm_up(self, modules: Sequence[str]) -> None:
+        """Start the cluster and import ``modules`` on every worker (serial: here)."""
+        import importlib
+
+        if self.options.serial:
+            for name in modules:
+                importlib.import_module(name)
+            return
+        client = self._connect()
+        for name in modules:
+            client.run(importlib.import_module, name)
+
     def close(self) -> None:
         if self._client is not None:
             self._client.close()
@@ -156,22 +168,25 @@ class Batches:
     # ------------------------------------------------------------------ one batch
     def map(self, fn: Callable[[Any], Any], jobs: Sequence[Any], label: str,
             on_result: Callable[[int, Any], dict[str, Any] | None] | None = None,
-            progress: Progress | None | bool = True, unit: str = "runs") -> list[Any]:
+            progress: bool = True, unit: str = "runs", cache: bool = True) -> list[Any]:
         """``[fn(job) for job in jobs]``, on the cluster (or serially), cached.
 
         ``on_result(index, result)`` is called in this process as each run
         finishes (cached ones first); what it returns goes into that run's
-        JSON line. ``progress``: True for a bar of this batch's runs, a
-        :class:`Progress` the caller advances itself, or False for none."""
+        JSON line. ``progress``: a bar of this batch's runs (False: the caller
+        shows its own). ``cache``: False for runs whose job is not their
+        content (a bag's path). A batch of one run, with no cluster started
+        yet and none given, runs here: a cluster would only add its start."""
         t0 = time.monotonic()
         results: list[Any] = [None] * len(jobs)
         keys: list[str | None] = [None] * len(jobs)
         todo: list[int] = []
         cached = 0
+        store = self.cache if cache else None
         for i, job in enumerate(jobs):
-            if self.cache is not None:
-                keys[i] = self.cache.key(fn, job)
-                hit, value = self.cache.get(keys[i])
+            if store is not None:
+                keys[i] = store.key(fn, job)
+                hit, value = store.get(keys[i])
                 if hit:
                     results[i] = value
                     cached += 1
@@ -184,8 +199,8 @@ class Batches:
 
         def finished(i: int, value: Any, was_cached: bool) -> None:
             results[i] = value
-            if not was_cached and self.cache is not None and keys[i] is not None:
-                self.cache.put(keys[i], value)
+            if not was_cached and store is not None and keys[i] is not None:
+                store.put(keys[i], value)
             info = on_result(i, value) if on_result is not None else None
             if bar is not None:
                 bar.advance(1, {"index": i, "cached": was_cached, **(info or {})})
@@ -194,7 +209,8 @@ class Batches:
         for i in range(len(jobs)):
             if i not in pending:
                 finished(i, results[i], True)
-        if todo and self.options.serial:
+        here = self.options.serial or (len(todo) == 1 and self._client is None and not self.options.scheduler)
+        if todo and here:
             for i in todo:
                 finished(i, fn(jobs[i]), False)
         elif todo:
@@ -208,9 +224,8 @@ class Batches:
         if bar is not None:
             bar.close()
         stats = BatchStats(label, len(jobs), len(todo), cached, time.monotonic() - t0,
-                           self._where if todo and not self.options.serial else
-                           ("serial (this process)" if todo else "cache"),
-                           self._workers if todo and not self.options.serial else 1)
+                           self._where if todo and not here else ("serial (this process)" if todo else "cache"),
+                           self._workers if todo and not here else 1)
         self.history.append(stats)
         self.log(f"[{label}] {len(jobs)} runs: {len(todo)} ran ({stats.where}), {cached} from the cache, "
                  f"{stats.wall_s:.1f} s")

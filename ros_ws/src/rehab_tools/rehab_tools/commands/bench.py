@@ -17,6 +17,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from rehab_tools.bench.screen import run_screen_bench
 
         return 0 if run_screen_bench(seconds=args.screen_s, json_out=args.json)["ok"] else 1
+    if args.studies:  # claim-map throughput and scaling (rehab_studies.studies_bench)
+        from rehab_studies.studies_bench import run_studies_bench
+
+        return 0 if run_studies_bench(cells=args.cells, json_out=args.json)["ok"] else 1
     if not (args.loop or args.analysis or args.laws or args.batch):
         # the whole loop suite, one run: transport, lockstep composed and distributed, realtime, batch
         from rehab_tools.bench.loop import run_loop_bench
@@ -73,5 +77,8 @@ def register(sub) -> None:
     s.add_argument("--screen", action="store_true",
                    help="the realtime loop with the therapist's live page open (web node + headless Chromium) vs not")
     s.add_argument("--screen-s", type=float, default=20.0, help="--screen: seconds of each realtime run")
+    s.add_argument("--studies", action="store_true",
+                   help="a claim map's cells/s at 1 and 2 Dask workers, the scaling, a 64-worker projection")
+    s.add_argument("--cells", type=int, default=8, help="--studies: cells of the map")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_bench)
