@@ -20,7 +20,7 @@ import json
 import sys
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -28,6 +28,39 @@ STUDY = "pehlivan2013"
 SETTLE_S = 2.0
 LOADS_KG = (1.0, 0.5, 2.0)
 FACTOR = 1.5
+
+
+class Errors(TypedDict, total=False):
+    """One run's tracking error after SETTLE_S (``bag`` when recorded)."""
+
+    mae_deg: float
+    rms_deg: float
+    mae_whole_run_deg: float
+    samples: int
+    bag: str
+
+
+class WristRun(TypedDict):
+    """One in-process run of a map cell."""
+
+    case: str
+    seed: int
+    mae_deg: float
+    rms_deg: float
+
+
+class Pehlivan2013Report(TypedDict):
+    study: str
+    gains: dict[str, float]
+    settle_s: float
+    tuning_target_deg: float
+    tuning_target_met: bool
+    adaptive: Errors
+    pd_same_gains: Errors
+    pd_3x_gains: Errors
+    loads: dict[str, dict[str, Errors]]
+    claims: dict[str, bool]
+    maps: dict[str, Any]
 
 
 def add_arguments(parser) -> None:
@@ -44,7 +77,7 @@ def cases(lam: float, kd: float) -> dict[str, list[str]]:
     }
 
 
-def errors_deg(bag: Path) -> dict[str, float]:
+def errors_deg(bag: Path) -> Errors:
     from rehab_bag.reader import load_session
 
     s = load_session(bag)
@@ -68,7 +101,7 @@ def run(args) -> int:
     log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     cp = node_parameters(load_nodeset("pehlivan2013"), "rehab_control", "controller")
     lam, kd = float(cp["sl_lambda"][0]), float(cp["sl_kd"][0])
-    results: dict[str, dict[str, Any]] = {}
+    results: dict[str, dict[str, Errors]] = {}
     for load in args.loads:
         key = f"{load:g}kg"
         results[key] = {}
@@ -91,7 +124,7 @@ def run(args) -> int:
         claims[f"{key}: adaptive better than PD with the same gains"] = a < p1
         claims[f"{key}: PD at 3x gains within {FACTOR:g}x of adaptive"] = max(a, p3) / min(a, p3) <= FACTOR
     nominal = results[f"{args.loads[0]:g}kg"]
-    report = {"study": STUDY, "gains": {"lambda": lam, "kd": kd, "pd_kp": kd * lam, "pd_kd": kd},
+    report: Pehlivan2013Report = {"study": STUDY, "gains": {"lambda": lam, "kd": kd, "pd_kp": kd * lam, "pd_kd": kd},
               "settle_s": SETTLE_S, "tuning_target_deg": 0.6,
               "tuning_target_met": nominal["adaptive"]["mae_deg"] <= 0.6,
               "adaptive": nominal["adaptive"], "pd_same_gains": nominal["pd_same_gains"],
@@ -104,7 +137,7 @@ def run(args) -> int:
     return 0
 
 
-def format_report(r: dict[str, Any]) -> str:
+def format_report(r: Pehlivan2013Report) -> str:
     from rehab_studies.map_table import format_map_verdicts
 
     g = r["gains"]
@@ -184,7 +217,7 @@ def map_jobs(cell: dict[str, Any], seeds: list[int], extra: list[str]) -> list[t
             for case in ("adaptive", "pd_same_gains", "pd_3x_gains") for s in seeds]
 
 
-def map_run_job(job: tuple) -> dict[str, Any]:
+def map_run_job(job: tuple) -> WristRun:
     """One in-process run: max |e| after SETTLE_S [deg] (as the graph study reads its bags)."""
     from rehab_tools.inprocess import run_inprocess
     from rehab_tools.nodeset import load_nodeset

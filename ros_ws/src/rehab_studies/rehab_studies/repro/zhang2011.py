@@ -19,7 +19,7 @@ import json
 import sys
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 
@@ -29,6 +29,27 @@ STUDY = "zhang2011"
 PAPER_BOUND_RAD = 0.005
 AFTER_S = 9.0
 CASES = {"rbf": "computed_torque_rbf", "no_rbf": "computed_torque"}
+
+
+class BagEvaluation(TypedDict):
+    """One recorded run: the errors per joint and the torques' same-sign share."""
+
+    bag: str
+    joints: list[str]
+    mae_after_9s_rad: dict[str, float | None]
+    mae_rad: dict[str, float]
+    same_sign_share: dict[str, float]
+    samples: int
+    faults: int
+
+
+class Zhang2011Report(TypedDict):
+    study: str
+    duration_s: float
+    rbf: BagEvaluation
+    no_rbf: BagEvaluation
+    claims: dict[str, bool]
+    paper: dict[str, float]
 
 
 def add_arguments(parser) -> None:
@@ -48,7 +69,7 @@ def _joint_topic(bag: Path, topic: str) -> tuple[np.ndarray, list[str], np.ndarr
     return np.asarray(stamps, dtype=np.int64), names, np.asarray(efforts)
 
 
-def evaluate_bag(bag: Path) -> dict[str, Any]:
+def evaluate_bag(bag: Path) -> BagEvaluation:
     from rehab_analysis.indices import TrackingIndices
     from rehab_bag.reader import load_session
 
@@ -88,7 +109,7 @@ def run(args) -> int:
     root = Path.cwd()
     base = root / "bags" / f"repro_zhang2011_{datetime.now():%Y%m%d_%H%M%S}"
     log = (lambda m: print(m, file=sys.stderr)) if args.json else print
-    results: dict[str, Any] = {}
+    results: dict[str, BagEvaluation] = {}
     for case, law in CASES.items():
         try:
             res = run_nodeset(load_nodeset("zhang2011"), duration_s=args.duration, bag=base / case,
@@ -107,7 +128,7 @@ def run(args) -> int:
         "no_rbf_error_far_larger (sanity, not the paper's)": all(
             no["mae_after_9s_rad"][j] > 10 * rbf["mae_after_9s_rad"][j] for j in rbf["joints"]),
     }
-    report = {"study": STUDY, "duration_s": args.duration, "rbf": rbf, "no_rbf": no, "claims": claims,
+    report: Zhang2011Report = {"study": STUDY, "duration_s": args.duration, "rbf": rbf, "no_rbf": no, "claims": claims,
               "paper": {"mae_after_9s_rad_bound": PAPER_BOUND_RAD, "no_rbf_independent_check_rad": 0.25}}
     if args.json:
         print(json.dumps(report))
@@ -116,7 +137,7 @@ def run(args) -> int:
     return 0  # ran; a claim that is not reproduced is reported, not an error
 
 
-def format_report(r: dict[str, Any]) -> str:
+def format_report(r: Zhang2011Report) -> str:
     lines = [f"zhang2011 — computed torque with and without RBF compensation, {r['duration_s']:g} s, "
              "through the graph (lockstep, recorded)", ""]
     lines.append(f"{'joint':<14} {'paper':>14} {'RBF max|e| t>=9s':>18} {'no RBF t>=9s':>14} "

@@ -3,14 +3,54 @@ values from its two sessions, the comparisons with the seeds' spread as the
 tie band, and the means over seeds."""
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
+from rehab_studies.map_table import Holds
 from rehab_studies.repro.pan2013.config import BY_FAR, METHOD_CODES, SEGMENTS
+from rehab_studies.repro.pan2013.summary import SessionSummary
 
 
-def combine(small: dict[str, Any], large: dict[str, Any], mae_key: str = "mae", sae_key: str = "sae") -> dict[str, Any]:
+class Comparison(TypedDict):
+    """a against b over seeds (:func:`compare_margin`)."""
+
+    holds: Holds
+    margin: float
+    band: float
+
+
+class ClaimVerdict(TypedDict):
+    """One claim: the deciding comparison's verdict, margin and band, what it
+    compared, every comparison's verdict, and the claim's own figures."""
+
+    holds: Holds
+    margin: float
+    band: float
+    what: str
+    comparisons: dict[str, Holds]
+    extra: dict[str, Any]
+
+
+class SeedValues(TypedDict):
+    """One seed's Table 2 (per segment MAE/SAE), Table 3 and method shares of a method."""
+
+    table2: dict[str, dict[str, float]]
+    table3: dict[str, float]
+    share: dict[str, dict[str, float]]
+
+
+class Aggregate(TypedDict):
+    table2: dict[str, dict[str, dict[str, float]]]
+    table3: dict[str, dict[str, float]]
+    spread: dict[str, Any]
+    method_share: dict[str, dict[str, float]]
+
+
+PerSeed = dict[str, list[SeedValues]]
+
+
+def combine(small: SessionSummary, large: SessionSummary, mae_key: str = "mae", sae_key: str = "sae") -> SeedValues:
     """One seed's Table 2/3 values of a method from its two sessions (``mae_key``/
     ``sae_key``: which of the summary's error variants fills Table 2)."""
     und = {"mae": max(small["undisturbed"][mae_key], large["undisturbed"][mae_key]),
@@ -36,7 +76,7 @@ def mean_std(values: list[float]) -> tuple[float, float]:
 
 
 def compare_margin(a: list[float], b: list[float], smaller_is_better: bool = True,
-                   scale: float | None = None) -> dict[str, Any]:
+                   scale: float | None = None) -> Comparison:
     """a against b over seeds: ``holds`` True if a beats b beyond the seeds'
     spread (the larger of the two standard deviations), "tie" within it, False
     otherwise; ``margin`` = the difference in a's favour and ``band`` = the
@@ -44,17 +84,17 @@ def compare_margin(a: list[float], b: list[float], smaller_is_better: bool = Tru
     (ma, sa), (mb, sb) = mean_std(a), mean_std(b)
     spread = max(sa, sb)
     diff = (mb - ma) if smaller_is_better else (ma - mb)
-    holds: bool | str = "tie" if abs(diff) <= spread else bool(diff > 0)
+    holds: Holds = "tie" if abs(diff) <= spread else bool(diff > 0)
     den = scale if scale is not None else (abs(mb) if abs(mb) > 1e-300 else 1.0)
     return {"holds": holds, "margin": diff / den, "band": spread / den}
 
 
-def compare(a: list[float], b: list[float], smaller_is_better: bool = True) -> bool | str:
+def compare(a: list[float], b: list[float], smaller_is_better: bool = True) -> Holds:
     """True if a beats b beyond the seeds' spread, "tie" within it, False otherwise."""
     return compare_margin(a, b, smaller_is_better)["holds"]
 
 
-def all_of(results: list[bool | str]) -> bool | str:
+def all_of(results: list[Holds]) -> Holds:
     if any(r is False for r in results):
         return False
     if any(r == "tie" for r in results):
@@ -62,7 +102,7 @@ def all_of(results: list[bool | str]) -> bool | str:
     return True
 
 
-def all_of_margins(comps: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def all_of_margins(comps: dict[str, Comparison]) -> dict[str, Any]:
     """Every comparison must hold; the margin and band of the deciding one: a
     failing comparison before a tie before one that holds, and among equals
     the one furthest below its line (margin − band)."""
@@ -72,7 +112,7 @@ def all_of_margins(comps: dict[str, dict[str, Any]]) -> dict[str, Any]:
             "band": comps[worst]["band"], "what": worst}
 
 
-def evaluate_claims(per_seed: dict[str, list[dict[str, Any]]]) -> tuple[dict[str, Any], dict[str, Any]]:
+def evaluate_claims(per_seed: PerSeed) -> tuple[dict[str, Holds], dict[str, Any]]:
     """The claims of docs/papers.md, each true/false/"tie", and what they compared
     (each claim's detail has its ``margin`` and ``band``, :func:`compare_margin`)."""
     verdicts = claim_verdicts(per_seed)
@@ -82,7 +122,7 @@ def evaluate_claims(per_seed: dict[str, list[dict[str, Any]]]) -> tuple[dict[str
     return claims, detail
 
 
-def claim_verdicts(per_seed: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+def claim_verdicts(per_seed: PerSeed) -> dict[str, ClaimVerdict]:
     """Each claim: ``holds``, ``margin``, ``band``, ``what`` (the deciding
     comparison) and ``comparisons`` (every comparison's verdict)."""
     def t2(method, seg, idx):
@@ -124,7 +164,7 @@ def claim_verdicts(per_seed: dict[str, list[dict[str, Any]]]) -> dict[str, dict[
     return out
 
 
-def aggregate(per_seed: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+def aggregate(per_seed: PerSeed) -> Aggregate:
     table2, table3, spread2, spread3 = {}, {}, {}, {}
     for method, seeds in per_seed.items():
         table2[method], spread2[method] = {}, {}

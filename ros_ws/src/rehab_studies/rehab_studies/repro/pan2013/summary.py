@@ -1,16 +1,32 @@
 """What the tables need from one in-process session (plain numpy)."""
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
+
+
+class Torque(TypedDict):
+    mat: float
+    mart: float
+    mart01: float
+
+
+class SessionSummary(TypedDict):
+    """One session's figures: per segment (``disturbed``, ``undisturbed``) the
+    tracking (``mae``, ``sae``, ``sae_100hz``, ``mae_path``, ``sae_path``, ...),
+    ``samples`` and ``methods`` (code -> samples); the whole run's torque."""
+
+    disturbed: dict[str, Any]
+    undisturbed: dict[str, Any]
+    torque: Torque
 
 #: rates SAE is also summed at, besides the control rate (pan2013 gives no recording rate)
 SAE_RATES_HZ = (100.0,)
 
 
 def session_summary(t: np.ndarray, e: np.ndarray, tau: np.ndarray, method: np.ndarray,
-                    episodes: list[dict[str, Any]], tail_s: float, e_path: np.ndarray | None = None) -> dict[str, Any]:
+                    episodes: list[dict[str, Any]], tail_s: float, e_path: np.ndarray | None = None) -> SessionSummary:
     """What the tables need from one session (joint 0): disturbed and undisturbed
     tracking (MAE, SAE and sample counts), whole-run torque indices, method counts.
 
@@ -39,6 +55,6 @@ def session_summary(t: np.ndarray, e: np.ndarray, tau: np.ndarray, method: np.nd
                 seg[f"sae{variant}_{rate:g}hz"] = sg.tracking(ev[::stride], mask[::stride])["sae_rad"][0]
         out[name] = seg
     tq = sg.torque(t, tau0)
-    out["torque"] = {"mat": tq["mat_nm"][0], "mart": tq["mart_nm_s"][0], "mart01": tq["mart_0p1s_nm_s"][0]}
-    return out
+    torque: Torque = {"mat": tq["mat_nm"][0], "mart": tq["mart_nm_s"][0], "mart01": tq["mart_0p1s_nm_s"][0]}
+    return {"disturbed": out["disturbed"], "undisturbed": out["undisturbed"], "torque": torque}
 
