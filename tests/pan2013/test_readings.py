@@ -34,6 +34,9 @@ def test_runs_are_shared_where_a_reading_cannot_change_them():
     assert rd.run_key(a, "pulse_linear") != rd.run_key(b, "pulse_linear")
     c = rd.reading("control", ["sae_rate_hz=100"])                  # evaluation only: the same runs
     assert rd.run_key(c, "pulse_linear") == rd.run_key(b, "pulse_linear")
+    # 0 and 0.0 are one value: the same run key, so the same cached run
+    assert repr(rd.run_key(rd.reading("control", ["damping_ratio=0"]), "lspb")) == \
+        repr(rd.run_key(rd.reading("control", ["damping_ratio=0.0"]), "lspb"))
 
 
 def _session(items: list[str], method: str = "linear", duration_s: float = 2.9, session: str = "small"):

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rehab_tools</name>
   <version>0.1.0</version>
-  <description>The rehab CLI: node sets and their runner, the in-process batch runner, graph introspection, benchmarks and the reproduction studies.</description>
+  <description>The rehab CLI: node sets and their runner, the in-process batch runner, graph introspection and benchmarks. The reproduction studies are the rehab_studies package, which the CLI imports only in its study commands.</description>
   <maintainer email="rehab-stack@example.org">rehab stack maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>

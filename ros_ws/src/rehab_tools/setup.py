@@ -15,7 +15,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="The rehab CLI, node sets, runners, benchmarks, reproductions",
+    description="The rehab CLI, node sets, runners, benchmarks",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -34,8 +34,8 @@ def plot_map(table: MapTable, path: Path) -> None:
     panels = [(c, z) for c in claims for z in pages]
     ncols = len(pages) if len(pages) > 1 else min(len(claims), 3)
     nrows = math.ceil(len(panels) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols + 0.6, 1.2 + (0.5 * len(rows) + 1.1) * nrows),
-                             squeeze=False)
+    width, height = 3.6 * ncols + 0.6, 1.4 + (0.5 * len(rows) + 1.1) * nrows
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False)
     for k, (name, z) in enumerate(panels):
         ax = axes[k // ncols][k % ncols]
         img = [[to_rgb(COLOURS[None])] * len(cols) for _ in rows]
@@ -59,10 +59,12 @@ def plot_map(table: MapTable, path: Path) -> None:
         ax.set_title(title, fontsize=6.5)
     for k in range(len(panels), nrows * ncols):
         axes[k // ncols][k % ncols].axis("off")
-    fig.suptitle(f"{table['study']}: claims over {' x '.join(names)} (green holds, grey tie, red fails; "
-                 f"margin ± seeds' spread, sN = seeds that decided it)\nbase: {_wrap(json.dumps(table['base']), 140)}",
-                 fontsize=8)
-    fig.tight_layout()
+    chars = int(width * 15)     # characters per line of the title at its font size
+    title = _wrap(f"{table['study']}: claims over {' x '.join(names)} (green holds, grey tie, red fails; "
+                  f"margin ± seeds' spread, sN = seeds that decided it)", chars)
+    title += "\nbase: " + _wrap(json.dumps(table["base"]), chars)
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.16 * (title.count("\n") + 1) + 0.1) / height))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

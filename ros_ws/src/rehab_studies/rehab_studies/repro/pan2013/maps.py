@@ -7,7 +7,7 @@ from typing import Any
 
 from rehab_studies.repro.pan2013.claims import claim_verdicts, combine
 from rehab_studies.repro.pan2013.config import experiment
-from rehab_studies.repro.pan2013.readings import DEFAULT, PARAMS, check, error_keys, reading, run_key
+from rehab_studies.repro.pan2013.readings import DEFAULT, PARAMS, canonical, check, error_keys, reading, run_key
 from rehab_studies.repro.pan2013.runs import run_job
 
 MAP_SEEDS = 2
@@ -26,7 +26,7 @@ def _split(cell: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
     r = {k: v for k, v in cell.items() if k in PARAMS or k == "reading"}
     nodes = [f"{k}={v}" for k, v in cell.items() if k not in r]
     check(r)
-    return r, nodes
+    return canonical(r), nodes
 
 
 def map_jobs(cell: dict[str, Any], seeds: list[int], extra: list[str]) -> list[tuple]:

@@ -102,8 +102,18 @@ def reading(name: str = DEFAULT, items: list[str] | None = None) -> dict[str, An
         k, v = item.split("=", 1)
         r[k] = parse_value(v)
     check(r)
+    r = canonical(r)
     r["reading"] = name
     return r
+
+
+#: the reading's real-valued parameters: one type each, so that 0 and 0.0 make the same run key
+REAL_PARAMS = ("point_rate_hz", "damping_ratio", "disturbance_size", "sae_rate_hz")
+
+
+def canonical(r: dict[str, Any]) -> dict[str, Any]:
+    """r with its real-valued parameters as floats (a checked reading)."""
+    return {k: float(v) if k in REAL_PARAMS else v for k, v in r.items()}
 
 
 def check(r: dict[str, Any]) -> None:
