@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from rehab_studies.repro.pan2013 import readings as rd
+import rehab_studies.repro.pan2013.readings as rd
 from rehab_studies.repro.pan2013.claims import aggregate, claim_verdicts, evaluate_claims
 from rehab_studies.repro.pan2013.config import (
     DEFAULT_SEEDS,
