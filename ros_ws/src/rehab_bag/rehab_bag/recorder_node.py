@@ -8,6 +8,12 @@ lets it fall behind without losing a message. On SIGINT/SIGTERM it drains
 what is still queued, then closes the bag so the metadata's counts match the
 file.
 
+The bag is written off the loop: a message's callback (a DDS delivery, or
+in a managed process the loop's broadcaster handing over the CDR it packed)
+only appends it to a queue; a writer thread of its own canonicalises,
+stamps and writes it, and closes the chunks. The loop's period never waits
+for the file.
+
 Killed without warning (SIGKILL, OOM, power cut of the process), it leaves
 every complete chunk of the MCAP file on disk: the writer closes a chunk
 when it spans ``chunk_s`` of log time or has been open ``chunk_s`` of wall
@@ -18,7 +24,9 @@ recover`` then rebuilds the summary and metadata.yaml (docs/bags.md).
 """
 from __future__ import annotations
 
+import threading
 import time
+from collections import deque
 from datetime import datetime
 from pathlib import Path
 
@@ -27,8 +35,9 @@ from rclpy.qos import QoSProfile
 from rehab_bag.cdr_canonical import canonical_function
 from rehab_bag.writer import CHUNK_S, SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
 from rehab_contracts.diagnostics import Diagnostics
+from rehab_contracts.loop_manager import RECORDER
 from rehab_contracts.messages import message_class
-from rehab_contracts.node_main import WALL_CLOCK, run_node
+from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
@@ -85,6 +94,8 @@ def _qos_yaml(qos: QoSProfile) -> str:
 
 
 class RecorderNode(RehabNode):
+    loop_role = RECORDER
+
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_bag")
@@ -93,11 +104,16 @@ class RecorderNode(RehabNode):
         self.bag_path = Path(path)
         chunk_s = float(self.p["chunk_s"])
         self.writer = SessionBagWriter(self.bag_path, chunk_s=chunk_s, chunk_wall_s=chunk_s)
-        # a chunk open while nothing comes is written after chunk_s of wall time
-        self.create_timer(chunk_s / 2, self.writer.flush_if_due, clock=WALL_CLOCK)
         self.last_stamp_ns = 0
         self.last_message = time.monotonic()
         self.received = 0
+        self.queue: deque[tuple[str, bytes, bool]] = deque()
+        self.wlock = threading.Lock()
+        self.chunk_s = chunk_s
+        self._wake = threading.Event()
+        self._writing = True
+        self._thread = threading.Thread(target=self._write_loop, name="bag writer", daemon=True)
+        self._thread.start()
         self.canon: dict[str, object] = {}
         self.pending: list[str] = []
         for topic in self.p["topics"]:
@@ -120,15 +136,15 @@ class RecorderNode(RehabNode):
 
     def subscribe(self, topic: str, msgtype: str) -> None:
         qos = self.qos_for(topic)
-        self.writer.add_topic(topic, msgtype, _qos_yaml(qos))
+        with self.wlock:               # the writer thread may be writing
+            self.writer.add_topic(topic, msgtype, _qos_yaml(qos))
         cls = message_class(msgtype)
         # Only a leading Header/Time is a stamp: the first bytes of e.g. a
         # std_msgs/String are its length and text.
         stamped = has_leading_stamp(msgtype, self.writer.typestore)
-        # Composed with the loop (a container), a topic published in this
-        # process comes from the direct bus (serialized at publish time, after
-        # the loop's own deliveries: no DDS hop, never lost, never delaying a
-        # step); the others come from DDS, raw.
+        # In a managed process a topic published there comes from its
+        # broadcaster (the CDR the loop packed: no DDS hop, never lost, never
+        # delaying a period); the others come from DDS, raw.
         # Every message is written in canonical CDR (cdr_canonical): a
         # lockstep session gives the same bytes composed or distributed.
         self.canon[topic] = canonical_function(self.writer.typestore, msgtype)
@@ -145,6 +161,27 @@ class RecorderNode(RehabNode):
                 self.pending.remove(topic)
 
     def on_message(self, topic: str, data: bytes, stamped: bool = True) -> None:
+        """Queue the message for the writer thread (a DDS callback or the loop's broadcaster)."""
+        self.queue.append((topic, data, stamped))
+        self.last_message = time.monotonic()
+
+    def _write_loop(self) -> None:
+        """The writer thread: the queue to the file; a chunk open while
+        nothing comes is written after chunk_s of wall time."""
+        q = self.queue
+        while self._writing or q:
+            if not q:
+                self._wake.wait(self.chunk_s / 2)
+                self._wake.clear()
+                with self.wlock:
+                    if not self.writer.closed:
+                        self.writer.flush_if_due()
+                continue
+            with self.wlock:
+                while q:
+                    self.write(*q.popleft())
+
+    def write(self, topic: str, data: bytes, stamped: bool = True) -> None:
         # A stamped message is logged at its stamp, 0 included (step 0 of a
         # lockstep session); an unstamped one — or a latched configuration
         # message (mode, plan) whose header was left at zero — at the latest
@@ -156,13 +193,15 @@ class RecorderNode(RehabNode):
             self.last_stamp_ns = max(self.last_stamp_ns, stamp)
         self.writer.write_raw(topic, stamp, self.canon[topic](data))
         self.received += 1
-        self.last_message = time.monotonic()
 
     def draining(self) -> bool:
         """After a stop signal: go on while messages still came recently."""
-        return time.monotonic() - self.last_message < self.p["drain_s"]
+        return bool(self.queue) or time.monotonic() - self.last_message < self.p["drain_s"]
 
     def close(self) -> None:
+        self._writing = False
+        self._wake.set()
+        self._thread.join(timeout=30.0)
         self.writer.close()
         counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()) if n)
         self.get_logger().info(f"closed {self.bag_path} ({self.received} messages; {counts})")

@@ -1,31 +1,33 @@
 """container: several of the stack's nodes in one process, like rclcpp's
-component container, with the loop delivered directly between them.
+component container; holding the whole loop, it runs it managed.
 
     container --node plant=rehab_hw_sim.plant_node:PlantNode \\
               --node controller=rehab_control.controller_node:ControllerNode \\
-              [--no-direct] --ros-args --params-file loop.params.yaml
+              [--unmanaged] --ros-args --params-file loop.params.yaml
 
 Each ``--node NAME=MODULE:CLASS`` is created with that name (the params
 file holds one section per node name, as for separate processes); its
 topics, parameters and services are the same as when it runs alone under
 ``ros2 run``. The nodes share one rclpy context (one DDS participant) and one
-EventsExecutor; their loop topics are delivered in-process through a
-:class:`~rehab_contracts.direct.DirectBus` (``--no-direct``: through DDS
-only, for comparison). An exception in one node's callback is reported and
-handed to every node's ``on_peer_fault`` (the plant enters its safe hold);
-the process goes on, so the plant keeps its limb safe and the session keeps
-recording.
+EventsExecutor. When they include the loop's roles (a hardware node, an
+interpolator, a controller: ``loop_role``), a
+:class:`~rehab_contracts.loop_manager.LoopManager` runs the loop: one
+thread, read → interpolator → evaluator → controller → safety → write per
+period on typed state, the executor in a thread of its own
+(``--unmanaged``: every node on its own through DDS, for comparison). An
+exception in any node's callback is contained and named, and the plant
+enters its safe hold; the process goes on, so the plant keeps its limb safe
+and the session keeps recording.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
-import traceback
 from collections.abc import Callable
 from typing import Any
 
-from rehab_contracts.direct import DirectBus
+from rehab_contracts.loop_manager import REQUIRED, LoopManager
 from rehab_contracts.node_main import run_nodes
 
 
@@ -45,7 +47,7 @@ def parse(argv: list[str]) -> tuple[list[tuple[str, type]], bool, list[str]]:
         else (argv, [])
     ap = argparse.ArgumentParser(prog="container", description=__doc__.split("\n\n")[0])
     ap.add_argument("--node", action="append", default=[], metavar="NAME=MODULE:CLASS", required=True)
-    ap.add_argument("--no-direct", action="store_true", help="deliver the loop through DDS only")
+    ap.add_argument("--unmanaged", action="store_true", help="no loop manager: the loop through DDS only")
     a = ap.parse_args(own)
     nodes = []
     for item in a.node:
@@ -55,7 +57,7 @@ def parse(argv: list[str]) -> tuple[list[tuple[str, type]], bool, list[str]]:
         nodes.append((name, load_class(spec)))
     if len({n for n, _ in nodes}) != len(nodes):
         ap.error("node names must be unique in a container")
-    return nodes, not a.no_direct, ros
+    return nodes, not a.unmanaged, ros
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"container: {exc}", file=sys.stderr)
         return 2
-    bus = DirectBus() if direct else None
+    roles = {getattr(c, "loop_role", None) for _, c in nodes}
+    manager = LoopManager() if direct and REQUIRED <= roles else None
     made: list[Any] = []
 
     def factory(name: str, cls: type) -> Callable[[], Any]:
@@ -78,17 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             return node
         return make
 
-    if bus is not None:
-        def on_error(handler: Callable, exc: BaseException) -> None:
-            owner = getattr(handler, "__self__", None)
-            who = owner.get_name() if owner is not None else getattr(handler, "__qualname__", "?")
-            reason = f"node '{who}' failed in {getattr(handler, '__name__', handler)}: {exc!r}"
-            print(f"container: {reason}\n{traceback.format_exc()}", file=sys.stderr, flush=True)
-            for n in made:
-                n.on_peer_fault(reason)
-
-        bus.on_error = on_error
-    return run_nodes([factory(n, c) for n, c in nodes], [sys.argv[0], *ros], bus=bus)
+    return run_nodes([factory(n, c) for n, c in nodes], [sys.argv[0], *ros], bus=manager)
 
 
 if __name__ == "__main__":

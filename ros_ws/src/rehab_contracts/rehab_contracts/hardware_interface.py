@@ -95,6 +95,14 @@ class HardwareState:
     forces: dict[str, np.ndarray] = field(default_factory=dict)   # sensor name -> force [N], world axes
     brakes: bool = False                  # the brakes hold the joints (torque off)
     step: int = 0                         # the period this state belongs to
+    # Where the limit switches and the safe hold act, when that is not
+    # ``position``: a simulated plant's true position (its encoder reads it
+    # quantised). None = ``position`` (real hardware: the switches are
+    # physical, the hold closes on the encoder).
+    switch_position: np.ndarray | None = None
+    # A simulation's ground truth of the patient's own torque [N m | N]
+    # (/rehab/patient/effort); None on real hardware (the patient is real).
+    patient_effort: np.ndarray | None = None
 
     @classmethod
     def for_info(cls, info: HardwareInfo) -> HardwareState:

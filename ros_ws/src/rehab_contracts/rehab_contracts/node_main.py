@@ -4,8 +4,9 @@ executor, the wall clock.
 :func:`run_nodes` spins one or more nodes of one process until Ctrl-C,
 SIGTERM or SIGHUP, or until a node's session is done, and shuts down
 cleanly: it lingers, lets nodes drain, closes them, destroys them. With a
-:class:`~rehab_contracts.direct.DirectBus` (a container whose nodes form the
-loop) it also pumps the bus between the executor's callbacks.
+:class:`~rehab_contracts.loop_manager.LoopManager` (a container whose nodes
+form the loop) the main thread runs the loop's periods and the executor
+spins in a thread of its own.
 """
 from __future__ import annotations
 
@@ -24,13 +25,6 @@ from rclpy.node import Node
 WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-# A composed lockstep loop is never idle, so between two pumps of its direct
-# deliveries the executor (services: the e-stop, /clock, /diagnostics,
-# timers) is served until what it had queued is done: one callback per pump
-# let /clock alone (4 subscriptions, 2-5 kHz of lockstep steps) build a
-# backlog, and the e-stop service answered after 0.56 s, the reset after 2 s.
-SERVE_BUDGET_S = 1e-3       # the executor's turn between two pumps is at most this long
 
 
 def make_executor(kind: str | None = None):
@@ -58,7 +52,8 @@ def _hook(node: Node, name: str, default: Any) -> Any:
 def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None, *, bus: Any = None,
               done: Callable[[Node], bool] | None = None, linger_s: float | None = None,
               drain: Callable[[Node], bool] | None = None, on_exit: Callable[[Node], None] | None = None) -> int:
-    """Create the nodes (inside `bus`, when given), spin them, shut down.
+    """Create the nodes (inside `bus`, a LoopManager, when given), spin them
+    (the manager: run the loop), shut down.
 
     A node's session hooks (RehabNode: ``session_done``, ``linger_s``,
     ``stopping``, ``draining``, ``close``) say when to end and how; `done`, `linger_s`,
@@ -103,18 +98,19 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 return any(done(n) for n in nodes)
             return any(_hook(n, "session_done", False) for n in nodes)
 
-        turn = _ExecutorTurn(executor)
-
         def spin(timeout: float) -> None:
-            if bus is not None and bus.pending():
-                bus.pump()
-                turn.serve()
+            if bus is not None:
+                time.sleep(timeout)       # the executor spins in its own thread
             else:
                 executor.spin_once(timeout_sec=timeout)
 
         periodic = [p for p in (_hook(n, "take_periodic", None) for n in nodes) if p is not None]
-        if periodic:
-            _realtime_loop(nodes, executor, bus, periodic[0], lambda: not stop["flag"] and not is_done())
+        if bus is not None:
+            bus.start_executor(executor)
+            bus.run(lambda: not stop["flag"] and not is_done() and rclpy.ok(),
+                    periodic[0][0] if periodic else None)
+        elif periodic:
+            _realtime_loop(nodes, executor, periodic[0], lambda: not stop["flag"] and not is_done())
         n = 0
         while not stop["flag"] and not is_done():
             spin(0.1 if bus is None else 0.01)
@@ -122,8 +118,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             if not n % 64 and not rclpy.ok():   # rclpy.ok() costs tens of µs: not every spin
                 break
         if stop["flag"]:
-            for node in nodes:   # stopped mid-session: the loop goes quiet, so what is queued drains
-                _hook(node, "stopping", None)
+            _stopping(nodes, bus)
         lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
         if not stop["flag"] and lingering > 0:
             end = time.monotonic() + lingering
@@ -145,6 +140,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         if profile is not None and nodes:
             profile.disable()
             profile.dump_stats(os.path.join(os.environ["REHAB_PROFILE_DIR"], f"{nodes[0].get_name()}.prof"))
+        if bus is not None:
+            bus.stop_executor()
         import resource
 
         ru = resource.getrusage(resource.RUSAGE_SELF)
@@ -162,33 +159,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     return code
 
 
-class _ExecutorTurn:
-    """The executor's turn between two pumps of a composed loop: a marker
-    task is queued behind what the executor has pending, and it spins until
-    the marker has run (the EventsExecutor runs its queue in order) or
-    SERVE_BUDGET_S has gone. An idle turn costs ~9 us; an idle spin_once(0)
-    70-170 us, so a turn is cheaper than the single call it replaces."""
-
-    def __init__(self, executor: Any) -> None:
-        self.executor = executor
-        self.pending = False
-
-    def _marker(self) -> None:
-        self.pending = False
-
-    def serve(self) -> None:
-        if not self.pending:     # one marker at a time, however long the backlog
-            self.pending = True
-            self.executor.create_task(self._marker)
-        end = time.perf_counter() + SERVE_BUDGET_S
-        while self.pending and time.perf_counter() < end:
-            self.executor.spin_once(timeout_sec=0.0)
-
-
-def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tuple[int, Callable[[int], None]],
+def _realtime_loop(nodes: Sequence[Node], executor: Any, periodic: tuple[int, Callable[[int], None]],
                    running: Callable[[], bool]) -> None:
     """A periodic node's period kept by this loop (rehab_contracts.realtime):
-    tick, deliver the loop's messages, serve the executor with what is left."""
+    tick, serve the executor with what is left."""
     from rehab_contracts.realtime import Ticker, prepare_process
 
     period_ns, tick = periodic
@@ -200,11 +174,6 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tup
     margin_s = ticker.spin_s + 0.0003   # an idle spin_once costs ~0.1 ms here
     while running():
         tick(ticker.wait())
-        if bus is not None:
-            while bus.critical():                      # the step itself: state -> command, never cut short
-                bus.pump(budget_s=1.0, background=False)
-            while bus.pending() and ticker.remaining_s() > margin_s:   # observers with what is left
-                bus.pump(budget_s=max(0.0, ticker.remaining_s() - margin_s))
         if ticker.remaining_s() > margin_s:
             t_spin = time.monotonic_ns()
             executor.spin_once(timeout_sec=0.0)
@@ -213,6 +182,17 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, bus: Any, periodic: tup
         f"realtime loop: {ticker.periods} periods, {ticker.late} late (> {ticker.late_tolerance_ns / 1e3:.0f} us), "
         f"{ticker.skipped} skipped, worst {ticker.worst_late_ns / 1e3:.0f} us late; "
         f"executor turns {spins}, longest {spin_max_ns / 1e3:.0f} us")
+
+
+def _stopping(nodes: Sequence[Node], bus: Any) -> None:
+    """Stopped mid-session: the loop goes quiet, so what is queued drains
+    (managed: between two periods, under the loop's lock)."""
+    for node in nodes:
+        if bus is not None:
+            with bus.lock:
+                _hook(node, "stopping", None)
+        else:
+            _hook(node, "stopping", None)
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, **kwargs: Any) -> int:

@@ -12,14 +12,17 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from rehab_contracts import cdr_layout
+from rehab_contracts.cdr_layout import LayoutCache
 from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
+from rehab_contracts.loop_manager import CONTROLLER
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
-from rehab_contracts.stamps import stamp_to_ns, step_of
+from rehab_contracts.stamps import ns_to_stamp, stamp_to_ns, step_of
 from rehab_contracts.topics import (
     CLAIM_SERVICE,
     COMMAND,
@@ -63,6 +66,8 @@ FROZEN_STATES = (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
 
 
 class ControllerNode(RehabNode):
+    loop_role = CONTROLLER
+
     def __init__(self, **kwargs) -> None:
         super().__init__("controller", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -84,9 +89,11 @@ class ControllerNode(RehabNode):
         self.claim = 0               # the plant's command claim (0 = not granted yet)
         self.claim_pending = False
 
-        self.msg_cmd = EffortCommand()
-        self.msg_cmd.commander = self.get_name()
-        self.msg_inter = InteractionState()
+        self.commander = self.get_name()
+        # CDR layouts of the command (per law name) and the interaction state
+        self.lay_cmd = LayoutCache(lambda law: cdr_layout.effort_command(self.names, law, self.commander))
+        self.lay_inter = LayoutCache(lambda _: cdr_layout.interaction_state(self.names))
+        self._ls = None                  # managed: the loop's state of this period
         self.pub_cmd = self.loop_publisher(EffortCommand, COMMAND)
         self.pub_inter = self.loop_publisher(InteractionState, INTERACTION)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
@@ -276,7 +283,6 @@ class ControllerNode(RehabNode):
                              (res.message if res is not None else "no answer") + "; no command is sent")
             return
         self.claim = int(res.claim)
-        self.msg_cmd.claim = self.claim
         self.destroy_timer(self.claim_timer)
         self.get_logger().info(f"command claim {self.claim} granted")
         for k in sorted(self.states):  # inputs that came before the claim, in step order
@@ -315,41 +321,58 @@ class ControllerNode(RehabNode):
         q = np.empty(len(self.names))
         v = np.empty(len(self.names))
         q[order], v[order] = pos, vel
+        self.compute(k, stamp_to_ns(stamp), q, v, ref, force)
+
+    # ------------------------------------------------------------ the managed loop (loop_manager)
+    def loop_ready(self) -> bool:
+        return self.core is not None and self.gate_open and bool(self.claim)
+
+    def loop_update(self, ls) -> None:
+        """Command k from state k, reference k and wrench k (the loop's typed state)."""
+        k = ls.step
+        r = ls.refs.get(k)
+        if r is None:
+            return
+        force = None
+        if self.wrench_sub is not None and (self.core.compensate_voluntary or self.core.law.uses_force):
+            f = ls.wrench.get(self.p["wrench_topic"])
+            if f is not None:
+                force = np.array(f, dtype=float)
+                if not np.all(np.isfinite(force)):
+                    self.diag.report(WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
+                                     stamp=ns_to_stamp(ls.stamp_ns))
+                    force = None
+        self._ls = ls
+        self.compute(k, ls.stamp_ns, ls.state.position.copy(), ls.state.velocity.copy(), (r.q, r.qd, r.qdd), force)
+
+    def compute(self, k: int, stamp_ns: int, q: np.ndarray, v: np.ndarray, ref, force) -> None:
+        """Command k (both ways: messages alone, typed in the managed loop)."""
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
         if self.frozen:
-            self.publish_command(stamp, k, np.zeros(len(self.names)), self.core.law_name + ":frozen")
+            self.publish_command(stamp_ns, k, np.zeros(len(self.names)), self.core.law_name + ":frozen")
             self.frozen_steps += 1
             return
-        out = self.core.step(stamp_to_ns(stamp) * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2],
-                             force)
+        out = self.core.step(stamp_ns * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2], force)
         robot = out.tau
         if not np.all(np.isfinite(robot)):
             self.diag.report(ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
-                             "sending none (the plant holds)", stamp=stamp)
+                             "sending none (the plant holds)", stamp=ns_to_stamp(stamp_ns))
             return
-        self.publish_command(stamp, k, robot, self.core.law_name)
+        self.publish_command(stamp_ns, k, robot, self.core.law_name)
         if out.voluntary_force is not None:
-            m = self.msg_inter
-            m.header.stamp = stamp
-            m.step = k
-            m.name = self.names
-            m.voluntary_torque = out.tau_voluntary.tolist()
-            m.robot_torque = robot.tolist()
-            m.voluntary_force.x, m.voluntary_force.z = float(out.voluntary_force[0]), float(out.voluntary_force[1])
-            m.static_force = out.static_force
-            m.measured_force = out.pressing_force
-            m.mode = InteractionState.MODE_ASSIST if out.mode == "assist" else InteractionState.MODE_RESIST
-            self.pub_inter.publish(m)
+            sec, nsec = cdr_layout.stamp_parts(stamp_ns)
+            mode = InteractionState.MODE_ASSIST if out.mode == "assist" else InteractionState.MODE_RESIST
+            self.pub_inter.publish_cdr(self.lay_inter.get(0).pack(
+                sec, nsec, k, out.tau_voluntary.tolist(), robot.tolist(), float(out.voluntary_force[0]), 0.0,
+                float(out.voluntary_force[1]), float(out.static_force), float(out.pressing_force), mode), stamp_ns)
 
-    def publish_command(self, stamp, k: int, tau: np.ndarray, law: str) -> None:
-        cmd = self.msg_cmd  # reused: building a message costs more than the law
-        cmd.header.stamp = stamp
-        cmd.step = k
-        cmd.name = self.names
-        cmd.effort = tau.tolist()
-        cmd.law = law
-        self.pub_cmd.publish(cmd)
+    def publish_command(self, stamp_ns: int, k: int, tau: np.ndarray, law: str) -> None:
+        sec, nsec = cdr_layout.stamp_parts(stamp_ns)
+        effort = tau.tolist()
+        self.pub_cmd.publish_cdr(self.lay_cmd.get(law).pack(sec, nsec, k, effort, self.claim), stamp_ns)
+        if self._ls is not None:
+            self._ls.command = (self.commander, self.claim, k, self.names, effort)
         self.steps_done += 1
 
 

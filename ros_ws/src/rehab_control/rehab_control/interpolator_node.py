@@ -31,8 +31,11 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from rehab_contracts import cdr_layout
+from rehab_contracts.cdr_layout import LayoutCache
 from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.loop_manager import INTERPOLATOR
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, params_of
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
@@ -87,6 +90,8 @@ PARAMETERS: list[Param] = [
 
 
 class InterpolatorNode(RehabNode):
+    loop_role = INTERPOLATOR
+
     def __init__(self, **kwargs) -> None:
         super().__init__("interpolator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -104,6 +109,8 @@ class InterpolatorNode(RehabNode):
         self.published_up_to = -1
         self.plant_stopped = False
         self.pub = self.loop_publisher(Reference, REFERENCE)
+        self.lay_ref = LayoutCache(lambda plan_id: cdr_layout.reference(self.model.joint_names, plan_id))
+        self._ls = None                  # managed: the loop's state of this period
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
         self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         self.create_subscription(ExercisePlan, PLAN, self.on_plan, LATCHED_QOS)
@@ -234,18 +241,36 @@ class InterpolatorNode(RehabNode):
                 self.diag.report(WARN, "reference clamped",
                                  f"reference for step {k} clamped to the joint limits / max step ({n} so far)",
                                  stamp=stamp, values={"clamps": n}, log=n == 1)
-        msg = Reference()
-        msg.header.stamp = stamp
-        msg.step = k
-        msg.name = self.model.joint_names
-        msg.position = r.q.tolist()
-        msg.velocity = r.qd.tolist()
-        msg.acceleration = r.qdd.tolist()
-        msg.method = r.method
-        msg.plan_id = self.stream.plan_id
-        msg.repetition = int(getattr(r, "repetition", 0))
-        self.pub.publish(msg)
+        sec, nsec = cdr_layout.stamp_parts(k * period_ns(self.rate_hz))
+        self.pub.publish_cdr(self.lay_ref.get(self.stream.plan_id).pack(
+            sec, nsec, k, r.q.tolist(), r.qd.tolist(), r.qdd.tolist(), int(r.method),
+            int(getattr(r, "repetition", 0))), k * period_ns(self.rate_hz))
         self.published_up_to = max(self.published_up_to, k)
+        if self._ls is not None:
+            self._ls.refs[k] = r
+
+    # ------------------------------------------------------------------ the managed loop (loop_manager)
+    def loop_ready(self) -> bool:
+        return self.model is not None and self.gate_open
+
+    def loop_update(self, ls) -> None:
+        """Reference k (the first period only) and k+1 from state k; the
+        dynamic strategy's with the PSTIL of step k (the evaluator's of the
+        period before)."""
+        self._ls = ls
+        k = ls.step
+        for old in [s for s in ls.refs if s < k]:
+            del ls.refs[old]
+        pstil = None
+        if getattr(self.stream, "needs_pstil", False) and k >= 1 and self.published_up_to >= 0:
+            pstil = ls.pstil.pop(k, None)
+            self.last_pstil_step = k
+            for old in [s for s in ls.pstil if s < k]:
+                del ls.pstil[old]
+        q_actual = ls.state.position.copy()
+        if self.published_up_to < k:
+            self.publish(k, q_actual)
+        self.publish(k + 1, q_actual, pstil)
 
 
 NODE_CLASS = InterpolatorNode

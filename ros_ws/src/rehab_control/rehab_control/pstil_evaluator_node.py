@@ -15,12 +15,14 @@ from __future__ import annotations
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from rehab_contracts import cdr_layout
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
+from rehab_contracts.loop_manager import EVALUATOR
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters, params_of, settings_from
 from rehab_contracts.qos import LOOP_DEPTH
 from rehab_contracts.rehab_node import RehabNode
-from rehab_contracts.stamps import ns_to_stamp, period_ns, step_of
+from rehab_contracts.stamps import period_ns, step_of
 from rehab_contracts.topics import JOINT_STATES, PSTIL, REFERENCE
 from rehab_control.core.pstil.evaluator import PstilEvaluator, PstilSettings
 from rehab_msgs.msg import PstilState, Reference
@@ -35,6 +37,8 @@ PARAMETERS: list[Param] = [
 
 
 class PstilEvaluatorNode(RehabNode):
+    loop_role = EVALUATOR
+
     def __init__(self, **kwargs) -> None:
         super().__init__("pstil_evaluator", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_control")
@@ -47,7 +51,9 @@ class PstilEvaluatorNode(RehabNode):
         self.states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.refs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.next_step: int | None = None
-        self.held: list[PstilState] = []
+        self.held: list[tuple[bytes, int]] = []
+        self.lay: cdr_layout.Layout | None = None
+        self._ls = None                  # managed: the loop's state of this period
         self.pub = self.loop_publisher(PstilState, PSTIL)
         self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         self.loop_subscription(Reference, REFERENCE, self.on_reference)
@@ -55,8 +61,8 @@ class PstilEvaluatorNode(RehabNode):
 
     def publish_held(self) -> None:
         held, self.held = self.held, []
-        for m in held:
-            self.pub.publish(m)
+        for data, ns in held:
+            self.pub.publish_cdr(data, ns)
 
     def on_state(self, msg: JointState) -> None:
         names = list(msg.name)
@@ -127,23 +133,39 @@ class PstilEvaluatorNode(RehabNode):
             self.publish(s)
 
     def publish(self, s) -> None:
-        m = PstilState()
-        m.header.stamp = ns_to_stamp(s.step * period_ns(self.rate_hz))
-        m.step = s.step
-        m.name = self.names
-        m.position_feature = s.position_feature.tolist()
-        m.velocity_feature = s.velocity_feature.tolist()
-        m.error_range = s.error_range.tolist()
-        m.chi_p = s.chi_p.tolist()
-        m.chi_v = s.chi_v.tolist()
-        m.rho = s.rho.tolist()
-        m.rho_max = float(s.rho_max)
-        m.level = int(s.level)
+        if self.lay is None:
+            self.lay = cdr_layout.pstil_state(self.names)
+        ns = s.step * period_ns(self.rate_hz)
+        sec, nsec = cdr_layout.stamp_parts(ns)
+        data = self.lay.pack(sec, nsec, s.step, s.position_feature.tolist(), s.velocity_feature.tolist(),
+                             s.error_range.tolist(), s.chi_p.tolist(), s.chi_v.tolist(), s.rho.tolist(),
+                             float(s.rho_max), int(s.level))
+        if self._ls is not None:
+            self._ls.pstil[s.step] = s
         if self.gate_open:
-            self.pub.publish(m)
+            self.pub.publish_cdr(data, ns)
         else:
-            self.held.append(m)
+            self.held.append((data, ns))
             del self.held[:-LOOP_DEPTH]  # bounded while nobody listens
+
+    # ------------------------------------------------------------------ the managed loop (loop_manager)
+    def loop_ready(self) -> bool:
+        return self.gate_open
+
+    def loop_update(self, ls) -> None:
+        """PSTIL k+1 from state k and reference k."""
+        self._ls = ls
+        if self.names is None:
+            self.names = list(ls.names)
+            self.evaluator = PstilEvaluator(len(self.names), self.settings)
+        k = ls.step
+        r = ls.refs.get(k)
+        if r is None or (self.next_step is not None and k < self.next_step):
+            return
+        st = ls.state
+        s = self.evaluator.update(k, st.position - r.q, st.velocity - r.qd)
+        self.next_step = k + 1
+        self.publish(s)
 
 
 NODE_CLASS = PstilEvaluatorNode

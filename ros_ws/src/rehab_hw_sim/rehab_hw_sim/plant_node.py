@@ -41,7 +41,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from rehab_contracts import cdr_layout
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
+from rehab_contracts.loop_manager import HARDWARE
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import declare_parameters
 from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, peer_fault_reason, read_peer_deaths
@@ -65,9 +67,11 @@ from rehab_contracts.topics import (
 )
 from rehab_hw_sim.core.command_gate import FOREIGN, INVALID, WRONG_STEP, CommandGate
 from rehab_hw_sim.core.latency import LatencyStats
+from rehab_hw_sim.core.plant_core import PlantCore, safety_layer_for
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
-from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
+from rehab_hw_sim.core.simulation import PlantConfig
+from rehab_hw_sim.hardware.loader import SIM, load_config, make_component
 from rehab_hw_sim.plant_parameters import PARAMETERS
 from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand, StopReset
@@ -77,6 +81,7 @@ __all__ = ["PARAMETERS", "PlantNode", "main"]
 
 class PlantNode(RehabNode):
     linger_s = 0.5
+    loop_role = HARDWARE
 
     def __init__(self, **kwargs) -> None:
         super().__init__("plant", **kwargs)
@@ -89,14 +94,17 @@ class PlantNode(RehabNode):
         n = self.model.nq
         self.rate_hz = float(p["rate_hz"])
         self.period_ns = period_ns(self.rate_hz)
-        cfg = PlantConfig.from_params(p, n, self.period_ns * 1e-9)
-        self.sim = PlantSimulation(self.model, cfg)
+        dt = self.period_ns * 1e-9
+        # The hardware component (the simulation, or a driver) below the
+        # plant's own safety layer, limits and watchdog (core/plant_core.py).
+        cfg = PlantConfig.from_params(p, n, dt)
+        spec = p["hardware"]
+        self.hw = make_component(spec, self.model, p if spec == SIM else load_config(p["hardware_config"]), dt)
+        self.sim = PlantCore(self.hw, safety_layer_for(self.model, cfg), dt)
         self.sim.safety.limits.reset_ramp_s = float(p["reset_ramp_s"])
-        self.limb = None
-        if p["limb_scenario"]:
-            from rehab_hw_sim.core.limb_interaction import LimbInteraction, attach
-
-            self.limb = attach(self.sim, LimbInteraction.from_file(self.model, p["limb_scenario"]))
+        self.sim.configure()
+        self.faults_reported = 0
+        self.limb = getattr(self.hw, "limb", None)
         self.names = list(self.model.joint_names)
         self.gate = CommandGate(self.names)
         self.name_index = self.gate.index
@@ -106,19 +114,26 @@ class PlantNode(RehabNode):
 
         # Outputs
         self.pub_state = self.loop_publisher(JointState, JOINT_STATES)
-        self.pub_clock = self.create_publisher(Clock, CLOCK, LOOP_QOS)
+        self.pub_clock = self.loop_publisher(Clock, CLOCK, LOOP_QOS)
         self.pub_patient = self.loop_publisher(JointState, PATIENT_EFFORT)
         self.pub_wrench = self.loop_publisher(WrenchStamped, WRENCH_PREFIX + p["wrench_sensor"]) \
-            if p["pedal_frame"] else None
-        self.pub_limb = ({name: self.loop_publisher(WrenchStamped, WRENCH_PREFIX + name)
-                          for name in ("thigh", "calf")} if self.limb is not None else {})
+            if p["wrench_sensor"] in self.sim.info.force_sensors else None
+        # every other force sensor of the component (the limb's thigh and calf cuffs)
+        self.pub_limb = {name: self.loop_publisher(WrenchStamped, WRENCH_PREFIX + name)
+                         for name in self.sim.info.force_sensors if name != p["wrench_sensor"]}
         self.pub_safety = self.loop_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
         self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
         self.pub_description.publish(String(data=self.urdf))
-        self.msg_state = JointState(name=self.names)
-        self.msg_patient = JointState(name=self.names)
-        self.msg_wrench = WrenchStamped()
-        self.msg_wrench.header.frame_id = p["pedal_frame"]
+        # The loop topics' CDR layouts (no message object per message)
+        self.lay_state = cdr_layout.joint_state(self.names)
+        self.lay_patient = cdr_layout.joint_state(self.names, position=False, velocity=False)
+        self.lay_clock = cdr_layout.clock()
+        self.wrench_out = {}
+        if self.pub_wrench is not None:
+            self.wrench_out[p["wrench_sensor"]] = (self.pub_wrench, cdr_layout.wrench_stamped(p["pedal_frame"]))
+        for name, pub in self.pub_limb.items():
+            self.wrench_out[name] = (pub, cdr_layout.wrench_stamped(name + "_sensor"))
+        self.wrench_topics = {name: WRENCH_PREFIX + name for name in self.wrench_out}
 
         # Inputs. Composed with its commander, the holder's commands come
         # directly; what DDS still delivers is foreign traffic (or the copy
@@ -155,13 +170,14 @@ class PlantNode(RehabNode):
         self._graph_check = 0.0
         self._draining = False
         self.published_ns = time.perf_counter_ns()
+        self.loop_finish = False                    # managed: the session's last state is out, finish after it
         try:
             signal.signal(PEER_DIED_SIGNAL, self._on_peer_died_signal)
         except ValueError:  # not the main thread (tests): the runner's signal is not needed there
             pass
 
         self.create_timer(0.005, self.supervise, clock=WALL_CLOCK)
-        self.tick_timer = (None if self.lockstep else
+        self.tick_timer = (None if self.lockstep or self.composed else
                            self.create_timer(1.0 / self.rate_hz, self.realtime_tick, clock=WALL_CLOCK))
         self.get_logger().info(
             f"plant '{p['robot']}' ({n} joints: {', '.join(self.names)}), {p['mode']} at {self.rate_hz:g} Hz")
@@ -172,7 +188,10 @@ class PlantNode(RehabNode):
 
     def take_periodic(self):
         """Realtime: hand the period to the process's own loop (run_nodes'
-        Ticker: a dedicated, precise period) instead of an executor timer."""
+        Ticker, or the loop manager's: a dedicated, precise period) instead
+        of an executor timer."""
+        if self.composed and not self.lockstep:
+            return self.period_ns, self.realtime_tick
         if self.tick_timer is None:
             return None
         self.destroy_timer(self.tick_timer)
@@ -307,7 +326,7 @@ class PlantNode(RehabNode):
         return response
 
     def on_reset(self, request: StopReset.Request, response: StopReset.Response):
-        cleared = self.sim.safety.reset(self.sim.t, self.sim.q)
+        cleared = self.sim.reset()
         self.diag.report(OK, "reset", f"{cleared} cleared by {request.requester or 'unknown'}",
                          stamp=self.stamp())
         self.publish_safety(force=True)
@@ -315,16 +334,12 @@ class PlantNode(RehabNode):
         return response
 
     def on_tare(self, request: Trigger.Request, response: Trigger.Response):
-        if self.limb is not None:
-            self.limb.tare()
-            if self.sim.pedal is None:
-                response.success, response.message = True, "thigh and calf force sensors tared"
-                return response
-        if self.sim.pedal is None:
+        tare = getattr(self.hw, "tare", None)
+        tared = tare() if callable(tare) else None
+        if tared is None:
             response.success, response.message = False, "this plant has no force sensor"
             return response
-        self.sim.pedal.tare()
-        response.success, response.message = True, "pedal force sensor tared"
+        response.success, response.message = True, f"{tared} force sensor(s) tared"
         return response
 
     # ------------------------------------------------------------------ the commander
@@ -356,8 +371,9 @@ class PlantNode(RehabNode):
         self.publish_safety(force=True)
         if self.lockstep and self.started:
             self.free_running_since, self.free_steps = time.monotonic(), 0
-            self.command, self.command_resolved = None, True
-            self.advance(force=True)
+            if not self.composed:   # managed, the loop steps (with the hold torque, at the wall clock's pace)
+                self.command, self.command_resolved = None, True
+                self.advance(force=True)
 
     # ------------------------------------------------------------------ stepping
     def supervise(self) -> None:
@@ -377,6 +393,8 @@ class PlantNode(RehabNode):
             self.commander_lost(f"commander '{holder}' left the graph" if holder
                                 else "no commander holds the command claim")
         if not self.lockstep:
+            return
+        if self.free_running_since is not None and self.composed:
             return
         if self.free_running_since is not None:
             due = int((now - self.free_running_since) * self.rate_hz)
@@ -415,15 +433,17 @@ class PlantNode(RehabNode):
             self.start()
 
     def start(self) -> None:
+        self.sim.activate()
         self.started = True
         self.wall_start = self.wait_since = time.monotonic()
         self.publish_episodes()
-        self.publish_measurement()
+        if not self.composed:    # managed: the loop's first period reads and broadcasts state 0
+            self.publish_measurement()
 
     def publish_episodes(self) -> None:
         """The disturbance episodes on /diagnostics (OK), for the bag's analysis."""
-        d = self.sim.disturbance
-        if not d.episodes:
+        d = getattr(self.hw, "disturbance", None)
+        if d is None or not d.episodes:
             return
         values: dict = {"scale": d.scale, "seed": self.p["seed"], "joint": self.names[d.joint],
                         "episodes": len(d.episodes)}
@@ -476,6 +496,10 @@ class PlantNode(RehabNode):
 
     def after_step(self) -> None:
         self.wait_since = time.monotonic()
+        if len(self.sim.faults) > self.faults_reported:
+            self.report_faults()
+        if self.composed:
+            return   # the next period's loop_read broadcasts the state (and the loop ends the session)
         self.drain_commands()
         if self.max_steps is not None and self.sim.step_index >= self.max_steps:
             self.publish_measurement()
@@ -500,40 +524,123 @@ class PlantNode(RehabNode):
             f"rejected {self.gate.rejected_total} ({self.gate.rejected}), "
             f"deadline misses {self.counters['deadline_misses']}")
 
+    # ------------------------------------------------------------------ the managed loop (loop_manager)
+    def loop_started(self) -> bool:
+        return self.started and not self.finished
+
+    def loop_done(self) -> bool:
+        return self.finished
+
+    def loop_free_running(self) -> bool:
+        return self.free_running_since is not None
+
+    def loop_ready(self) -> bool:
+        return True
+
+    def loop_read(self, ls) -> None:
+        """Period k begins: state k read and broadcast (safety status first)."""
+        k = self.sim.step_index
+        self.publish_measurement()
+        st = self.sim.state
+        ls.step, ls.stamp_ns, ls.state, ls.names = k, k * self.period_ns, st, self.names
+        for name, topic in self.wrench_topics.items():
+            ls.wrench[topic] = st.forces[name]
+        if self.max_steps is not None and k >= self.max_steps:
+            self.loop_finish = True
+
+    def loop_write(self, ls) -> None:
+        """Period k ends: the controller's command k through the claim gate
+        and the safety layer, one step of the hardware."""
+        if self.finished:
+            return
+        if self.loop_finish:
+            self.finish()
+            return
+        k = self.sim.step_index
+        sample = ls.refs.get(k)
+        ref = (sample.q, sample.qd, sample.qdd) if sample is not None and self.need_reference else None
+        if self.lockstep:
+            if self.free_running_since is not None:
+                self.sim.step(None, ref)
+                self.after_step()
+                return
+            tau = self.loop_command(ls, k)
+            if ls.command is None:
+                self.commander_lost(f"commander '{self.gate.claim.holder}' gave no command for step {k}")
+            self.sim.step(tau, ref)
+        else:
+            if ls.late_ns is not None and ls.late_ns > self.late_tolerance_ns:
+                self.counters["late_periods"] += 1
+            tau = self.loop_command(ls, k)
+            fresh = tau is not None
+            if tau is None:
+                self.counters["deadline_misses"] += 1
+                tau = self.last_command if k > 0 else None
+            else:
+                self.last_command = tau
+                if not self.answered:
+                    self.answered = True
+                    self.sim.safety.last_valid_t = self.sim.t
+            self.sim.step(tau, ref or self.last_reference, fresh=fresh)
+            if ref is not None:
+                self.last_reference = ref
+        self.after_step()
+
+    def loop_command(self, ls, k: int):
+        """The controller's answer for step k through the command gate (None: none or rejected)."""
+        if ls.command is None:
+            return None
+        commander, claim, step, names, effort = ls.command
+        verdict = self.gate.check(commander, claim, step, k, names, effort)
+        if verdict.kind is not None:
+            self.reject(verdict.kind, verdict.reason)
+            if verdict.impersonation:
+                self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
+                self.publish_safety(force=True)
+            return None
+        return verdict.tau
+
+    def loop_abort(self, reason: str) -> None:
+        """The plant's own code failed in the loop: safe hold, recorded, no more steps."""
+        self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, reason)
+        self.diag.report(ERROR, "plant failed", reason, stamp=self.stamp())
+        self.publish_safety(force=True)
+        self.finished = True
+
+    def loop_report(self, values: dict, final: bool) -> None:
+        """The loop manager's counters (periods, late, skipped, DDS publishes skipped) on /diagnostics."""
+        bad = int(values.get("skipped", 0)) or int(values.get("dds_skipped", 0)) or int(values.get("faults", 0))
+        text = ", ".join(f"{k} {v}" for k, v in values.items())
+        self.diag.report(WARN if bad else OK, "loop manager", text, stamp=self.stamp(), values=values, log=final)
+
+    def report_faults(self) -> None:
+        """The hardware component's new faults on /diagnostics and the safety status."""
+        for reason in self.sim.faults[self.faults_reported:]:
+            self.diag.report(ERROR, "hardware fault", reason, stamp=self.stamp())
+        self.faults_reported = len(self.sim.faults)
+        self.publish_safety(force=True)
+
     # ------------------------------------------------------------------ outputs
     def publish_measurement(self) -> None:
         """Publish step k's measurements: what the controller waits for first
         (state, wrench), then what only the recorder reads. The message
         objects are reused: building fresh ones costs more than the physics."""
-        m = self.sim.measure()
-        stamp = self.stamp(m.step)
+        m = self.sim.read()
+        ns = m.step * self.period_ns
+        sec, nsec = cdr_layout.stamp_parts(ns)
         # A change of safety state goes before the state it concerns: the
         # controller and interpolator freeze on the step the plant did.
         self.publish_safety(force=m.step % self.p["safety_every"] == 0)
-        js = self.msg_state
-        js.header.stamp = stamp
-        js.position = m.q.tolist()
-        js.velocity = m.v.tolist()
-        js.effort = m.effort.tolist()
         self.published_ns = time.perf_counter_ns()
-        self.pub_state.publish(js)
-        if self.pub_wrench is not None:
-            w = self.msg_wrench
-            w.header.stamp = stamp
-            w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = (float(f) for f in m.pedal_force)
-            self.pub_wrench.publish(w)
-        for name, pub in self.pub_limb.items():
-            lw = WrenchStamped()
-            lw.header.stamp = stamp
-            lw.header.frame_id = name + "_sensor"
-            lw.wrench.force.x, lw.wrench.force.y, lw.wrench.force.z = (float(f) for f in self.limb.readings[name])
-            pub.publish(lw)
-        pe = self.msg_patient
-        pe.header.stamp = stamp
-        pe.effort = m.patient_torque.tolist()
-        self.pub_patient.publish(pe)
+        self.pub_state.publish_cdr(self.lay_state.pack(sec, nsec, m.position.tolist(), m.velocity.tolist(),
+                                                       m.effort.tolist()), ns)
+        for name, (pub, lay) in self.wrench_out.items():
+            f = m.forces[name].tolist()
+            pub.publish_cdr(lay.pack(sec, nsec, f[0], f[1], f[2], 0.0, 0.0, 0.0), ns)
+        if m.patient_effort is not None:
+            self.pub_patient.publish_cdr(self.lay_patient.pack(sec, nsec, m.patient_effort.tolist()), ns)
         if m.step % self.p["clock_every"] == 0:
-            self.pub_clock.publish(Clock(clock=stamp))
+            self.pub_clock.publish_cdr(self.lay_clock.pack(sec, nsec), ns)
 
     def publish_safety(self, force: bool = False, finished: bool = False) -> None:
         s = self.sim.safety

@@ -6,6 +6,10 @@ from rehab_hw_sim.core.simulation import PlantConfig
 
 P = Param
 PARAMETERS: list[Param] = [
+    P("hardware", "sim", "the hardware component: sim (the simulated robot + patient) or a driver's "
+      "'package.module:Class' (rehab_contracts.hardware_interface; docs/hardware.md)"),
+    P("hardware_config", "", "a driver's YAML configuration file (its from_config gets the mapping); "
+      "ignored by sim"),
     P("robot", "zhang2011_leg", "built-in robot name (urdf/<robot>.urdf of rehab_hw_sim) or a URDF file path"),
     P("mode", "lockstep", "lockstep: step when the command arrives; realtime: step on the wall clock",
       choices=("lockstep", "realtime")),

@@ -8,6 +8,7 @@ A node set is a YAML file (``nodesets/<name>.yaml`` of this package)::
     nodes:
       plant: {package: rehab_hw_sim, executable: plant, parameters: {...}}
       ...
+      arm: {package: my_driver, executable: arm, role: hardware}   # optional role
     processes:                 # optional: nodes that share one process
       loop: [plant, controller, interpolator]
 
@@ -16,6 +17,12 @@ Every node's executable is the console script ``ros2 run <package>
 declares the node's parameters up front in ``PARAMETERS``, which is how
 ``--set NAME=VALUE`` is checked before anything starts, and names its node
 class in ``NODE_CLASS``, which is how a container loads it.
+
+A node's *role* in the loop (``hardware``: the plant, whatever package
+drives it; ``controller``, ``interpolator``, ``evaluator``, ``recorder``) is
+its node class's ``loop_role`` or the set's ``role:`` key; the runner gives
+the hardware node the session's ``--mode`` and ``--duration`` and starts the
+others on its ``/clock`` (``use_sim_time``).
 
 ``processes`` composes nodes: each group runs in one container process
 (``rehab_contracts`` ``container``) with the loop delivered in-process; the
@@ -31,6 +38,9 @@ from typing import Any
 
 import yaml
 
+#: the roles a node can have in the loop (rehab_contracts.loop_manager)
+ROLES = ("hardware", "interpolator", "evaluator", "controller", "recorder")
+
 
 class NodeSetError(ValueError):
     """A node set file or an override that cannot be used."""
@@ -42,6 +52,18 @@ class NodeSpec:
     package: str
     executable: str
     parameters: dict[str, Any] = field(default_factory=dict)
+    declared_role: str | None = None
+
+    @property
+    def role(self) -> str | None:
+        """The node's role in the loop: the set's ``role:``, else its class's ``loop_role``."""
+        if self.declared_role:
+            return self.declared_role
+        try:
+            cls = getattr(importlib.import_module(self.module), "NODE_CLASS", None)
+        except ImportError:
+            return None
+        return getattr(cls, "loop_role", None)
 
     @property
     def module(self) -> str:
@@ -198,7 +220,11 @@ def load_nodeset(name_or_path: str) -> NodeSet:
         params = spec.get("parameters") or {}
         if not isinstance(params, dict):
             raise NodeSetError(f"{path}: parameters of node '{nname}' must be a mapping")
-        nodes.append(NodeSpec(str(nname), str(spec["package"]), str(spec["executable"]), dict(params)))
+        role = spec.get("role")
+        if role is not None and role not in ROLES:
+            raise NodeSetError(f"{path}: node '{nname}' has role {role!r}; roles are {', '.join(ROLES)}")
+        nodes.append(NodeSpec(str(nname), str(spec["package"]), str(spec["executable"]), dict(params),
+                              str(role) if role else None))
     duration = data.get("duration_s")
     processes = data.get("processes") or {}
     names = [n.name for n in nodes]

@@ -33,8 +33,7 @@ from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, PEER_FAULT_FILE_ENV, Pe
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
 
-RECORDER = ("rehab_bag", "recorder")
-PLANT = ("rehab_hw_sim", "plant")
+HARDWARE, RECORDER = "hardware", "recorder"     # roles (rehab_tools.nodeset)
 CONTAINER = NodeSpec("container", "rehab_contracts", "container")
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
@@ -71,11 +70,11 @@ class ProcessPlan:
 
     @property
     def has_plant(self) -> bool:
-        return any((n.package, n.executable) == PLANT for n in self.nodes)
+        return any(n.role == HARDWARE for n in self.nodes)
 
     @property
     def has_recorder(self) -> bool:
-        return any((n.package, n.executable) == RECORDER for n in self.nodes)
+        return any(n.role == RECORDER for n in self.nodes)
 
 
 class Stopped(Exception):
@@ -120,19 +119,21 @@ def prepare(ns: NodeSet, *, duration_s: float | None, mode: str, bag: Path | Non
         raise NodeSetError(f"--duration must be a positive number of seconds, got {duration_s:g}")
     ns.apply_overrides(list(overrides or []))
     duration = duration_s if duration_s is not None else ns.duration_s
-    recorder = [n for n in ns.nodes if (n.package, n.executable) == RECORDER]
+    recorder = [n for n in ns.nodes if n.role == RECORDER]
     if bag is not None and not recorder:
         raise NodeSetError(f"node set '{ns.name}' has no recorder node; cannot record {bag}")
     if bag is not None and bag.exists():
         raise NodeSetError(f"bag directory {bag} exists already; choose another --bag")
+    if not any(n.role == HARDWARE for n in ns.nodes):
+        raise NodeSetError(f"node set '{ns.name}' has no node with the role 'hardware' (a plant)")
     for n in ns.nodes:
-        if (n.package, n.executable) == PLANT:
+        if n.role == HARDWARE:
             n.parameters["mode"] = mode
             if duration:
                 n.parameters["duration_s"] = float(duration)
         else:
             n.parameters.setdefault("use_sim_time", True)
-        if (n.package, n.executable) == RECORDER and bag is not None:
+        if n.role == RECORDER and bag is not None:
             n.parameters["bag_path"] = str(bag)
     return duration
 

@@ -98,24 +98,22 @@ class LimbTorqueAdapter:
 def attach(sim, interaction: LimbInteraction) -> LimbInteraction:
     """Wire `interaction` into a PlantSimulation without changing its code: the
     adapter replaces its patient model (the sim needs patient_share > 0 and a
-    reference each step), and its ``step`` is wrapped so that the sensors are
+    reference each step), and its ``integrate`` is wrapped so that the sensors are
     read after every period with that period's acceleration."""
-    from rehab_hw_sim.core.safety_layer import SafetyState
-
     if sim.config.patient_share <= 0:
         raise ValueError("the limb interaction needs the plant's patient_share > 0 (it enables the patient torque)")
     sim.patient = LimbTorqueAdapter(sim, interaction)
-    original = sim.step
+    original = sim.integrate
     dt = sim.config.dt
 
-    def step(command, reference, fresh=None):
+    def integrate(tau, brakes, reference):
         v0 = sim.v.copy()
-        original(command, reference, fresh)
-        if sim.safety.state == SafetyState.ESTOP:
+        original(tau, brakes, reference)
+        if brakes:
             interaction.relax()
         interaction.observe(sim.q, sim.v, (sim.v - v0) / dt)
 
-    sim.step = step
+    sim.integrate = integrate   # PlantSimulation.step and the simulated hardware component both integrate here
     interaction.torque(sim.t, sim.q, sim.v)
     interaction.observe(sim.q, sim.v, np.zeros_like(sim.v))
     sim.limb = interaction

@@ -29,8 +29,9 @@ from rehab_contracts.zhang2011_model import DEFAULT_PARAMS as LEG
 from rehab_hw_sim.core.disturbance import DisturbanceModel, parse_episodes
 from rehab_hw_sim.core.integrator import rk4_step_floats
 from rehab_hw_sim.core.patient import VoluntaryTorqueModel
+from rehab_hw_sim.core.plant_core import safety_layer_for
 from rehab_hw_sim.core.real_plant import RealPlant
-from rehab_hw_sim.core.safety_layer import SafetyLayer, SafetyLimits, SafetyState
+from rehab_hw_sim.core.safety_layer import SafetyState
 from rehab_hw_sim.core.sensors import ContactForceSensor, Encoder, PedalForceSensor
 
 
@@ -157,12 +158,7 @@ class PlantSimulation:
             parse_episodes(c.disturbances), n, c.disturbance_joint, c.seed, c.disturbance_scale,
             c.disturbance_jitter, c.twitch_pulse_s, c.twitch_rate_hz, (c.tremor_hz[0], c.tremor_hz[1]),
             c.disturbance_ramp_s, c.push_velocity_scale)
-        effort = np.asarray(c.effort_limits or self.model.effort_limit, dtype=float)
-        velocity = np.asarray(c.velocity_limits or self.model.velocity_limit, dtype=float)
-        self.safety = SafetyLayer(
-            SafetyLimits(effort, self.model.lower, self.model.upper, velocity, c.watchdog_s, c.hold_kp, c.hold_kd),
-            gravity=self.model.gravity,
-        )
+        self.safety = safety_layer_for(self.model, c)
         q0 = np.asarray(c.initial_positions, dtype=float) if len(c.initial_positions) else np.zeros(n)
         if q0.shape != (n,):
             raise ValueError(f"initial_positions needs {n} values, got {q0.size}")
@@ -197,6 +193,14 @@ class PlantSimulation:
         `fresh` says whether the command arrived for this step (default: it
         did when it is not None); only fresh commands feed the watchdog."""
         tau, brakes = self.safety.apply(self.t, self.q, self.v, command, fresh)
+        self.integrate(tau, brakes, reference)
+
+    def integrate(self, tau: np.ndarray, brakes: bool,
+                  reference: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> None:
+        """Advance one period with the motor torque `tau` as the safety layer
+        let it through (`brakes`: torque off, the joints held): the patient,
+        the disturbance and the physics, without the safety layer (the
+        simulated hardware component's ``write``)."""
         if brakes:
             self.v = np.zeros_like(self.v)
             self.effort = tau

@@ -1,0 +1,434 @@
+"""The loop manager of a composed process, as ros2_control's controller
+manager runs a control loop: one thread, one period after the other,
+
+    read (the plant's hardware component: state k, broadcast)
+    → interpolator update (reference k, k+1)
+    → PSTIL evaluator update (PSTIL k+1 from state k and reference k)
+    → controller update (command k)
+    → safety → write (the plant: the command through its safety layer, one step)
+
+on typed state (:class:`LoopState`: the hardware's pre-allocated state
+interfaces, the reference samples, the command as an array) — the order
+the in-process batch runner (``rehab_tools.inprocess``) calls the same cores
+in. No message is built or parsed between the loop's nodes; each node stays
+a node (its parameters, services, mode topic, diagnostics) and, run alone
+(``ros2 run``: the distributed graph), the same node moves the same numbers
+as messages. A lockstep session records the same bag either way (tested
+byte for byte).
+
+A node takes part by its class's ``loop_role`` (:data:`ROLES`) and
+``loop_*`` methods (see :class:`rehab_contracts.rehab_node.RehabNode`). The
+manager is made by the container when it holds the whole loop (a plant, a
+controller and an interpolator; an evaluator when the set has one).
+
+Topics come from :class:`Broadcaster` s (joint_state_broadcaster's model):
+a loop topic's message is CDR packed from a fixed layout
+(:mod:`rehab_contracts.cdr_layout`), handed to the in-process observers
+(the recorder: a queue to its writer thread) and published on DDS for
+readers outside the process at the loop rate or the topic's own rate; a
+DDS publish that does not fit in what is left of a realtime period is
+skipped and counted (``/diagnostics``: ``loop manager`` report).
+
+Everything else — services (e-stop, reset, claim), parameters, latched
+topics, timers — is served by the executor in a thread of its own; each of
+its callbacks runs under the manager's lock, so it sees the loop between two
+periods and waits at most one period. An exception in any callback (the
+executor's or a node's loop update) is contained: the component is named,
+the plant enters its safe hold (``on_peer_fault``), the loop goes on.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+import traceback
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from rclpy.serialization import serialize_message
+
+HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER, RECORDER = "hardware", "interpolator", "evaluator", "controller", \
+    "recorder"
+#: the loop's roles in the order of a period (the recorder observes, it takes no part)
+ROLES = (HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER)
+#: the roles a composed process needs for its loop to be managed
+REQUIRED = frozenset({HARDWARE, INTERPOLATOR, CONTROLLER})
+
+_ACTIVE: LoopManager | None = None
+
+
+def active_manager() -> LoopManager | None:
+    """The manager of the container constructing nodes right now, or None."""
+    return _ACTIVE
+
+
+@dataclass
+class LoopState:
+    """What the period's components exchange (filled in place each period)."""
+
+    step: int = 0
+    stamp_ns: int = 0
+    state: Any = None                       # the plant's HardwareState of this step
+    names: list[str] = field(default_factory=list)
+    wrench: dict[str, Any] = field(default_factory=dict)      # wrench topic -> force (3,) of this step
+    refs: dict[int, Any] = field(default_factory=dict)        # step -> reference sample (q, qd, qdd, method)
+    pstil: dict[int, Any] = field(default_factory=dict)       # step -> PSTIL (evaluator -> interpolator)
+    command: Any = None                     # the controller's answer: (commander, claim, step, names, tau) or None
+    late_ns: int | None = None              # realtime: how late this period started
+
+
+class Broadcaster:
+    """A loop topic's publisher (module doc). Outside a managed process it
+    is a plain DDS publisher that publishes the same CDR raw."""
+
+    #: how often a managed broadcaster looks again whether DDS has readers outside [s]
+    RECHECK_S = 0.1
+
+    def __init__(self, node: Any, msg_type: Any, topic: str, qos: Any, manager: LoopManager | None,
+                 rate_hz: float = 0.0) -> None:
+        self.dds = node.create_publisher(msg_type, topic, qos)
+        self.topic, self.manager, self.node = topic, manager, node
+        self.rate_hz = float(rate_hz)
+        self.published = 0
+        self.skipped = 0
+        self._dds_readers = True
+        self._checked = 0.0
+        self._next_ns = 0
+        if manager is not None:
+            manager.broadcasters[topic].append(self)
+
+    # ------------------------------------------------------------ publishing
+    def publish_cdr(self, data: bytes, stamp_ns: int = 0) -> None:
+        """Publish a message given as its CDR (a layout's pack)."""
+        m = self.manager
+        if m is None:
+            self.dds.publish(data)
+            return
+        for observe in m.observers.get(self.topic, ()):
+            observe(data)
+        self._to_dds(data, stamp_ns)
+
+    def publish(self, msg: Any) -> None:
+        """Publish a message object (the low-rate topics: safety status):
+        in-process readers get it at once, observers its CDR."""
+        m = self.manager
+        if m is None:
+            self.dds.publish(msg)
+            return
+        for handler in m.local.get(self.topic, ()):
+            handler(msg)
+        observers = m.observers.get(self.topic)
+        if observers:
+            data = serialize_message(msg)
+            for observe in observers:
+                observe(data)
+        if self._has_dds_readers():
+            self.dds.publish(msg)
+            self.published += 1
+
+    def _has_dds_readers(self) -> bool:
+        now = time.monotonic()
+        if now - self._checked >= self.RECHECK_S:
+            self._checked = now
+            self._dds_readers = self.dds.get_subscription_count() > self.manager.kept_dds.get(self.topic, 0)
+        return self._dds_readers
+
+    def _to_dds(self, data: bytes, stamp_ns: int) -> None:
+        if not self._has_dds_readers():
+            return
+        if self.rate_hz > 0:               # a topic's own rate (joint_state_broadcaster's publish_rate)
+            if stamp_ns < self._next_ns:
+                return
+            self._next_ns = stamp_ns + int(1e9 / self.rate_hz)
+        self.manager.outbox.append((self, data))
+
+    # ------------------------------------------------------------ graph
+    def get_subscription_count(self) -> int:
+        """Readers: in-process consumers and observers, and DDS readers
+        outside (not the process's own kept subscriptions)."""
+        if self.manager is None:
+            return self.dds.get_subscription_count()
+        m = self.manager
+        local = m.consumers[self.topic] + len(m.observers[self.topic])
+        return local + max(0, self.dds.get_subscription_count() - m.kept_dds.get(self.topic, 0))
+
+    def wait_for_all_acked(self, timeout: Any) -> bool:
+        return self.dds.wait_for_all_acked(timeout)
+
+    @property
+    def topic_name(self) -> str:
+        return self.dds.topic_name
+
+
+class ManagedSubscription:
+    """A loop subscription in a managed process: its messages come typed
+    through the loop (or, for the low-rate topics, as local deliveries); its
+    DDS subscription goes once the process is known to publish the topic
+    (or stays, with its own callback, for foreign traffic)."""
+
+    def __init__(self, manager: LoopManager, node: Any, sub: Any, topic: str,
+                 dds_callback: Callable[[Any], None] | None) -> None:
+        self.manager, self.node, self.dds, self.topic = manager, node, sub, topic
+        self.dds_callback = dds_callback
+
+    def get_publisher_count(self) -> int:
+        dds = self.dds.get_publisher_count() if self.dds is not None else 0
+        return len(self.manager.broadcasters[self.topic]) + dds
+
+    @property
+    def topic_name(self) -> str:
+        return self.topic
+
+
+class LoopManager:
+    """The composed process's loop (module doc)."""
+
+    #: how often the loop's counters go to /diagnostics [s of wall time]
+    REPORT_S = 1.0
+
+    def __init__(self) -> None:
+        self.nodes: dict[str, Any] = {}                 # role -> node
+        self.observers: dict[str, list[Callable[[bytes], None]]] = defaultdict(list)
+        self.local: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
+        self.consumers: dict[str, int] = defaultdict(int)
+        self.broadcasters: dict[str, list[Broadcaster]] = defaultdict(list)
+        self.subscriptions: list[tuple[ManagedSubscription, Callable, bool]] = []
+        self.kept_dds: dict[str, int] = {}
+        self.outbox: list[tuple[Broadcaster, bytes]] = []
+        self.lock = threading.RLock()
+        self.ls = LoopState()
+        self.failed: dict[str, str] = {}                # role -> why it no longer takes part
+        self.faults: list[str] = []                     # every contained exception, named
+        self.periods = 0
+        self.dds_skipped = 0
+        self.dds_published = 0
+        self.ticker: Any = None
+        self._executor_thread: threading.Thread | None = None
+        self._executor_running = False
+        self._reported = 0.0
+        self.finalized = False
+
+    # ------------------------------------------------------------ building
+    def __enter__(self) -> LoopManager:
+        global _ACTIVE
+        _ACTIVE = self
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        global _ACTIVE
+        _ACTIVE = None
+
+    def register(self, role: str, node: Any) -> None:
+        if role in self.nodes:
+            raise ValueError(f"two nodes with the loop role '{role}' in one process: "
+                             f"'{self.nodes[role].get_name()}' and '{node.get_name()}'")
+        self.nodes[role] = node
+
+    def subscription(self, node: Any, sub: Any, topic: str, callback: Callable[[Any], None],
+                     dds_callback: Callable[[Any], None] | None, observer: bool) -> ManagedSubscription:
+        s = ManagedSubscription(self, node, sub, topic, dds_callback)
+        self.subscriptions.append((s, callback, observer))
+        if self.finalized:            # made later (the recorder's discovered topics): routed now
+            self._route(s, callback, observer)
+        return s
+
+    def finalize(self) -> list[str]:
+        """After every node exists: route each loop subscription. A topic a
+        broadcaster of this process publishes reaches its in-process readers
+        through the loop (typed), as a local delivery (message topics) or,
+        for an observer, as CDR; their DDS subscriptions go (or keep a
+        foreign-traffic callback). Returns the topics routed in-process."""
+        self.finalized = True
+        return sorted({s.topic for s, callback, observer in self.subscriptions
+                       if self._route(s, callback, observer)})
+
+    def _route(self, s: ManagedSubscription, callback: Callable, observer: bool) -> bool:
+        if not self.broadcasters[s.topic] or s.dds is None:
+            return False
+        if observer:
+            self.observers[s.topic].append(callback)
+        elif getattr(s.node, "loop_role", None) in ROLES:
+            self.consumers[s.topic] += 1       # typed through the loop, or (message topics) delivered:
+            self.local[s.topic].append(callback)   # Broadcaster.publish calls these, publish_cdr never
+        else:
+            return False                       # a node outside the loop reads DDS as usual
+        if s.dds_callback is not None:
+            s.dds.callback = s.dds_callback    # foreign publishers only (e.g. a second commander)
+            self.kept_dds[s.topic] = self.kept_dds.get(s.topic, 0) + 1
+        else:
+            s.node.destroy_subscription(s.dds)
+            s.dds = None
+        return True
+
+    # ------------------------------------------------------------ callbacks (executor thread)
+    def guard(self, node: Any, callback: Callable, service: bool = False) -> Callable:
+        """`callback` under the loop's lock, its exceptions contained."""
+        def guarded(*args: Any, **kwargs: Any) -> Any:
+            with self.lock:
+                try:
+                    return callback(*args, **kwargs)
+                except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
+                    self.contain(node, getattr(callback, "__name__", "callback"), exc)
+                    return args[1] if service and len(args) >= 2 else None
+        guarded.__name__ = getattr(callback, "__name__", "guarded")
+        return guarded
+
+    def contain(self, node: Any, what: str, exc: BaseException) -> None:
+        """A component failed: name it, put the plant in its safe state."""
+        name = node.get_name() if hasattr(node, "get_name") else str(node)
+        reason = f"node '{name}' failed in {what}: {type(exc).__name__}: {exc}"
+        self.faults.append(reason)
+        print(f"loop manager: {reason}\n{traceback.format_exc()}", file=sys.stderr, flush=True)
+        role = getattr(node, "loop_role", None)
+        if role in (INTERPOLATOR, EVALUATOR, CONTROLLER) and what.startswith("loop_"):
+            self.failed[role] = reason            # it no longer takes part in the periods
+        for n in self.nodes.values():
+            try:
+                n.on_peer_fault(reason)
+            except Exception as err:  # noqa: BLE001
+                print(f"loop manager: on_peer_fault of '{n.get_name()}' failed: {err!r}", file=sys.stderr)
+        diag = getattr(node, "diag", None)
+        if diag is not None:
+            try:
+                from rehab_contracts.diagnostics import ERROR
+
+                diag.report(ERROR, "component failed", reason)
+            except Exception:  # noqa: BLE001, S110 - the report is best effort; the plant's is what counts
+                pass
+
+    # ------------------------------------------------------------ the executor's thread
+    def start_executor(self, executor: Any) -> None:
+        self._executor_running = True
+
+        def spin() -> None:
+            while self._executor_running:
+                try:
+                    executor.spin_once(timeout_sec=0.02)
+                except Exception as exc:  # noqa: BLE001 - a callback outside guard (rclpy's own)
+                    with self.lock:
+                        self.contain(self.nodes.get(HARDWARE), "executor", exc)
+
+        self._executor_thread = threading.Thread(target=spin, name="executor", daemon=True)
+        self._executor_thread.start()
+
+    def stop_executor(self) -> None:
+        self._executor_running = False
+        if self._executor_thread is not None:
+            self._executor_thread.join(timeout=5.0)
+
+    # ------------------------------------------------------------ the loop
+    def chain(self) -> list[tuple[str, Any]]:
+        return [(r, self.nodes[r]) for r in (INTERPOLATOR, EVALUATOR, CONTROLLER)
+                if r in self.nodes and r not in self.failed]
+
+    def ready(self) -> bool:
+        """A period can run: the plant started, and every component is ready
+        (or the plant steps on its own: safe hold without a commander)."""
+        hw = self.nodes[HARDWARE]
+        if not hw.loop_started():
+            return False
+        return hw.loop_free_running() or all(n.loop_ready() for _, n in self.chain())
+
+    def period(self) -> None:
+        """One period, in the loop's order, every call contained."""
+        hw = self.nodes[HARDWARE]
+        ls = self.ls
+        ls.command = None
+        try:
+            hw.loop_read(ls)
+        except Exception as exc:  # noqa: BLE001
+            self.contain(hw, "loop_read", exc)
+            hw.loop_abort(self.faults[-1])
+            return
+        for _role, node in self.chain():
+            if not node.loop_ready():
+                continue
+            try:
+                node.loop_update(ls)
+            except Exception as exc:  # noqa: BLE001
+                self.contain(node, "loop_update", exc)
+        try:
+            hw.loop_write(ls)
+        except Exception as exc:  # noqa: BLE001
+            self.contain(hw, "loop_write", exc)
+            hw.loop_abort(self.faults[-1])
+        self.periods += 1
+
+    def flush(self, remaining_s: Callable[[], float] | None = None, margin_s: float = 0.0) -> None:
+        """The period's DDS publishes, each only while the period has time
+        for it (else skipped and counted)."""
+        out, self.outbox = self.outbox, []
+        for i, (b, data) in enumerate(out):
+            if remaining_s is not None and remaining_s() < margin_s:
+                n = len(out) - i
+                self.dds_skipped += n
+                for bb, _ in out[i:]:
+                    bb.skipped += 1
+                return
+            b.dds.publish(data)
+            b.published += 1
+            self.dds_published += 1
+
+    def run(self, running: Callable[[], bool], realtime_period_ns: int | None) -> None:
+        """Periods until `running()` is False or the plant is done."""
+        from rehab_contracts.realtime import Ticker, prepare_process
+
+        hw = self.nodes[HARDWARE]
+        if realtime_period_ns is not None:
+            notes = prepare_process()
+            sys.setswitchinterval(0.0002)   # the executor's thread gets the GIL within a fraction of a period
+            hw.get_logger().info(f"managed realtime loop at {1e9 / realtime_period_ns:g} Hz: {', '.join(notes)}")
+        ticker: Ticker | None = None
+        free_t0 = None
+        free_steps = 0
+        margin_s = 0.0002
+        skipped = 0
+        while running() and not hw.loop_done():
+            with self.lock:
+                ok = self.ready()
+            if not ok:
+                time.sleep(0.0005)
+                continue
+            if realtime_period_ns is not None:
+                if ticker is None:
+                    ticker = self.ticker = Ticker(realtime_period_ns)
+                    ticker.start()
+                self.ls.late_ns = ticker.wait()
+            elif hw.loop_free_running():
+                # lockstep without a commander: the hold torque at the wall clock's pace
+                now = time.monotonic()
+                if free_t0 is None:
+                    free_t0, free_steps = now, 0
+                due = int((now - free_t0) * hw.rate_hz)
+                if free_steps >= due:
+                    time.sleep(0.0005)
+                    continue
+                free_steps += 1
+            with self.lock:
+                self.period()
+            self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
+            now = time.monotonic()
+            stalled = ticker is not None and ticker.skipped > skipped
+            if stalled or now - self._reported >= self.REPORT_S:
+                skipped = ticker.skipped if ticker is not None else 0
+                self._reported = now
+                with self.lock:
+                    self.report()
+        with self.lock:
+            self.report(final=True)
+
+    def report(self, final: bool = False) -> None:
+        """The loop's counters on /diagnostics (the plant's diagnostics)."""
+        hw = self.nodes[HARDWARE]
+        t = self.ticker
+        values: dict[str, Any] = {"periods": self.periods, "dds_published": self.dds_published,
+                                  "dds_skipped": self.dds_skipped, "faults": len(self.faults)}
+        if t is not None:
+            values.update(late=t.late, skipped=t.skipped, worst_late_us=f"{t.worst_late_ns / 1e3:.0f}")
+        for topic, bs in sorted(self.broadcasters.items()):
+            skipped = sum(b.skipped for b in bs)
+            if skipped:
+                values[f"skipped.{topic}"] = skipped
+        hw.loop_report(values, final)
