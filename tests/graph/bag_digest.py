@@ -4,7 +4,7 @@
 records NODESET for DURATION s in lockstep with the installed code and
 writes, per topic, the message count and the SHA-256 of the payloads in
 order: the fixture the managed loop's bag is checked against
-(tests/graph/test_managed_loop.py). The committed fixture was recorded by
+(tests/graph/test_managed_loop.py; fixtures/<set>_lockstep_1s.json). The committed fixture was recorded by
 the code before the loop manager existed (the composed graph of the direct
 bus), so the test holds the bag to what it was."""
 from __future__ import annotations

@@ -62,7 +62,7 @@ SESSION_TOPICS: dict[str, str] = {
     JOINT_STATES: "sensor_msgs/msg/JointState",
     COMMAND: "rehab_msgs/msg/EffortCommand",
     REFERENCE: "rehab_msgs/msg/Reference",
-    WRENCH_PREFIX + "pedal": "geometry_msgs/msg/WrenchStamped",
+    WRENCH_PREFIX + "pedal": "geometry_msgs/msg/WrenchStamped",   # (any other sensor: WRENCH_TYPE)
     PATIENT_EFFORT: "sensor_msgs/msg/JointState",
     INTERACTION: "rehab_msgs/msg/InteractionState",
     PSTIL: "rehab_msgs/msg/PstilState",
@@ -74,6 +74,8 @@ SESSION_TOPICS: dict[str, str] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
 }
 LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION}
+#: every /rehab/wrench/<sensor> topic's type
+WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
 
 P = Param
 PARAMETERS: list[Param] = [
@@ -117,8 +119,9 @@ class RecorderNode(RehabNode):
         self.canon: dict[str, object] = {}
         self.pending: list[str] = []
         for topic in self.p["topics"]:
-            if topic in SESSION_TOPICS:
-                self.subscribe(topic, SESSION_TOPICS[topic])
+            msgtype = SESSION_TOPICS.get(topic) or (WRENCH_TYPE if topic.startswith(WRENCH_PREFIX) else None)
+            if msgtype:   # known up front: recorded from the first message (a discovered one only from then)
+                self.subscribe(topic, msgtype)
             else:
                 self.pending.append(topic)
         if self.pending:

@@ -1,0 +1,194 @@
+"""The managed loop, launch-free: the default set's plant, controller and
+interpolator built inside a LoopManager in this process, the loop run in a
+thread, the executor in its own; exceptions injected into a node's loop
+update and into executor callbacks (a mode, a plan) are contained: named,
+the plant in its safe hold, the loop going on."""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from node_harness import params
+
+from rehab_contracts.codes import SafetyState
+from rehab_contracts.loop_manager import LoopManager
+from rehab_contracts.node_main import make_executor
+from rehab_contracts.qos import LATCHED_QOS
+from rehab_contracts.topics import ESTOP_SERVICE, MODE, PLAN
+from rehab_control.controller_node import ControllerNode
+from rehab_control.interpolator_node import InterpolatorNode
+from rehab_hw_sim.plant_node import PlantNode
+from rehab_msgs.msg import ControlMode, ExercisePlan
+from rehab_msgs.srv import StopReset
+from rehab_tools.nodeset import load_nodeset
+
+STEPS = 400
+
+
+class Injected(RuntimeError):
+    """The fault a test injects."""
+
+
+def _params(node: str, **extra):
+    p = dict(load_nodeset("zhang2011").node(node).parameters)
+    p.update(extra)
+    return params(**p)
+
+
+class Loop:
+    """Plant, controller, interpolator (and helper nodes) under one manager."""
+
+    def __init__(self, controller_cls=ControllerNode, duration_s: float = STEPS / 1000, **plant) -> None:
+        self.manager = LoopManager()
+        with self.manager:
+            self.plant = PlantNode(parameter_overrides=_params(
+                "plant", wait_subscribers=2, duration_s=duration_s, start_grace_s=0.05, **plant))
+            self.controller = controller_cls(parameter_overrides=_params("controller", wait_subscribers=1))
+            self.interpolator = InterpolatorNode(parameter_overrides=_params("interpolator", wait_subscribers=2))
+        self.manager.finalize()
+        self.executor = make_executor("single")
+        self.helpers = []
+        for n in (self.plant, self.controller, self.interpolator):
+            self.executor.add_node(n)
+        self.stop = threading.Event()
+        self.error: list[BaseException] = []
+
+    def helper(self, name: str):
+        import rclpy
+
+        node = rclpy.create_node(name)
+        self.helpers.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def start(self) -> None:
+        self.manager.start_executor(self.executor)
+
+        def run() -> None:
+            try:
+                self.manager.run(lambda: not self.stop.is_set(), None)
+            except BaseException as exc:  # noqa: BLE001 - the test asserts there is none
+                self.error.append(exc)
+
+        self.thread = threading.Thread(target=run, daemon=True)
+        self.thread.start()
+
+    def wait(self, predicate, timeout: float = 60.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            time.sleep(0.01)
+        return predicate()
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=30)
+        self.manager.stop_executor()
+        for n in (self.plant, self.controller, self.interpolator, *self.helpers):
+            n.destroy_node()
+
+
+@pytest.fixture
+def loops():
+    made: list[Loop] = []
+    yield made
+    for loop in made:
+        loop.close()
+
+
+def test_managed_loop_runs_the_session_every_step_answered(loops):
+    loop = Loop()
+    loops.append(loop)
+    loop.start()
+    assert loop.wait(lambda: loop.plant.finished), loop.manager.faults
+    assert not loop.error and not loop.manager.faults
+    assert loop.plant.sim.step_index == STEPS
+    assert loop.controller.steps_done == STEPS + 1          # state 0..N answered, as in the graph
+    assert loop.plant.sim.safety.state == SafetyState.OK
+    assert loop.plant.gate.rejected_total == 0
+    assert loop.interpolator.published_up_to == STEPS + 1
+    # the leg tracked its circle (computed torque + RBF on the 20 %-off model)
+    q = loop.plant.sim.q
+    assert np.all(np.isfinite(q)) and np.max(np.abs(q - loop.manager.ls.refs[STEPS].q)) < 0.05
+
+
+class RaisingController(ControllerNode):
+    """A law that raises at step 150 (any exception: the loop must contain it)."""
+
+    def loop_update(self, ls) -> None:
+        if ls.step == 150:
+            raise Injected("law blew up at step 150")
+        super().loop_update(ls)
+
+
+def test_an_exception_in_a_loop_update_ends_in_safe_hold_with_the_component_named(loops):
+    loop = Loop(RaisingController, duration_s=0.6)
+    loops.append(loop)
+    loop.start()
+    assert loop.wait(lambda: loop.plant.finished)
+    assert not loop.error
+    s = loop.plant.sim.safety
+    assert s.state == SafetyState.SAFE_HOLD
+    assert "node 'controller' failed in loop_update" in s.reason and "Injected" in s.reason
+    assert [e for e in s.events if e[1].startswith("safe hold")][0][0] == pytest.approx(0.150)
+    # the loop went on: the plant held the leg to the end of the session
+    assert loop.plant.sim.step_index == 600
+    assert "controller" in loop.manager.failed
+
+
+def test_an_exception_in_an_executor_callback_is_contained(loops, monkeypatch):
+    """A mode whose law switch raises, and a plan whose check raises
+    (MemoryError: the 14.6 TiB allocation of a waypoint at t = 2e9 s)."""
+    loop = Loop(duration_s=0.0)           # until stopped
+    loops.append(loop)
+    loop.start()
+    assert loop.wait(lambda: loop.plant.sim.step_index > 100)
+
+    def boom(*a, **k):
+        raise OverflowError("cannot convert float infinity to integer")
+
+    monkeypatch.setattr(loop.controller.core, "select", boom)
+    pub = loop.helper("mode_tester").create_publisher(ControlMode, MODE, LATCHED_QOS)
+    pub.publish(ControlMode(law="slotine_li_rbf", parameter_names=["sl_rbf_count"], parameter_values=[1e300]))
+    assert loop.wait(lambda: loop.plant.sim.safety.state == SafetyState.SAFE_HOLD)
+    assert "node 'controller' failed in on_mode" in loop.plant.sim.safety.reason
+    assert "OverflowError" in loop.plant.sim.safety.reason
+    k = loop.plant.sim.step_index
+    assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # the loop goes on (hold torque)
+    assert not loop.error
+
+    import rehab_control.interpolator_node as interp
+
+    def no_memory(*a, **k):
+        raise MemoryError("14.6 TiB")
+
+    monkeypatch.setattr(interp, "make_plan", no_memory)
+    # (the default set's source is the circle: give its stream a plan entry so the plan is checked)
+    monkeypatch.setattr(loop.interpolator.stream, "set_plan", lambda *a: None, raising=False)
+    before = len(loop.manager.faults)
+    plan_pub = loop.helper("plan_tester").create_publisher(ExercisePlan, PLAN, LATCHED_QOS)
+    plan_pub.publish(ExercisePlan(plan_id="huge"))
+    assert loop.wait(lambda: len(loop.manager.faults) > before)
+    assert "node 'interpolator' failed in on_plan" in loop.manager.faults[-1]
+    assert "MemoryError" in loop.manager.faults[-1]
+    k = loop.plant.sim.step_index
+    assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)
+    assert not loop.error
+
+
+def test_estop_service_is_served_while_the_loop_runs(loops):
+    loop = Loop(duration_s=0.0)
+    loops.append(loop)
+    client = loop.helper("estop_tester").create_client(StopReset, ESTOP_SERVICE)
+    loop.start()
+    assert loop.wait(lambda: loop.plant.sim.step_index > 100)
+    future = client.call_async(StopReset.Request(requester="test", reason="managed"))
+    assert loop.wait(future.done, timeout=30)
+    assert future.result().success
+    assert loop.plant.sim.safety.state == SafetyState.ESTOP   # in ESTOP when the answer left
+    k = loop.plant.sim.step_index
+    assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # stepping on with the brakes on
+    assert loop.plant.sim.command.brakes
