@@ -47,6 +47,28 @@ def node_pids(logs: Path) -> dict[int, str]:
     return out
 
 
+def recorded_s(bag: Path) -> float:
+    """Session time the bag being written holds so far [s] (its whole chunks)."""
+    from rehab_bag.mcap_scan import scan_mcap
+
+    for f in bag.glob("*.mcap"):
+        try:
+            return scan_mcap(f).end_ns * 1e-9
+        except (OSError, ValueError):
+            return 0.0
+    return 0.0
+
+
+def wait_until(predicate, timeout: float = 60.0, poll: float = 0.05) -> bool:
+    """A condition with a generous timeout, never a fixed sleep."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(poll)
+    return predicate()
+
+
 def read_bag(bag: Path) -> dict:
     """The bag's states (step -> q, applied effort), references, the controller's commands (and
     how many other commands it recorded), safety statuses."""
@@ -131,7 +153,7 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
             pids = [p for p, c in node_pids(logs).items() if "controller.params.yaml" in c]
             log = logs / "controller.log"
             if pids and log.is_file() and "granted" in log.read_text(errors="replace"):
-                time.sleep(1.5)
+                wait_until(lambda: recorded_s(bag) >= 1.0)      # a second of the session recorded
                 os.kill(pids[0], signal.SIGKILL)
                 killed["t"] = time.time()
                 return
@@ -184,7 +206,7 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
         while time.monotonic() < end:
             pids = list(node_pids(logs))
             if pids and any(bag.glob("*.mcap")):
-                time.sleep(3.0)
+                wait_until(lambda: recorded_s(bag) >= 2.0)      # two seconds of the session recorded
                 os.kill(pids[0], signal.SIGKILL)
                 return
             time.sleep(0.05)
@@ -225,13 +247,13 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
             time.sleep(0.1)
         pids = node_pids(logs)
         assert pids, "no node process started"
-        time.sleep(2.0)
+        assert wait_until(lambda: recorded_s(bag) >= 0.3), "the session did not start recording"
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
-    time.sleep(0.2)
+    wait_until(lambda: not node_pids(logs), timeout=10)
     alive = node_pids(logs)
     assert alive == {}, alive
     assert ("Ctrl-C" if sig == signal.SIGINT else sig.name) in out + err
