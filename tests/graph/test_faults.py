@@ -28,7 +28,7 @@ from rehab_tools.runner import run_nodeset
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = Path(__file__).resolve().parent / "fault_agent.py"
 RATE = 1000.0
-DOMAIN_LINE = re.compile(r"ROS_DOMAIN_ID=(\d+)")
+DOMAIN_LINE = re.compile(r"; ROS_DOMAIN_ID=(\d+);")   # the session line, not a note on a held domain
 
 
 # ---------------------------------------------------------------- helpers

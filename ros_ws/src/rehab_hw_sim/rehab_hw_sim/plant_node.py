@@ -598,6 +598,7 @@ class PlantNode(RehabNode):
                 self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
                 self.publish_safety(force=True)
             return None
+        self.latency.add(time.perf_counter_ns() - self.published_ns)   # state broadcast -> its command accepted
         return verdict.tau
 
     def loop_abort(self, reason: str) -> None:

@@ -121,6 +121,8 @@ class NodeSet:
 
         A bare NAME goes to every node that declares it; it is an error when
         none does. VALUE is parsed as YAML (numbers, lists, booleans)."""
+        if not overrides:
+            return
         declared = {n.name: n.declared() for n in self.nodes}
         for item in overrides:
             if "=" not in item:

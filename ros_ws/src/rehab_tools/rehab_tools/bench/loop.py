@@ -5,8 +5,12 @@
    (and the SingleThreadedExecutor, for the CPU ratio): rtt p50/p99/p99.9,
    the rate 1/p50 allows.
 2. lockstep: the default node set (zhang2011, recorder included) composed as
-   the set says (one container, direct loop) and distributed (one process
-   per node): steps/s, real-time factor, fraction of the transport's rate.
+   the set says (one container: the loop manager) and distributed (one
+   process per node): steps/s, µs per step, real-time factor, fraction of the
+   transport's rate; ``overhead_ratio`` = managed µs per step / the batch
+   runner's (``batch.us_per_step``, same run); and the managed loop without
+   the recorder, for ``recorder.loop_cost_us`` (what recording adds to a
+   period).
 3. realtime: the composed default set at 1 kHz for `realtime_s` (60 s) with
    the recorder: share of late periods, latency from a state published to
    its command accepted (p50/p99/p99.9), deadline misses, faults, tracking
@@ -14,6 +18,11 @@
 4. batch: the in-process runner (`rehab sim`) on the default set: real-time factor.
 5. recorder: messages/s and bytes/min of the realtime bag, and messages lost
    (loop messages the plant's step count implies minus those in the bag).
+6. realtime, again: with an outside DDS reader of /joint_states
+   (``realtime.with_reader``), with the web screen's node running
+   (``realtime.with_screen``), and ``realtime.estop_ms``: an e-stop called at
+   step 2000 of a 5 s realtime session, request to answer (the plant
+   answers once it is in ESTOP).
 
 Goals are printed beside each figure; nothing here is asserted (shared,
 noisy machines): realtime late ≤ 0.1 %, no fault, tracking < 0.005 rad after
@@ -38,7 +47,8 @@ import numpy as np
 LOOP_TOPICS = ("/joint_states", "/rehab/command", "/rehab/patient/effort", "/rehab/wrench/pedal",
                "/rehab/interaction")
 GOALS = {"realtime.late_share": 0.001, "lockstep.rtf": 2.0, "lockstep.fraction_of_transport": 0.5,
-         "batch.rtf": 20.0, "tracking_after_9s_rad": 0.005}
+         "batch.rtf": 20.0, "tracking_after_9s_rad": 0.005, "lockstep.overhead_ratio": 2.0,
+         "realtime.latency_us.p999": 500.0, "realtime.estop_ms": 5.0, "recorder.loop_cost_us": 20.0}
 
 
 def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict[str, Any]:
@@ -120,17 +130,51 @@ def _finished_values(bag: Path) -> dict[str, str]:
     return values
 
 
+def without_recorder(ns: Any) -> Any:
+    """The set without its recorder (every start gate counts one reader fewer)."""
+    from rehab_tools.runner import RECORDER
+
+    rec = {n.name for n in ns.nodes if n.role == RECORDER}
+    ns.nodes = [n for n in ns.nodes if n.name not in rec]
+    ns.processes = {k: [m for m in v if m not in rec] for k, v in ns.processes.items()}
+    for n in ns.nodes:
+        if int(n.parameters.get("wait_subscribers", 0)) > 0:
+            n.parameters["wait_subscribers"] = int(n.parameters["wait_subscribers"]) - 1
+    return ns
+
+
 def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = False,
-            keep: Path | None = None) -> dict[str, Any]:
-    """One recorded run of the default set; the plant's timing and the bag's figures."""
+            keep: Path | None = None, recorder: bool = True, probe: list[str] | None = None) -> dict[str, Any]:
+    """One run of the default set; the plant's timing and the bag's figures.
+    `recorder` False: no recorder (the plant's timing from its log);
+    `probe`: a rehab_tools.bench.probe process in the session's domain."""
     from rehab_analysis.bag_analysis import analyze_bag
+    from rehab_tools.isolation import DomainLease, isolated_env
     from rehab_tools.nodeset import load_nodeset
     from rehab_tools.runner import run_nodeset
 
     with tempfile.TemporaryDirectory() as tmp:
         bag = (keep or Path(tmp)) / f"bench_{mode}_{'distributed' if distributed else 'composed'}"
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, mode=mode, bag=bag, log=lambda m: None,
-                          distributed=distributed, wall_timeout_s=max(120.0, 20 * duration_s))
+        ns = load_nodeset("zhang2011") if recorder else without_recorder(load_nodeset("zhang2011"))
+        probe_out: dict[str, Any] = {}
+        with DomainLease() as lease:
+            proc = None if not probe else subprocess.Popen(
+                [sys.executable, "-m", "rehab_tools.bench.probe", *probe], env=isolated_env(lease.domain_id),
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            try:
+                res = run_nodeset(ns, duration_s=duration_s, mode=mode, bag=bag if recorder else None,
+                                  log=lambda m: None, distributed=distributed, lease=lease,
+                                  wall_timeout_s=max(120.0, 20 * duration_s))
+                if proc is not None:
+                    out, _ = proc.communicate(timeout=60)
+                    lines = out.strip().splitlines()
+                    probe_out = json.loads(lines[-1]) if lines else {}
+            finally:
+                if proc is not None and proc.poll() is None:
+                    proc.kill()
+        if not recorder:
+            return {"steps": int(duration_s * 1000), **_plant_log_timing(res.logs), "ok": res.ok,
+                    "problems": res.problems}
         values = _finished_values(bag)
         if not values:
             raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
@@ -142,6 +186,7 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
     messages = sum(int(v) for v in counts.values())
     after = [summary["per_joint"][j].get("mae_after_rad") for j in summary["joints"]]
     return {"mode": mode, "distributed": distributed, "steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
+            "us_per_step": wall / steps * 1e6, "probe": probe_out,
             "rtf": float(values["real_time_factor"]), "values": values, "faults": summary.get("faults", 0),
             "mae_after_9s_rad": max((a for a in after if a is not None), default=None),
             "recorder": {"messages": messages, "msgs_per_s": messages / wall, "bytes": size,
@@ -150,8 +195,30 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
             "ok": res.ok, "problems": res.problems}
 
 
+def _plant_log_timing(logs: Path) -> dict[str, float]:
+    """The plant's "finished: N steps, ... in W s wall" line (a session without a bag)."""
+    import re
+
+    for f in sorted(logs.glob("*.log")):
+        m = re.search(r"finished: (\d+) steps, [\d.]+ s simulated in ([\d.]+) s wall", f.read_text(errors="replace"))
+        if m:
+            steps, wall = int(m.group(1)), float(m.group(2))
+            return {"steps": steps, "wall_s": wall, "us_per_step": wall / steps * 1e6}
+    raise RuntimeError(f"no plant timing in {logs}")
+
+
+def _realtime_figures(rt: dict[str, Any]) -> dict[str, Any]:
+    v = rt["values"]
+    periods = max(1, rt["steps"])
+    return {"periods": rt["steps"], "late_periods": int(v.get("late_periods", 0)),
+            "late_share": int(v.get("late_periods", 0)) / periods, "deadline_misses": int(v.get("deadline_misses", 0)),
+            "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
+            "faults": rt["faults"], "ok": rt["ok"], "problems": rt["problems"]}
+
+
 def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: float = 60.0,
-                   json_out: bool = False, parts: tuple[str, ...] = ("transport", "lockstep", "realtime", "batch"),
+                   json_out: bool = False, parts: tuple[str, ...] = ("transport", "lockstep", "realtime", "batch",
+                                                                     "estop", "reader", "screen"),
                    keep: Path | None = None) -> dict[str, Any]:
     from rehab_tools.isolation import DomainLease
 
@@ -165,7 +232,10 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
     if "lockstep" in parts:
         composed = session(duration_s)
         distributed = session(duration_s, distributed=True)
+        bare = session(duration_s, recorder=False)
         report["lockstep"] = {"steps_per_s": composed["steps_per_s"], "rtf": composed["rtf"],
+                              "us_per_step": composed["us_per_step"], "us_per_step_without_recorder":
+                              bare["us_per_step"],
                               "distributed_rtf": distributed["rtf"],
                               "distributed_steps_per_s": distributed["steps_per_s"],
                               "composed_over_distributed": composed["steps_per_s"] / distributed["steps_per_s"],
@@ -184,10 +254,32 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
             "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
             "mae_after_9s_rad": rt["mae_after_9s_rad"], "ok": rt["ok"], "problems": rt["problems"]}
         report["recorder"] = rt["recorder"]
+    if "lockstep" in report:
+        report.setdefault("recorder", {})["loop_cost_us"] = (report["lockstep"]["us_per_step"]
+                                                             - report["lockstep"]["us_per_step_without_recorder"])
+    if "estop" in parts:
+        es = session(5.0, mode="realtime", probe=["estop", "--after-step", "2000"])
+        report.setdefault("realtime", {})["estop_ms"] = es["probe"].get("estop_ms")
+    if "reader" in parts:
+        rd = session(realtime_s, mode="realtime", probe=["reader", "--seconds", str(realtime_s + 120)])
+        report.setdefault("realtime", {})["with_reader"] = {**_realtime_figures(rd),
+                                                            "received": rd["probe"].get("received")}
+    if "screen" in parts:
+        from rehab_tools.bench.screen import _run
+
+        try:
+            with tempfile.TemporaryDirectory() as tmp:
+                sc = _run(realtime_s, True, True, Path(tmp))
+            report.setdefault("realtime", {})["with_screen"] = {k: sc[k] for k in (
+                "late_share", "late_periods", "periods", "deadline_misses", "latency_us", "ok", "problems")}
+        except Exception as exc:  # noqa: BLE001 - no browser here: said, not faked
+            report.setdefault("realtime", {})["with_screen"] = {"late_share": None, "not_measured": str(exc)}
     if "batch" in parts:
         from rehab_tools.bench.batch import time_nodeset
 
         report["batch"] = time_nodeset("zhang2011", repeats=3)
+        if "lockstep" in report:
+            report["lockstep"]["overhead_ratio"] = report["lockstep"]["us_per_step"] / report["batch"]["us_per_step"]
     report["ok"] = all(report[k].get("ok", True) for k in ("lockstep", "realtime") if k in report)
     if json_out:
         print(json.dumps(report, default=float))
@@ -217,10 +309,14 @@ def print_report(r: dict[str, Any]) -> None:
               f"({_goal(s['rtf'], GOALS['lockstep.rtf'])})")
         print(f"  distributed {s['distributed_steps_per_s']:7.0f} steps/s = {s['distributed_rtf']:.2f}x real time; "
               f"composed/distributed {s['composed_over_distributed']:.2f}x")
+        print(f"  managed {s['us_per_step']:.0f} us/step ({s['us_per_step_without_recorder']:.0f} without the "
+              "recorder)" + (f"; overhead ratio over the batch runner {s['overhead_ratio']:.2f} "
+                             f"({_goal(s['overhead_ratio'], GOALS['lockstep.overhead_ratio'], smaller=True)})"
+                             if "overhead_ratio" in s else ""))
         if "fraction_of_transport" in s:
             print(f"  composed = {s['fraction_of_transport']:.2f} of the transport's rate "
                   f"({_goal(s['fraction_of_transport'], GOALS['lockstep.fraction_of_transport'])})")
-    if "realtime" in r:
+    if "periods" in r.get("realtime", {}):
         s = r["realtime"]
         lat = s["latency_us"]
         print(f"realtime: composed default set at 1 kHz for {s['seconds']:g} s with the recorder")
@@ -233,10 +329,25 @@ def print_report(r: dict[str, Any]) -> None:
                   f"p99.9 {lat['p999']:.0f} us")
         print(f"  max |e| after 9 s {s['mae_after_9s_rad']:.5f} rad "
               f"({_goal(s['mae_after_9s_rad'], GOALS['tracking_after_9s_rad'], smaller=True)})")
+    rt = r.get("realtime", {})
+    if "estop_ms" in rt:
+        print(f"  e-stop request -> plant in ESTOP (answered): {rt['estop_ms'] or float('nan'):.2f} ms "
+              f"({_goal(rt['estop_ms'], GOALS['realtime.estop_ms'], smaller=True)})")
+    for key, what in (("with_reader", "an outside DDS reader of /joint_states"),
+                      ("with_screen", "the web screen's node and live page")):
+        if key in rt:
+            x = rt[key]
+            share = x.get("late_share")
+            print(f"  with {what}: late share " + ("not measured: " + x.get("not_measured", "")
+                                                   if share is None else f"{100 * share:.3f} %"))
     if "recorder" in r:
         s = r["recorder"]
-        print(f"recorder: {s['msgs_per_s']:.0f} msgs/s, {s['bytes_per_min'] / 2**20:.1f} MiB/min, lost {s['lost']} "
-              f"(goal 0: {'met' if s['lost'] == 0 else 'NOT met'})")
+        if "lost" in s:
+            print(f"recorder: {s['msgs_per_s']:.0f} msgs/s, {s['bytes_per_min'] / 2**20:.1f} MiB/min, lost {s['lost']} "
+                  f"(goal 0: {'met' if s['lost'] == 0 else 'NOT met'})")
+        if "loop_cost_us" in s:
+            print(f"recorder: adds {s['loop_cost_us']:.1f} us to a managed lockstep period "
+                  f"({_goal(s['loop_cost_us'], GOALS['recorder.loop_cost_us'], smaller=True)})")
     if "batch" in r:
         s = r["batch"]
         print(f"batch: rehab sim zhang2011, {s['sim_s']:g} s in {s['wall_s']:.2f} s (best of {s['repeats']}) = "

@@ -21,8 +21,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
         # the whole loop suite, one run: transport, lockstep composed and distributed, realtime, batch
         from rehab_tools.bench.loop import run_loop_bench
 
+        kw = {"parts": tuple(p.strip() for p in args.parts.split(",") if p.strip())} if args.parts else {}
         report = run_loop_bench(steps=args.steps, duration_s=args.duration, realtime_s=args.realtime_s,
-                                json_out=args.json)
+                                json_out=args.json, **kw)
         return 0 if report.get("ok") else 1
     if args.batch:
         from rehab_tools.bench.batch import NODESETS, run_batch_bench
@@ -54,6 +55,8 @@ def register(sub) -> None:
     s.add_argument("--loop", action="store_true", help="only the transport round trip and lockstep steps per second "
                    "(no flag: the whole loop suite, realtime and batch included)")
     s.add_argument("--realtime-s", type=float, default=60.0, help="length of the realtime run [s]")
+    s.add_argument("--parts", default="", metavar="A,B", help="the loop suite's parts to run (transport, lockstep, "
+                   "realtime, batch, estop, reader, screen; default all)")
     s.add_argument("--laws", action="store_true", help="compute time per control step of every law, in-process")
     s.add_argument("--steps", type=int, default=3000, help="round trips (--loop) or control steps (--laws)")
     s.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the lockstep run")
