@@ -132,3 +132,38 @@ def test_estop_in_a_realtime_composed_session_is_answered_while_it_runs(tmp_path
     print(f"\nrealtime composed e-stop: requested at step {stop['stop_step']}, plant in ESTOP at step "
           f"{estop.step}, answered in {stop['stop_rtt_ms']:.1f} ms (smoke figure, loaded machine)")
     assert res.nodes and res.nodes[0].returncode == 0
+
+
+def test_a_killed_loop_process_is_reported_and_its_bag_recovered_saying_so(tmp_path):
+    """SIGKILL the composed loop (plant, controller, interpolator, recorder
+    in one process): `rehab up` says so, recovers the bag, and the bag's
+    last word is the crash (an ERROR on /diagnostics)."""
+    import os
+    import signal
+    import threading
+
+    from test_faults import node_pids, recorded_s, wait_until
+
+    from rehab_bag.recover import CRASH_NAME
+
+    bag = tmp_path / "crash"
+    logs = bag.parent / (bag.name + ".logs")
+    killed: dict = {}
+
+    def killer() -> None:
+        if wait_until(lambda: bool(node_pids(logs)) and recorded_s(bag) >= 1.0, timeout=90):
+            pid = next(iter(node_pids(logs)))
+            os.kill(pid, signal.SIGKILL)
+            killed["pid"] = pid
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=60.0, bag=bag, log=lambda m: None, wall_timeout_s=120)
+    t.join(timeout=5)
+    assert "pid" in killed
+    assert any("died with code -9 (SIGKILL)" in p and "recovered" in p for p in res.problems), res.problems
+    with BagStream(bag) as b:
+        diags = [(s.name, s.level, s.message) for _, _, m in b.decoded(["/diagnostics"]) for s in m.status]
+        states = sum(1 for _ in b.decoded(["/joint_states"]))
+    assert diags[-1][0] == CRASH_NAME and diags[-1][1] == 2 and "SIGKILL" in diags[-1][2]
+    assert states >= 1000

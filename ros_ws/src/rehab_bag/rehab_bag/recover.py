@@ -154,7 +154,25 @@ def _metadata_from_summary(bag: Path, file: Path, store: Typestore) -> Recovery:
     return Recovery(bag, file, "metadata", count, counts, start, end)
 
 
-def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool) -> Recovery:
+CRASH_NAME = "rehab up: session ended in a crash"
+
+
+def _crash_note(writer: SessionBagWriter, store: Typestore, log_ns: int, text: str, channel: int | None) -> None:
+    """An ERROR on /diagnostics at the bag's last log time: how the session ended."""
+    t = store.types
+    stamp = t["builtin_interfaces/msg/Time"](sec=log_ns // 1_000_000_000, nanosec=log_ns % 1_000_000_000)
+    status = t["diagnostic_msgs/msg/DiagnosticStatus"](level=2, name=CRASH_NAME, message=text,
+                                                       hardware_id="rehab_tools", values=[])
+    msg = t["diagnostic_msgs/msg/DiagnosticArray"](header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
+                                                   status=[status])
+    if channel is None:
+        writer.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        writer.write("/diagnostics", log_ns, msg)
+    else:
+        writer.write_channel(channel, log_ns, store.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"), log_ns)
+
+
+def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool, ended: str | None = None) -> Recovery:
     """Copy the complete records of ``file`` into a closed MCAP file and put it in its place."""
     _check_not_written(file)
     try:
@@ -184,6 +202,7 @@ def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool) -> Reco
                                           schema_encoding=schema_encoding, schema_data=data,
                                           serialization_format=encoding, digest=digest, channel_metadata=meta)
         topic_of = {cid: ch[1] for cid, ch in scan.channels.items()}
+        last_ns = 0
         with file.open("rb") as f:
             for seg in scan.segments:
                 for cid, seq, log, pub, payload in segment_messages(f, seg):
@@ -192,6 +211,11 @@ def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool) -> Reco
                         continue
                     writer.write_channel(ids[cid], log, payload, pub, seq)
                     rec.counts[topic_of[cid]] = rec.counts.get(topic_of[cid], 0) + 1
+                    last_ns = max(last_ns, log)
+        if ended:
+            diag = next((ids[c] for c, topic in topic_of.items() if topic == "/diagnostics" and c in ids), None)
+            _crash_note(writer, reader.typestore, last_ns, ended, diag)
+            rec.counts["/diagnostics"] = rec.counts.get("/diagnostics", 0) + 1
         writer.close()
     except BaseException:
         reader.close()
@@ -214,13 +238,18 @@ def _rebuild(bag: Path | None, file: Path, store: Typestore, keep: bool) -> Reco
     return rec
 
 
-def recover_bag(path: Path | str, typestore: Typestore | None = None, *, keep: bool = False) -> Recovery:
+def recover_bag(path: Path | str, typestore: Typestore | None = None, *, keep: bool = False,
+                ended: str | None = None) -> Recovery:
     """Make the bag ``path`` readable again; see the module docstring.
 
     Args:
         path: a bag directory (one MCAP file) or an .mcap file.
         typestore: types for files without embedded definitions.
         keep: keep the unclosed original as ``<name>.mcap.unclosed``.
+        ended: how the session ended (``rehab up``: the process that died
+            and its exit code): written into the rebuilt bag as its last
+            message, an ERROR on /diagnostics (``rehab up: session ended in
+            a crash``), so the bag itself says so.
 
     Raises:
         RecoverError: not an MCAP bag, or nothing in it can be read.
@@ -229,7 +258,7 @@ def recover_bag(path: Path | str, typestore: Typestore | None = None, *, keep: b
     store = typestore if typestore is not None else rehab_typestore()
     bag, file = _target(path)
     if not has_footer(file):
-        rec = _rebuild(bag, file, store, keep)
+        rec = _rebuild(bag, file, store, keep, ended)
     elif bag is not None and not (bag / METADATA_FILE).is_file():
         rec = _metadata_from_summary(bag, file, store)
     else:

@@ -241,6 +241,29 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
                                    f"(see {result.logs / (plan.name + '.log')})")
     if interrupted:
         result.problems.append(f"interrupted ({interrupted})")
+    _recover_after_crash(plans, result, early, log)
+
+
+def _recover_after_crash(plans: list[ProcessPlan], result: RunResult, early: set[str], log) -> None:
+    """The recorder's process died: say so, recover the bag, and have the
+    recovered bag say that the session ended in a crash."""
+    dead = [p for p in plans if p.has_recorder and p.name in early]
+    if not dead or result.bag is None or not result.bag.exists():
+        return
+    from rehab_bag.recover import RecoverError, recover_bag
+
+    rc = next((n.returncode for n in result.nodes if n.name == dead[0].name), None)
+    what = (f"process '{dead[0].name}' ({', '.join(n.name for n in dead[0].nodes)}) died with code {rc}"
+            + (f" ({signal.Signals(-rc).name})" if rc is not None and rc < 0 else ""))
+    try:
+        rec = recover_bag(result.bag, ended=what)
+    except RecoverError as exc:
+        result.problems.append(f"{what}; the bag could not be recovered: {exc}")
+        log(f"[rehab up] {what}; the bag could not be recovered: {exc}")
+        return
+    note = f"{what}; the bag was recovered ({rec.messages} messages) and records that the session ended in a crash"
+    result.problems.append(note)
+    log(f"[rehab up] {note}")
 
 
 def _last_line(logs: Path, name: str) -> str:
