@@ -161,9 +161,9 @@ def test_a_killed_loop_process_is_reported_and_its_bag_recovered_saying_so(tmp_p
     res = run_nodeset(load_nodeset("zhang2011"), duration_s=60.0, bag=bag, log=lambda m: None, wall_timeout_s=120)
     t.join(timeout=5)
     assert "pid" in killed
-    assert any("died with code -9 (SIGKILL)" in p and "recovered" in p for p in res.problems), res.problems
+    assert any("died with code -9 (SIGKILL)" in p and "ended in a crash" in p for p in res.problems), res.problems
     with BagStream(bag) as b:
         diags = [(s.name, s.level, s.message) for _, _, m in b.decoded(["/diagnostics"]) for s in m.status]
         states = sum(1 for _ in b.decoded(["/joint_states"]))
-    assert diags[-1][0] == CRASH_NAME and diags[-1][1] == 2 and "SIGKILL" in diags[-1][2]
+    assert diags[-1][0] == CRASH_NAME and diags[-1][1] == 2
     assert states >= 1000

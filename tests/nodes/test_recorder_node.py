@@ -253,6 +253,7 @@ LOSS_BOUND_S = 0.1 + 0.1
 @pytest.fixture(scope="module")
 def killed_recording(tmp_path_factory):
     """(bag, stamps of every published message [ns], wall time of the SIGKILL [ns])."""
+    import os
     import signal
     import subprocess
     import sys
@@ -264,7 +265,7 @@ def killed_recording(tmp_path_factory):
     base = tmp_path_factory.mktemp("killed")
     bag = base / "session"
     rec = subprocess.Popen([str(executable("recorder")), "--ros-args", "-p", f"bag_path:={bag}"], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, "4.0", str(base / "stamps.npy")], env=env,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -272,7 +273,7 @@ def killed_recording(tmp_path_factory):
         assert started.startswith("publishing to 1 subscriber"), started + pub.stderr.read()
         time.sleep(2.5)  # a session of ~2.5 s, then the recorder dies without warning
         kill_ns = time.time_ns()
-        rec.send_signal(signal.SIGKILL)
+        os.killpg(rec.pid, signal.SIGKILL)     # the recorder and its writer process, without warning
         rec.wait(timeout=10)
         out, err = pub.communicate(timeout=60)
         assert pub.returncode == 0, out + err

@@ -10,30 +10,31 @@ file.
 
 The bag is written off the loop: a message's callback (a DDS delivery, or
 in a managed process the loop's broadcaster handing over the CDR it packed)
-only appends it to a queue; a writer thread of its own canonicalises,
-stamps and writes it, and closes the chunks. The loop's period never waits
-for the file.
+only appends it to a queue; a writer process of its own
+(:mod:`rehab_bag.writer_process`) canonicalises, stamps and writes it, and
+closes the chunks. The loop's period never waits for the file.
 
-Killed without warning (SIGKILL, OOM, power cut of the process), it leaves
-every complete chunk of the MCAP file on disk: the writer closes a chunk
-when it spans ``chunk_s`` of log time or has been open ``chunk_s`` of wall
-time (a wall-clock timer closes it when messages stop coming), and hands it
-to the OS at once. So at most ``chunk_s`` (0.1 s) of the session is lost,
-plus what DDS had delivered but the recorder not yet taken; ``rehab bag
-recover`` then rebuilds the summary and metadata.yaml (docs/bags.md).
+Killed without warning (SIGKILL, OOM), the recorder's process loses only
+what it had not yet handed over: the writer process sees its pipe close,
+writes what it got, adds an ERROR on /diagnostics saying the session ended
+in a crash and closes the bag. The writer process killed itself leaves
+every complete chunk of the MCAP file on disk (a chunk is closed when it
+spans ``chunk_s`` of log time or has been open ``chunk_s`` of wall time, and
+handed to the OS at once): at most ``chunk_s`` (0.1 s) of the session is
+lost, and ``rehab bag recover`` rebuilds the summary and metadata.yaml
+(docs/bags.md).
 """
 from __future__ import annotations
 
-import threading
 import time
-from collections import deque
 from datetime import datetime
 from pathlib import Path
 
 from rclpy.qos import QoSProfile
 
-from rehab_bag.cdr_canonical import canonical_function
-from rehab_bag.writer import CHUNK_S, SessionBagWriter, has_leading_stamp, stamp_ns_from_cdr
+from rehab_bag.typestore import rehab_typestore
+from rehab_bag.writer import CHUNK_S, has_leading_stamp
+from rehab_bag.writer_process import BagWriterProcess
 from rehab_contracts.diagnostics import Diagnostics
 from rehab_contracts.loop_manager import RECORDER
 from rehab_contracts.messages import message_class
@@ -105,18 +106,11 @@ class RecorderNode(RehabNode):
         path = self.p["bag_path"] or f"bags/session_{datetime.now():%Y%m%d_%H%M%S}"
         self.bag_path = Path(path)
         chunk_s = float(self.p["chunk_s"])
-        self.writer = SessionBagWriter(self.bag_path, chunk_s=chunk_s, chunk_wall_s=chunk_s)
-        self.last_stamp_ns = 0
+        # the bag is written by a process of its own (rehab_bag.writer_process): off the loop
+        self.writer = BagWriterProcess(self.bag_path, chunk_s)
+        self.typestore = rehab_typestore()
         self.last_message = time.monotonic()
         self.received = 0
-        self.queue: deque[tuple[str, bytes, bool]] = deque()
-        self.wlock = threading.Lock()
-        self.chunk_s = chunk_s
-        self._wake = threading.Event()
-        self._writing = True
-        self._thread = threading.Thread(target=self._write_loop, name="bag writer", daemon=True)
-        self._thread.start()
-        self.canon: dict[str, object] = {}
         self.pending: list[str] = []
         for topic in self.p["topics"]:
             msgtype = SESSION_TOPICS.get(topic) or (WRENCH_TYPE if topic.startswith(WRENCH_PREFIX) else None)
@@ -139,20 +133,18 @@ class RecorderNode(RehabNode):
 
     def subscribe(self, topic: str, msgtype: str) -> None:
         qos = self.qos_for(topic)
-        with self.wlock:               # the writer thread may be writing
-            self.writer.add_topic(topic, msgtype, _qos_yaml(qos))
         cls = message_class(msgtype)
         # Only a leading Header/Time is a stamp: the first bytes of e.g. a
-        # std_msgs/String are its length and text.
-        stamped = has_leading_stamp(msgtype, self.writer.typestore)
+        # std_msgs/String are its length and text. The writer process logs a
+        # stamped message at its stamp and writes it in canonical CDR
+        # (cdr_canonical): a lockstep session gives the same bytes composed
+        # or distributed.
+        self.writer.add_topic(topic, msgtype, _qos_yaml(qos), latched=topic in LATCHED,
+                              stamped=has_leading_stamp(msgtype, self.typestore))
         # In a managed process a topic published there comes from its
         # broadcaster (the CDR the loop packed: no DDS hop, never lost, never
         # delaying a period); the others come from DDS, raw.
-        # Every message is written in canonical CDR (cdr_canonical): a
-        # lockstep session gives the same bytes composed or distributed.
-        self.canon[topic] = canonical_function(self.writer.typestore, msgtype)
-        self.loop_subscription(cls, topic, lambda data, t=topic, s=stamped: self.on_message(t, data, s), qos,
-                               observer=True)
+        self.loop_subscription(cls, topic, lambda data, t=topic: self.on_message(t, data), qos, observer=True)
 
     def discover(self) -> None:
         if not self.pending:
@@ -163,51 +155,21 @@ class RecorderNode(RehabNode):
                 self.subscribe(topic, known[topic][0])
                 self.pending.remove(topic)
 
-    def on_message(self, topic: str, data: bytes, stamped: bool = True) -> None:
-        """Queue the message for the writer thread (a DDS callback or the loop's broadcaster)."""
-        self.queue.append((topic, data, stamped))
-        self.last_message = time.monotonic()
-
-    def _write_loop(self) -> None:
-        """The writer thread: the queue to the file; a chunk open while
-        nothing comes is written after chunk_s of wall time."""
-        q = self.queue
-        while self._writing or q:
-            if not q:
-                self._wake.wait(self.chunk_s / 2)
-                self._wake.clear()
-                with self.wlock:
-                    if not self.writer.closed:
-                        self.writer.flush_if_due()
-                continue
-            with self.wlock:
-                while q:
-                    self.write(*q.popleft())
-
-    def write(self, topic: str, data: bytes, stamped: bool = True) -> None:
-        # A stamped message is logged at its stamp, 0 included (step 0 of a
-        # lockstep session); an unstamped one — or a latched configuration
-        # message (mode, plan) whose header was left at zero — at the latest
-        # stamp seen.
-        stamp = stamp_ns_from_cdr(data) if stamped else None
-        if stamp is None or (stamp == 0 and topic in LATCHED):
-            stamp = self.last_stamp_ns
-        else:
-            self.last_stamp_ns = max(self.last_stamp_ns, stamp)
-        self.writer.write_raw(topic, stamp, self.canon[topic](data))
+    def on_message(self, topic: str, data: bytes) -> None:
+        """Hand the message to the writer process (a DDS callback or the loop's broadcaster)."""
+        self.writer.write(topic, data)
         self.received += 1
+        self.last_message = time.monotonic()
 
     def draining(self) -> bool:
         """After a stop signal: go on while messages still came recently."""
-        return bool(self.queue) or time.monotonic() - self.last_message < self.p["drain_s"]
+        return bool(self.writer.pending) or time.monotonic() - self.last_message < self.p["drain_s"]
 
     def close(self) -> None:
-        self._writing = False
-        self._wake.set()
-        self._thread.join(timeout=30.0)
         self.writer.close()
         counts = ", ".join(f"{t}: {n}" for t, n in sorted(self.writer.counts.items()) if n)
-        self.get_logger().info(f"closed {self.bag_path} ({self.received} messages; {counts})")
+        self.get_logger().info(f"closed {self.bag_path} ({self.received} messages; {counts}; "
+                               f"lost {self.writer.lost})")
 
 
 NODE_CLASS = RecorderNode

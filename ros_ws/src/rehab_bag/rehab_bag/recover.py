@@ -24,6 +24,7 @@ import os
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys.store import Typestore
@@ -35,7 +36,7 @@ from rehab_bag.source import BagReadError, explain, open_source
 from rehab_bag.typestore import rehab_typestore
 from rehab_bag.writer import SessionBagWriter
 
-__all__ = ["RecoverError", "Recovery", "recover_bag"]
+__all__ = ["CRASH_NAME", "RecoverError", "Recovery", "crash_note_message", "recover_bag"]
 
 #: suffix of the original kept by ``recover_bag(keep=True)``
 KEPT_SUFFIX = ".unclosed"
@@ -157,14 +158,19 @@ def _metadata_from_summary(bag: Path, file: Path, store: Typestore) -> Recovery:
 CRASH_NAME = "rehab up: session ended in a crash"
 
 
-def _crash_note(writer: SessionBagWriter, store: Typestore, log_ns: int, text: str, channel: int | None) -> None:
-    """An ERROR on /diagnostics at the bag's last log time: how the session ended."""
+def crash_note_message(store: Typestore, log_ns: int, text: str) -> Any:
+    """The DiagnosticArray (ERROR, ``CRASH_NAME``) that says how a session ended."""
     t = store.types
     stamp = t["builtin_interfaces/msg/Time"](sec=log_ns // 1_000_000_000, nanosec=log_ns % 1_000_000_000)
     status = t["diagnostic_msgs/msg/DiagnosticStatus"](level=2, name=CRASH_NAME, message=text,
-                                                       hardware_id="rehab_tools", values=[])
-    msg = t["diagnostic_msgs/msg/DiagnosticArray"](header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
-                                                   status=[status])
+                                                       hardware_id="rehab_bag", values=[])
+    return t["diagnostic_msgs/msg/DiagnosticArray"](header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=""),
+                                                    status=[status])
+
+
+def _crash_note(writer: SessionBagWriter, store: Typestore, log_ns: int, text: str, channel: int | None) -> None:
+    """An ERROR on /diagnostics at the bag's last log time: how the session ended."""
+    msg = crash_note_message(store, log_ns, text)
     if channel is None:
         writer.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
         writer.write("/diagnostics", log_ns, msg)

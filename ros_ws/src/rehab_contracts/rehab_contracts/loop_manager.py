@@ -49,12 +49,19 @@ from typing import Any
 
 from rclpy.serialization import serialize_message
 
+from rehab_contracts.params import Param
+
 HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER, RECORDER = "hardware", "interpolator", "evaluator", "controller", \
     "recorder"
 #: the loop's roles in the order of a period (the recorder observes, it takes no part)
 ROLES = (HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER)
 #: the roles a composed process needs for its loop to be managed
 REQUIRED = frozenset({HARDWARE, INTERPOLATOR, CONTROLLER})
+
+#: every loop node's broadcaster rate (joint_state_broadcaster's publish_rate)
+PUBLISH_RATE = Param("publish_rate_hz", 0.0, "managed loop: the rate DDS readers outside the process get this "
+                     "node's loop topics at [Hz]; 0 = every period (the recorder always gets every message)",
+                     0.0, 10000.0)
 
 _ACTIVE: LoopManager | None = None
 

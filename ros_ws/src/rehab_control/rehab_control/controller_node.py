@@ -16,7 +16,7 @@ from rehab_contracts import cdr_layout
 from rehab_contracts.cdr_layout import LayoutCache
 from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics, check_vector
-from rehab_contracts.loop_manager import CONTROLLER
+from rehab_contracts.loop_manager import CONTROLLER, PUBLISH_RATE
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, parameter_guard
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
@@ -43,6 +43,7 @@ from rehab_msgs.srv import ClaimCommand
 
 P = Param
 NODE_PARAMETERS: list[Param] = [
+    PUBLISH_RATE,
     P("law", "computed_torque", "control law", choices=tuple(sorted(LAWS))),
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("compensate_voluntary", True,
@@ -94,8 +95,8 @@ class ControllerNode(RehabNode):
         self.lay_cmd = LayoutCache(lambda law: cdr_layout.effort_command(self.names, law, self.commander))
         self.lay_inter = LayoutCache(lambda _: cdr_layout.interaction_state(self.names))
         self._ls = None                  # managed: the loop's state of this period
-        self.pub_cmd = self.loop_publisher(EffortCommand, COMMAND)
-        self.pub_inter = self.loop_publisher(InteractionState, INTERACTION)
+        self.pub_cmd = self.loop_publisher(EffortCommand, COMMAND, rate_hz=self.p["publish_rate_hz"])
+        self.pub_inter = self.loop_publisher(InteractionState, INTERACTION, rate_hz=self.p["publish_rate_hz"])
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
         self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         self.loop_subscription(Reference, REFERENCE, self.on_reference)

@@ -35,7 +35,7 @@ from rehab_contracts import cdr_layout
 from rehab_contracts.cdr_layout import LayoutCache
 from rehab_contracts.codes import SafetyState
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
-from rehab_contracts.loop_manager import INTERPOLATOR
+from rehab_contracts.loop_manager import INTERPOLATOR, PUBLISH_RATE
 from rehab_contracts.node_main import WALL_CLOCK, run_node
 from rehab_contracts.params import Param, declare_parameters, params_of
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
@@ -51,6 +51,7 @@ from rehab_msgs.msg import ExercisePlan, PstilState, Reference, SafetyStatus
 
 P = Param
 PARAMETERS: list[Param] = [
+    PUBLISH_RATE,
     P("source", "circle", "reference source: circle (zhang2011), plan (via points) or sine (pehlivan2013)",
       choices=("circle", "plan", "sine")),
     P("sine_amplitude_rad", 0.3, "sine source: amplitude [rad] (pehlivan2013: 0.3)", 0.0, 10.0),
@@ -108,7 +109,7 @@ class InterpolatorNode(RehabNode):
         self.pending_plan: ExercisePlan | None = None
         self.published_up_to = -1
         self.plant_stopped = False
-        self.pub = self.loop_publisher(Reference, REFERENCE)
+        self.pub = self.loop_publisher(Reference, REFERENCE, rate_hz=self.p["publish_rate_hz"])
         self.lay_ref = LayoutCache(lambda plan_id: cdr_layout.reference(self.model.joint_names, plan_id))
         self._ls = None                  # managed: the loop's state of this period
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 
 from rehab_contracts import cdr_layout
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
-from rehab_contracts.loop_manager import EVALUATOR
+from rehab_contracts.loop_manager import EVALUATOR, PUBLISH_RATE
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters, params_of, settings_from
 from rehab_contracts.qos import LOOP_DEPTH
@@ -29,6 +29,7 @@ from rehab_msgs.msg import PstilState, Reference
 
 P = Param
 PARAMETERS: list[Param] = [
+    PUBLISH_RATE,
     P("rate_hz", 1000.0, "plant rate [Hz]: step id = stamp / period", 10.0, 10000.0),
     P("wait_subscribers", 1, "hold the first PSTIL until /rehab/pstil has this many matched subscribers "
       "(interpolator, recorder)", 0, 100),
@@ -54,7 +55,7 @@ class PstilEvaluatorNode(RehabNode):
         self.held: list[tuple[bytes, int]] = []
         self.lay: cdr_layout.Layout | None = None
         self._ls = None                  # managed: the loop's state of this period
-        self.pub = self.loop_publisher(PstilState, PSTIL)
+        self.pub = self.loop_publisher(PstilState, PSTIL, rate_hz=self.p["publish_rate_hz"])
         self.loop_subscription(JointState, JOINT_STATES, self.on_state)
         self.loop_subscription(Reference, REFERENCE, self.on_reference)
         self.open_when_matched(self.pub, self.p["wait_subscribers"], self.publish_held)

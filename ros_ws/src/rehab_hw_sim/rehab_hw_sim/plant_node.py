@@ -113,13 +113,14 @@ class PlantNode(RehabNode):
         self.need_reference = p["patient_share"] > 0
 
         # Outputs
-        self.pub_state = self.loop_publisher(JointState, JOINT_STATES)
+        rate = float(p["publish_rate_hz"])
+        self.pub_state = self.loop_publisher(JointState, JOINT_STATES, rate_hz=rate)
         self.pub_clock = self.loop_publisher(Clock, CLOCK, LOOP_QOS)
-        self.pub_patient = self.loop_publisher(JointState, PATIENT_EFFORT)
-        self.pub_wrench = self.loop_publisher(WrenchStamped, WRENCH_PREFIX + p["wrench_sensor"]) \
+        self.pub_patient = self.loop_publisher(JointState, PATIENT_EFFORT, rate_hz=rate)
+        self.pub_wrench = self.loop_publisher(WrenchStamped, WRENCH_PREFIX + p["wrench_sensor"], rate_hz=rate) \
             if p["wrench_sensor"] in self.sim.info.force_sensors else None
         # every other force sensor of the component (the limb's thigh and calf cuffs)
-        self.pub_limb = {name: self.loop_publisher(WrenchStamped, WRENCH_PREFIX + name)
+        self.pub_limb = {name: self.loop_publisher(WrenchStamped, WRENCH_PREFIX + name, rate_hz=rate)
                          for name in self.sim.info.force_sensors if name != p["wrench_sensor"]}
         self.pub_safety = self.loop_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
         self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)

@@ -1,6 +1,7 @@
 """The plant's parameters: one table, declared up front (``rehab params plant``)."""
 from __future__ import annotations
 
+from rehab_contracts.loop_manager import PUBLISH_RATE
 from rehab_contracts.params import Param, params_of
 from rehab_hw_sim.core.simulation import PlantConfig
 
@@ -35,5 +36,6 @@ PARAMETERS: list[Param] = [
     P("limb_scenario", "", "akdogan2011: YAML file of the limb's scenario (simulated patient, therapist's hand, "
       "thigh and calf sensors: rehab_hw_sim.core.limb_interaction); publishes /rehab/wrench/thigh and "
       "/rehab/wrench/calf; needs patient_share > 0; empty = none"),
+    PUBLISH_RATE,
     *params_of(PlantConfig),
 ]

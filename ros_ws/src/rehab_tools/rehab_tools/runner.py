@@ -255,13 +255,18 @@ def _recover_after_crash(plans: list[ProcessPlan], result: RunResult, early: set
     rc = next((n.returncode for n in result.nodes if n.name == dead[0].name), None)
     what = (f"process '{dead[0].name}' ({', '.join(n.name for n in dead[0].nodes)}) died with code {rc}"
             + (f" ({signal.Signals(-rc).name})" if rc is not None and rc < 0 else ""))
+    # the recorder's writer process closes the bag itself once its pipe is gone (writer_process)
+    end = time.monotonic() + 30.0
+    while not (result.bag / "metadata.yaml").is_file() and time.monotonic() < end:
+        time.sleep(0.05)
     try:
         rec = recover_bag(result.bag, ended=what)
     except RecoverError as exc:
         result.problems.append(f"{what}; the bag could not be recovered: {exc}")
         log(f"[rehab up] {what}; the bag could not be recovered: {exc}")
         return
-    note = f"{what}; the bag was recovered ({rec.messages} messages) and records that the session ended in a crash"
+    how = "closed by its writer" if rec.action == "closed" else "recovered"
+    note = f"{what}; the bag was {how} ({rec.messages} messages) and records that the session ended in a crash"
     result.problems.append(note)
     log(f"[rehab up] {note}")
 
