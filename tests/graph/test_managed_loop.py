@@ -167,3 +167,40 @@ def test_a_killed_loop_process_is_reported_and_its_bag_recovered_saying_so(tmp_p
         states = sum(1 for _ in b.decoded(["/joint_states"]))
     assert diags[-1][0] == CRASH_NAME and diags[-1][1] == 2
     assert states >= 1000
+
+
+def test_a_stall_of_the_loop_process_is_on_diagnostics_and_in_the_bag(tmp_path):
+    """SIGSTOP the realtime composed loop for 300 ms: the periods it missed
+    are skipped (not bunched), counted, and reported on /diagnostics at once,
+    so the bag says so (main's loop left no trace of it)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from test_faults import node_pids, recorded_s, wait_until
+
+    bag = tmp_path / "stall"
+    logs = bag.parent / (bag.name + ".logs")
+    stalled: dict = {}
+
+    def staller() -> None:
+        if wait_until(lambda: bool(node_pids(logs)) and recorded_s(bag) >= 1.0, timeout=90):
+            pid = next(iter(node_pids(logs)))
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(0.3)            # the stall itself (not a wait for something)
+            os.kill(pid, signal.SIGCONT)
+            stalled["pid"] = pid
+
+    t = threading.Thread(target=staller, daemon=True)
+    t.start()
+    res = run_nodeset(load_nodeset("zhang2011"), duration_s=4.0, mode="realtime", bag=bag, log=lambda m: None,
+                      wall_timeout_s=120)
+    t.join(timeout=5)
+    assert "pid" in stalled
+    assert res.nodes and res.nodes[0].returncode == 0
+    with BagStream(bag) as b:
+        reports = [{kv.key: kv.value for kv in s.values} for _, _, m in b.decoded(["/diagnostics"])
+                   for s in m.status if s.name.endswith("loop manager")]
+    assert reports, "no loop manager report in the bag"
+    assert max(int(r.get("skipped", 0)) for r in reports) >= 250
