@@ -94,9 +94,11 @@ class Broadcaster:
     RECHECK_S = 0.1
 
     def __init__(self, node: Any, msg_type: Any, topic: str, qos: Any, manager: LoopManager | None,
-                 rate_hz: float = 0.0) -> None:
+                 rate_hz: float = 0.0, typed: bool = True) -> None:
         self.dds = node.create_publisher(msg_type, topic, qos)
         self.topic, self.manager, self.node = topic, manager, node
+        # typed: in-process loop nodes get this topic's numbers through the loop, never as messages
+        self.typed = typed
         self.rate_hz = float(rate_hz)
         self.published = 0
         self.skipped = 0
@@ -124,8 +126,9 @@ class Broadcaster:
         if m is None:
             self.dds.publish(msg)
             return
-        for handler in m.local.get(self.topic, ()):
-            handler(msg)
+        if not self.typed:
+            for handler in m.local.get(self.topic, ()):
+                handler(msg)
         observers = m.observers.get(self.topic)
         if observers:
             data = serialize_message(msg)

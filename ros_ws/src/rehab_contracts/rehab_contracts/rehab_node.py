@@ -83,10 +83,13 @@ class RehabNode(Node):
         return super().add_on_set_parameters_callback(callback)
 
     # ------------------------------------------------------------ loop topics
-    def loop_publisher(self, msg_type: Any, topic: str, qos: Any = LOOP_QOS, rate_hz: float = 0.0) -> Broadcaster:
+    def loop_publisher(self, msg_type: Any, topic: str, qos: Any = LOOP_QOS, rate_hz: float = 0.0,
+                       typed: bool = True) -> Broadcaster:
         """`rate_hz` > 0: managed, DDS readers outside the process get the
-        topic at this rate (the recorder every message)."""
-        return Broadcaster(self, msg_type, topic, qos, self._manager, rate_hz)
+        topic at this rate (the recorder every message). `typed` False: a
+        low-rate topic whose messages the process's loop nodes get as
+        messages (the plant's safety status)."""
+        return Broadcaster(self, msg_type, topic, qos, self._manager, rate_hz, typed)
 
     def loop_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any = LOOP_QOS,
                           *, dds_callback: Callable[[Any], None] | None = None, observer: bool = False) -> Any:

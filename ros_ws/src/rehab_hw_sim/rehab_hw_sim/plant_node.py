@@ -122,7 +122,7 @@ class PlantNode(RehabNode):
         # every other force sensor of the component (the limb's thigh and calf cuffs)
         self.pub_limb = {name: self.loop_publisher(WrenchStamped, WRENCH_PREFIX + name, rate_hz=rate)
                          for name in self.sim.info.force_sensors if name != p["wrench_sensor"]}
-        self.pub_safety = self.loop_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
+        self.pub_safety = self.loop_publisher(SafetyStatus, SAFETY, SAFETY_QOS, typed=False)
         self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
         self.pub_description.publish(String(data=self.urdf))
         # The loop topics' CDR layouts (no message object per message)
