@@ -18,6 +18,7 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from rehab_contracts.qos import LOOP_QOS
@@ -43,7 +44,10 @@ def main(argv: list[str]) -> int:
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     last: dict = {"state": None}
-    node.create_subscription(JointState, JOINT_STATES, lambda m: last.__setitem__("state", m), LOOP_QOS)
+    # the newest state only (best effort, depth 1): a lockstep loop runs faster than real time, and a reader
+    # that takes every state falls behind it on a loaded machine (its "now" would lag by seconds)
+    newest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(JointState, JOINT_STATES, lambda m: last.__setitem__("state", m), newest)
 
     def step() -> int:
         s = last["state"]
@@ -77,7 +81,7 @@ def main(argv: list[str]) -> int:
                 pub.publish(c)
                 sent["n"] += 1
 
-            node.create_subscription(JointState, JOINT_STATES, send, LOOP_QOS)
+            node.create_subscription(JointState, JOINT_STATES, send, newest)
             node.create_timer(0.001, send)
             end = time.monotonic() + a.seconds
             while time.monotonic() < end:

@@ -219,6 +219,8 @@ class LoopManager:
         self._executor_running = False
         self._reported = 0.0
         self.finalized = False
+        self._waiting = 0                     # executor callbacks waiting for the loop's lock
+        self._served = threading.Event()
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -276,12 +278,17 @@ class LoopManager:
     def guard(self, node: Any, callback: Callable, service: bool = False) -> Callable:
         """`callback` under the loop's lock, its exceptions contained."""
         def guarded(*args: Any, **kwargs: Any) -> Any:
-            with self.lock:
-                try:
-                    return callback(*args, **kwargs)
-                except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
-                    self.contain(node, getattr(callback, "__name__", "callback"), exc)
-                    return args[1] if service and len(args) >= 2 else None
+            self._waiting += 1          # the loop lets it in between two periods (a lock is not fair)
+            try:
+                with self.lock:
+                    try:
+                        return callback(*args, **kwargs)
+                    except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
+                        self.contain(node, getattr(callback, "__name__", "callback"), exc)
+                        return args[1] if service and len(args) >= 2 else None
+            finally:
+                self._waiting -= 1
+                self._served.set()
         guarded.__name__ = getattr(callback, "__name__", "guarded")
         return guarded
 
@@ -419,6 +426,8 @@ class LoopManager:
             with self.lock:
                 self.period()
             self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
+            if self._waiting:
+                self.let_in(ticker)
             now = time.monotonic()
             stalled = ticker is not None and ticker.skipped > skipped
             if stalled or now - self._reported >= self.REPORT_S:
@@ -428,6 +437,16 @@ class LoopManager:
                     self.report()
         with self.lock:
             self.report(final=True)
+
+    def let_in(self, ticker: Any) -> None:
+        """An executor callback waits for the lock: give it the time between
+        two periods (a lock is not fair: released and taken again at once by
+        the loop, a lockstep loop would starve the e-stop). At most the rest
+        of a realtime period, or 5 ms in lockstep."""
+        limit = 0.005 if ticker is None else max(0.0, ticker.remaining_s() - ticker.spin_s)
+        self._served.clear()
+        if self._waiting:
+            self._served.wait(limit)
 
     def report(self, final: bool = False) -> None:
         """The loop's counters on /diagnostics (the plant's diagnostics)."""
