@@ -327,8 +327,9 @@ def print_report(r: dict[str, Any]) -> None:
         if lat:
             print(f"  latency state -> command accepted: p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, "
                   f"p99.9 {lat['p999']:.0f} us")
-        print(f"  max |e| after 9 s {s['mae_after_9s_rad']:.5f} rad "
-              f"({_goal(s['mae_after_9s_rad'], GOALS['tracking_after_9s_rad'], smaller=True)})")
+        mae = s["mae_after_9s_rad"]
+        print(f"  max |e| after 9 s {'(run shorter than 9 s)' if mae is None else f'{mae:.5f} rad'} "
+              f"({_goal(mae, GOALS['tracking_after_9s_rad'], smaller=True)})")
     rt = r.get("realtime", {})
     if "estop_ms" in rt:
         print(f"  e-stop request -> plant in ESTOP (answered): {rt['estop_ms'] or float('nan'):.2f} ms "
