@@ -106,9 +106,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
 
         periodic = [p for p in (_hook(n, "take_periodic", None) for n in nodes) if p is not None]
         if bus is not None:
-            bus.start_executor(executor)
-            bus.run(lambda: not stop["flag"] and not is_done() and rclpy.ok(),
-                    periodic[0][0] if periodic else None)
+            _managed_loop(bus, executor, periodic[0][0] if periodic else None,
+                          lambda: not stop["flag"] and not is_done())
         elif periodic:
             _realtime_loop(nodes, executor, periodic[0], lambda: not stop["flag"] and not is_done())
         n = 0
@@ -182,6 +181,20 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, periodic: tuple[int, Ca
         f"realtime loop: {ticker.periods} periods, {ticker.late} late (> {ticker.late_tolerance_ns / 1e3:.0f} us), "
         f"{ticker.skipped} skipped, worst {ticker.worst_late_ns / 1e3:.0f} us late; "
         f"executor turns {spins}, longest {spin_max_ns / 1e3:.0f} us")
+
+
+def _managed_loop(bus: Any, executor: Any, period_ns: int | None, running: Callable[[], bool]) -> None:
+    """The loop manager's periods in this thread, the executor in its own."""
+    import rclpy
+
+    checks = {"n": 0}
+
+    def still() -> bool:
+        checks["n"] += 1   # rclpy.ok() costs tens of µs: every 64th period
+        return running() and bool(checks["n"] & 63 or rclpy.ok())
+
+    bus.start_executor(executor)
+    bus.run(still, period_ns)
 
 
 def _stopping(nodes: Sequence[Node], bus: Any) -> None:
