@@ -86,6 +86,38 @@ class LoopState:
     late_ns: int | None = None              # realtime: how late this period started
 
 
+class PeriodCost:
+    """Wall time of each period's work, in 5 µs bins up to 10 ms (bounded
+    memory however long the loop runs): its percentiles for the report."""
+
+    BIN_NS, BINS = 5_000, 2_000
+
+    def __init__(self) -> None:
+        self.hist = [0] * (self.BINS + 1)
+        self.n = 0
+        self.max_ns = 0
+
+    def add(self, ns: int) -> None:
+        self.hist[min(ns // self.BIN_NS, self.BINS)] += 1
+        self.n += 1
+        if ns > self.max_ns:
+            self.max_ns = ns
+
+    def percentile_us(self, q: float) -> float:
+        target, seen = q * self.n, 0
+        for i, c in enumerate(self.hist):
+            seen += c
+            if seen >= target and c:
+                return (i + 1) * self.BIN_NS / 1e3
+        return 0.0
+
+    def summary(self) -> dict[str, str]:
+        if not self.n:
+            return {}
+        return {"period_us_p50": f"{self.percentile_us(0.5):.0f}", "period_us_p99": f"{self.percentile_us(0.99):.0f}",
+                "period_us_p999": f"{self.percentile_us(0.999):.0f}", "period_us_max": f"{self.max_ns / 1e3:.0f}"}
+
+
 class Broadcaster:
     """A loop topic's publisher (module doc). Outside a managed process it
     is a plain DDS publisher that publishes the same CDR raw."""
@@ -219,6 +251,7 @@ class LoopManager:
         self._executor_running = False
         self._reported = 0.0
         self.finalized = False
+        self.cost = PeriodCost()              # what a period's work takes (read → write, the broadcasts)
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
 
@@ -423,9 +456,11 @@ class LoopManager:
                     time.sleep(0.0005)
                     continue
                 free_steps += 1
+            t0 = time.perf_counter_ns()
             with self.lock:
                 self.period()
             self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
+            self.cost.add(time.perf_counter_ns() - t0)
             if self._waiting:
                 self.let_in(ticker)
             now = time.monotonic()
@@ -453,7 +488,8 @@ class LoopManager:
         hw = self.nodes[HARDWARE]
         t = self.ticker
         values: dict[str, Any] = {"periods": self.periods, "dds_published": self.dds_published,
-                                  "dds_skipped": self.dds_skipped, "faults": len(self.faults)}
+                                  "dds_skipped": self.dds_skipped, "faults": len(self.faults),
+                                  **self.cost.summary()}
         if t is not None:
             values.update(late=t.late, skipped=t.skipped, worst_late_us=f"{t.worst_late_ns / 1e3:.0f}")
         for topic, bs in sorted(self.broadcasters.items()):
