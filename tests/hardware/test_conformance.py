@@ -1,6 +1,6 @@
 """Conformance of a hardware component to the plant's contract (docs/hardware.md).
 
-Parametrised by component spec: the simulation always, and every
+Parametrised by component spec: the simulation and a test driver always, and every
 ``package.module:Class`` in REHAB_HARDWARE (space separated; its YAML
 configuration in REHAB_HARDWARE_CONFIG). The robot is REHAB_HARDWARE_ROBOT
 (default the zhang2011 leg, the simulation's own configuration: the
@@ -28,7 +28,8 @@ from rehab_hw_sim.hardware.loader import SIM, load_config, make_component
 from rehab_hw_sim.plant_parameters import PARAMETERS
 from rehab_tools.nodeset import load_nodeset
 
-SPECS = [SIM, *os.environ.get("REHAB_HARDWARE", "").split()]
+#: the simulation, a driver that is not a simulation of this project (rigid_driver.py), and any named
+SPECS = [SIM, "rigid_driver:RigidArm", *os.environ.get("REHAB_HARDWARE", "").split()]
 ROBOT = os.environ.get("REHAB_HARDWARE_ROBOT", "zhang2011_leg")
 PERIOD = 0.001
 
