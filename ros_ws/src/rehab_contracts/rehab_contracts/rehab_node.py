@@ -36,7 +36,8 @@ from typing import Any
 
 from rclpy.node import Node
 
-from rehab_contracts.loop_manager import Broadcaster, LoopManager, active_manager
+from rehab_contracts.broadcaster import Broadcaster
+from rehab_contracts.loop_manager import LoopManager, active_manager
 from rehab_contracts.node_main import WALL_CLOCK
 from rehab_contracts.qos import LOOP_QOS
 
