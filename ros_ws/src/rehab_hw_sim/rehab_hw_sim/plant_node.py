@@ -321,7 +321,9 @@ class PlantNode(RehabNode):
     def on_estop(self, request: StopReset.Request, response: StopReset.Response):
         reason = f"requested by {request.requester or 'unknown'}: {request.reason or 'no reason given'}"
         self.sim.safety.emergency_stop(self.sim.t, reason)
-        self.diag.report(ERROR, "emergency stop", reason, stamp=self.stamp())
+        # the wall time the plant was in ESTOP (a session's e-stop latency, `rehab bench`)
+        self.diag.report(ERROR, "emergency stop", reason, stamp=self.stamp(),
+                         values={"wall_time_s": f"{time.time():.6f}"})
         self.publish_safety(force=True)
         response.success, response.message = True, "emergency stop engaged (brakes on, torque off, latched)"
         return response

@@ -143,6 +143,20 @@ def without_recorder(ns: Any) -> Any:
     return ns
 
 
+def _estop_wall_s(bag: Path) -> float | None:
+    """The wall time the plant reports it entered ESTOP (its first e-stop report)."""
+    from rehab_bag.reader import BagStream
+
+    with BagStream(bag) as r:
+        for _, _, msg in r.decoded(["/diagnostics"]):
+            for st in msg.status:
+                if st.name.endswith(": emergency stop"):
+                    for kv in st.values:
+                        if kv.key == "wall_time_s":
+                            return float(kv.value)
+    return None
+
+
 def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = False,
             keep: Path | None = None, recorder: bool = True, probe: list[str] | None = None) -> dict[str, Any]:
     """One run of the default set; the plant's timing and the bag's figures.
@@ -176,6 +190,7 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
             return {"steps": int(duration_s * 1000), **_plant_log_timing(res.logs), "ok": res.ok,
                     "problems": res.problems}
         values = _finished_values(bag)
+        estop_wall = _estop_wall_s(bag)
         if not values:
             raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
         summary = analyze_bag(bag, after_s=9.0)
@@ -186,7 +201,7 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
     messages = sum(int(v) for v in counts.values())
     after = [summary["per_joint"][j].get("mae_after_rad") for j in summary["joints"]]
     return {"mode": mode, "distributed": distributed, "steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
-            "us_per_step": wall / steps * 1e6, "probe": probe_out,
+            "us_per_step": wall / steps * 1e6, "probe": probe_out, "estop_wall_s": estop_wall,
             "rtf": float(values["real_time_factor"]), "values": values, "faults": summary.get("faults", 0),
             "mae_after_9s_rad": max((a for a in after if a is not None), default=None),
             "recorder": {"messages": messages, "msgs_per_s": messages / wall, "bytes": size,
@@ -259,7 +274,12 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
                                                              - report["lockstep"]["us_per_step_without_recorder"])
     if "estop" in parts:
         es = session(5.0, mode="realtime", probe=["estop", "--after-step", "2000"])
-        report.setdefault("realtime", {})["estop_ms"] = es["probe"].get("estop_ms")
+        rt_ = report.setdefault("realtime", {})
+        stopped = es.get("estop_wall_s")
+        called = es["probe"].get("called_at")
+        # request -> plant in ESTOP: the plant's own wall time of the stop (its /diagnostics report)
+        rt_["estop_ms"] = (stopped - called) * 1e3 if stopped is not None and called is not None else None
+        rt_["estop_rtt_ms"] = es["probe"].get("estop_ms")     # ... and the answer back to the caller
     if "reader" in parts:
         rd = session(realtime_s, mode="realtime", probe=["reader", "--seconds", str(realtime_s + 120)])
         report.setdefault("realtime", {})["with_reader"] = {**_realtime_figures(rd),
@@ -332,8 +352,10 @@ def print_report(r: dict[str, Any]) -> None:
               f"({_goal(mae, GOALS['tracking_after_9s_rad'], smaller=True)})")
     rt = r.get("realtime", {})
     if "estop_ms" in rt:
-        print(f"  e-stop request -> plant in ESTOP (answered): {rt['estop_ms'] or float('nan'):.2f} ms "
-              f"({_goal(rt['estop_ms'], GOALS['realtime.estop_ms'], smaller=True)})")
+        rtt = rt.get("estop_rtt_ms")
+        print(f"  e-stop request -> plant in ESTOP: {rt['estop_ms'] or float('nan'):.2f} ms "
+              f"({_goal(rt['estop_ms'], GOALS['realtime.estop_ms'], smaller=True)}); answer back to the caller "
+              f"after {rtt or float('nan'):.2f} ms")
     for key, what in (("with_reader", "an outside DDS reader of /joint_states"),
                       ("with_screen", "the web screen's node and live page")):
         if key in rt:

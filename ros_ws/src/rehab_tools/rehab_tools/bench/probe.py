@@ -19,6 +19,7 @@ import time
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     from rehab_contracts.qos import LOOP_QOS
@@ -43,18 +44,22 @@ def main(argv: list[str] | None = None) -> int:
         got["step"] = step_of(msg.header.stamp, 1000.0)
         got["last"] = time.monotonic()
 
-    node.create_subscription(JointState, JOINT_STATES, on_state, LOOP_QOS)
+    # estop: only the newest state (best effort, depth 1), so the answer is not queued behind a backlog
+    # of states in this process; reader: every state, reliably, as the recorder would take them
+    qos = LOOP_QOS if a.what == "reader" else QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(JointState, JOINT_STATES, on_state, qos)
     out: dict = {}
     end = time.monotonic() + (a.seconds if a.what == "reader" else a.timeout)
     if a.what == "estop":
         client = node.create_client(StopReset, ESTOP_SERVICE)
         while time.monotonic() < end and (got["step"] < a.after_step or not client.service_is_ready()):
             ex.spin_once(timeout_sec=0.01)
-        t0 = time.perf_counter()
+        t0, wall0 = time.perf_counter(), time.time()
         future = client.call_async(StopReset.Request(requester="bench", reason="estop latency"))
         while time.monotonic() < end and not future.done():
             ex.spin_once(timeout_sec=0.001)
-        out = {"stop_step": got["step"], "estop_ms": (time.perf_counter() - t0) * 1e3 if future.done() else None}
+        out = {"stop_step": got["step"], "called_at": wall0,
+               "estop_ms": (time.perf_counter() - t0) * 1e3 if future.done() else None}
     else:
         while time.monotonic() < end and not (got["n"] and time.monotonic() - got["last"] > 2.0):
             ex.spin_once(timeout_sec=0.05)     # until the session has ended (2 s without a state)
