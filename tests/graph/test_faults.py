@@ -28,7 +28,7 @@ from rehab_tools.runner import run_nodeset
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = Path(__file__).resolve().parent / "fault_agent.py"
 RATE = 1000.0
-DOMAIN_LINE = re.compile(r"ROS_DOMAIN_ID=(\d+)")
+DOMAIN_LINE = re.compile(r"; ROS_DOMAIN_ID=(\d+);")   # the session line, not a note on a held domain
 
 
 # ---------------------------------------------------------------- helpers
@@ -45,6 +45,28 @@ def node_pids(logs: Path) -> dict[int, str]:
         if f"{logs}/" in cmd and ".params.yaml" in cmd:
             out[int(proc.name)] = cmd
     return out
+
+
+def recorded_s(bag: Path) -> float:
+    """Session time the bag being written holds so far [s] (its whole chunks)."""
+    from rehab_bag.mcap_scan import scan_mcap
+
+    for f in bag.glob("*.mcap"):
+        try:
+            return scan_mcap(f).end_ns * 1e-9
+        except (OSError, ValueError):
+            return 0.0
+    return 0.0
+
+
+def wait_until(predicate, timeout: float = 60.0, poll: float = 0.05) -> bool:
+    """A condition with a generous timeout, never a fixed sleep."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(poll)
+    return predicate()
 
 
 def read_bag(bag: Path) -> dict:
@@ -130,8 +152,8 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
         while time.monotonic() < end:
             pids = [p for p, c in node_pids(logs).items() if "controller.params.yaml" in c]
             log = logs / "controller.log"
-            recorded = sum(f.stat().st_size for f in bag.glob("*.mcap"))   # ~300 steps: the leg moves
-            if pids and log.is_file() and "granted" in log.read_text(errors="replace") and recorded >= 400_000:
+            if pids and log.is_file() and "granted" in log.read_text(errors="replace"):
+                wait_until(lambda: recorded_s(bag) >= 1.0)      # a second of the session recorded
                 os.kill(pids[0], signal.SIGKILL)
                 killed["t"] = time.time()
                 return
@@ -196,8 +218,8 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
         end = time.monotonic() + 60
         while time.monotonic() < end:
             pids = list(node_pids(logs))
-            # ~1200 steps recorded (a fixed wait gave 22 states on a loaded machine)
-            if pids and sum(f.stat().st_size for f in bag.glob("*.mcap")) >= 1_500_000:
+            if pids and any(bag.glob("*.mcap")):
+                wait_until(lambda: recorded_s(bag) >= 2.0)      # two seconds of the session recorded
                 os.kill(pids[0], signal.SIGKILL)
                 return
             time.sleep(0.05)
@@ -233,13 +255,18 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     extra = ["--distributed"] if layout == "distributed" else []
     p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
     try:
-        pids = wait_for_session(bag, logs)
+        end = time.monotonic() + 60
+        while time.monotonic() < end and not any(bag.glob("*.mcap")):
+            time.sleep(0.1)
+        pids = node_pids(logs)
+        assert pids, "no node process started"
+        assert wait_until(lambda: recorded_s(bag) >= 0.3), "the session did not start recording"
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
         if p.poll() is None:
             p.kill()
-    time.sleep(0.2)
+    wait_until(lambda: not node_pids(logs), timeout=10)
     alive = node_pids(logs)
     assert alive == {}, alive
     assert ("Ctrl-C" if sig == signal.SIGINT else sig.name) in out + err

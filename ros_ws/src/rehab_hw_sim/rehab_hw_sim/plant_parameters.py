@@ -2,12 +2,17 @@
 from __future__ import annotations
 
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
+from rehab_contracts.loop_manager import PUBLISH_RATE
 from rehab_contracts.params import Param, params_of
 from rehab_contracts.topics import JOINT_STATES
 from rehab_hw_sim.core.simulation import PlantConfig
 
 P = Param
 PARAMETERS: list[Param] = [
+    P("hardware", "sim", "the hardware component: sim (the simulated robot + patient) or a driver's "
+      "'package.module:Class' (rehab_contracts.hardware_interface; docs/hardware.md)"),
+    P("hardware_config", "", "a driver's YAML configuration file (its from_config gets the mapping); "
+      "ignored by sim"),
     P("robot", "zhang2011_leg", "built-in robot name (urdf/<robot>.urdf of rehab_hw_sim) or a URDF file path"),
     P("mode", "lockstep", "lockstep: step when the command arrives; realtime: step on the wall clock",
       choices=("lockstep", "realtime")),
@@ -32,5 +37,6 @@ PARAMETERS: list[Param] = [
     P("limb_scenario", "", "akdogan2011: YAML file of the limb's scenario (simulated patient, therapist's hand, "
       "thigh and calf sensors: rehab_hw_sim.core.limb_interaction); publishes /rehab/wrench/thigh and "
       "/rehab/wrench/calf; needs patient_share > 0; empty = none"),
+    PUBLISH_RATE,
     *params_of(PlantConfig),
 ]

@@ -34,8 +34,7 @@ from rehab_contracts.peer_fault import PEER_DIED_SIGNAL, PEER_FAULT_FILE_ENV, Pe
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
 
-RECORDER = ("rehab_bag", "recorder")
-PLANT = ("rehab_hw_sim", "plant")
+HARDWARE, RECORDER = "hardware", "recorder"     # roles (rehab_tools.nodeset)
 CONTAINER = NodeSpec("container", "rehab_contracts", "container")
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
@@ -72,11 +71,11 @@ class ProcessPlan:
 
     @property
     def has_plant(self) -> bool:
-        return any((n.package, n.executable) == PLANT for n in self.nodes)
+        return any(n.role == HARDWARE for n in self.nodes)
 
     @property
     def has_recorder(self) -> bool:
-        return any((n.package, n.executable) == RECORDER for n in self.nodes)
+        return any(n.role == RECORDER for n in self.nodes)
 
 
 class Stopped(Exception):
@@ -121,19 +120,21 @@ def prepare(ns: NodeSet, *, duration_s: float | None, mode: str, bag: Path | Non
         raise NodeSetError(f"--duration must be a positive number of seconds, got {duration_s:g}")
     ns.apply_overrides(list(overrides or []))
     duration = duration_s if duration_s is not None else ns.duration_s
-    recorder = [n for n in ns.nodes if (n.package, n.executable) == RECORDER]
+    recorder = [n for n in ns.nodes if n.role == RECORDER]
     if bag is not None and not recorder:
         raise NodeSetError(f"node set '{ns.name}' has no recorder node; cannot record {bag}")
     if bag is not None and bag.exists():
         raise NodeSetError(f"bag directory {bag} exists already; choose another --bag")
+    if not any(n.role == HARDWARE for n in ns.nodes):
+        raise NodeSetError(f"node set '{ns.name}' has no node with the role 'hardware' (a plant)")
     for n in ns.nodes:
-        if (n.package, n.executable) == PLANT:
+        if n.role == HARDWARE:
             n.parameters["mode"] = mode
             if duration:
                 n.parameters["duration_s"] = float(duration)
         else:
             n.parameters.setdefault("use_sim_time", True)
-        if (n.package, n.executable) == RECORDER and bag is not None:
+        if n.role == RECORDER and bag is not None:
             n.parameters["bag_path"] = str(bag)
     return duration
 
@@ -246,6 +247,34 @@ def _run(plans: list[ProcessPlan], env: dict[str, str], result: RunResult, *, lo
                                    f"(see {result.logs / (plan.name + '.log')})")
     if interrupted:
         result.problems.append(f"interrupted ({interrupted})")
+    _recover_after_crash(plans, result, early, log)
+
+
+def _recover_after_crash(plans: list[ProcessPlan], result: RunResult, early: set[str], log) -> None:
+    """The recorder's process died: say so, recover the bag, and have the
+    recovered bag say that the session ended in a crash."""
+    dead = [p for p in plans if p.has_recorder and p.name in early]
+    if not dead or result.bag is None or not result.bag.exists():
+        return
+    from rehab_bag.recover import RecoverError, recover_bag
+
+    rc = next((n.returncode for n in result.nodes if n.name == dead[0].name), None)
+    what = (f"process '{dead[0].name}' ({', '.join(n.name for n in dead[0].nodes)}) died with code {rc}"
+            + (f" ({signal.Signals(-rc).name})" if rc is not None and rc < 0 else ""))
+    # the recorder's writer process closes the bag itself once its pipe is gone (writer_process)
+    end = time.monotonic() + 30.0
+    while not (result.bag / "metadata.yaml").is_file() and time.monotonic() < end:
+        time.sleep(0.05)
+    try:
+        rec = recover_bag(result.bag, ended=what)
+    except RecoverError as exc:
+        result.problems.append(f"{what}; the bag could not be recovered: {exc}")
+        log(f"[rehab up] {what}; the bag could not be recovered: {exc}")
+        return
+    how = "closed by its writer" if rec.action == "closed" else "recovered"
+    note = f"{what}; the bag was {how} ({rec.messages} messages) and records that the session ended in a crash"
+    result.problems.append(note)
+    log(f"[rehab up] {note}")
 
 
 def _last_line(logs: Path, name: str) -> str:
