@@ -129,7 +129,7 @@ def main(argv: list[str]) -> int:
         elif a.what == "flood-random":
             import random
 
-            from rclpy.qos import HistoryPolicy, QoSProfile
+            from rclpy.qos import HistoryPolicy
 
             keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=LOOP_QOS.reliability,
                                   durability=LOOP_QOS.durability)

@@ -120,23 +120,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             if not n % 64 and not rclpy.ok():   # rclpy.ok() costs tens of µs: not every spin
                 break
         if stop["flag"]:
-            if parent_gone() and nodes:
-                nodes[0].get_logger().warning("the session's runner is gone: stopping in the safe state")
             _stopping(nodes, bus)
-        lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
-        if not stop["flag"] and lingering > 0:
-            end = time.monotonic() + lingering
-            while rclpy.ok() and not stop["flag"] and time.monotonic() < end:
-                spin(0.05)
-
-        def is_draining() -> bool:
-            if drain is not None:
-                return any(drain(n) for n in nodes)
-            return any(_hook(n, "draining", False) for n in nodes)
-
-        end = time.monotonic() + 30.0
-        while rclpy.ok() and is_draining() and time.monotonic() < end:
-            spin(0.05)
+        _wind_down(nodes, stop, spin, linger_s, drain)
     except (ValueError, FileExistsError) as exc:  # invalid configuration: refuse to start
         print(f"{exc}" if len(factories) > 1 else f"{getattr(factories[0], '__name__', 'node')}: {exc}", flush=True)
         code = 2
@@ -202,9 +187,33 @@ def _managed_loop(bus: Any, executor: Any, period_ns: int | None, running: Calla
     bus.run(still, period_ns)
 
 
+def _wind_down(nodes: Sequence[Node], stop: dict[str, bool], spin: Callable[[float], None],
+               linger_s: float | None, drain: Callable[[Node], bool] | None) -> None:
+    """After the session: linger (a finished session's last messages reach
+    their readers), then spin while any node still drains (at most 30 s)."""
+    import rclpy
+
+    lingering = linger_s if linger_s is not None else max([getattr(n, "linger_s", 0.0) for n in nodes] + [0.0])
+    if not stop["flag"] and lingering > 0:
+        end = time.monotonic() + lingering
+        while rclpy.ok() and not stop["flag"] and time.monotonic() < end:
+            spin(0.05)
+
+    def is_draining() -> bool:
+        if drain is not None:
+            return any(drain(n) for n in nodes)
+        return any(_hook(n, "draining", False) for n in nodes)
+
+    end = time.monotonic() + 30.0
+    while rclpy.ok() and is_draining() and time.monotonic() < end:
+        spin(0.05)
+
+
 def _stopping(nodes: Sequence[Node], bus: Any) -> None:
     """Stopped mid-session: the loop goes quiet, so what is queued drains
     (managed: between two periods, under the loop's lock)."""
+    if parent_gone() and nodes:
+        nodes[0].get_logger().warning("the session's runner is gone: stopping in the safe state")
     for node in nodes:
         if bus is not None:
             with bus.lock:
