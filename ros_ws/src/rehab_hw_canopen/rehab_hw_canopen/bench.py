@@ -80,7 +80,7 @@ def run_loop(rate_hz: float = 500.0, seconds: float = 10.0, drives: str = "proce
     period = 1.0 / rate_hz
     model = RobotModel.from_urdf_string(resolve_robot_urdf(pp["robot"]).read_text())
     cp = dict(cp, rate_hz=rate_hz)
-    core = ControllerCore.from_params(RobotModel.from_urdf_string(model.urdf), cp)
+    core = ControllerCore.from_table(RobotModel.from_urdf_string(model.urdf), cp)
     stream = build_stream(RobotModel.from_urdf_string(model.urdf), dict(ip, rate_hz=rate_hz), period)
     raw = yaml.safe_load(Path(drives_yaml).read_text()) if drives_yaml else default_drives_config(pp["robot"])
     proc, robot = None, None

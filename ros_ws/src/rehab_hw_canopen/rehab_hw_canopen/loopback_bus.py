@@ -45,6 +45,10 @@ def _read_exact(sock: socket.socket, n: int) -> bytes | None:
     return buf
 
 
+#: the hub's first byte to a new connection: it is registered
+WELCOME = b"\x06"
+
+
 class _Hub:
     """Relays every frame from one connection to all the others."""
 
@@ -74,6 +78,9 @@ class _Hub:
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             with self.lock:
                 self.clients.append(conn)
+            # registered: from now on every frame reaches it; the bus waits for this before it is open
+            with contextlib.suppress(OSError):
+                conn.sendall(WELCOME)
             threading.Thread(target=self._relay, args=(conn,), daemon=True).start()
 
     def _relay(self, conn: socket.socket) -> None:
@@ -113,6 +120,18 @@ class LoopbackBus(can.BusABC):
                 if time.monotonic() > deadline:
                     raise can.CanInitializationError(f"no loopback CAN hub on {HOST}:{self.port}: {exc}") from exc
                 time.sleep(0.05)
+        # open only once the hub has registered this connection (a frame sent before that would miss it)
+        self._sock.settimeout(max(connect_timeout_s, 1.0))
+        try:
+            welcome = _read_exact(self._sock, len(WELCOME))
+        except OSError as exc:
+            welcome = None
+            self._sock.close()
+            raise can.CanInitializationError(f"loopback CAN hub on {HOST}:{self.port} did not answer: {exc}") from exc
+        if welcome != WELCOME:
+            self._sock.close()
+            raise can.CanInitializationError(f"{HOST}:{self.port}: no loopback CAN hub answered "
+                                             f"within {max(connect_timeout_s, 1.0):g} s")
         self._sock.settimeout(None)
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._rx: queue.Queue[can.Message | None] = queue.Queue()

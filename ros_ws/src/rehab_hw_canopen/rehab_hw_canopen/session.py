@@ -81,7 +81,7 @@ def run_canopen_session(ns: NodeSet | str, duration_s: float | None = None, driv
                             master_timeout_ms=LOCKSTEP_HEARTBEAT_TIMEOUT_MS)
     config = parse_config(raw, model.joint_names)
     plant = PlantConfig.from_params(pp, n, dt)
-    core = ControllerCore.from_params(RobotModel.from_urdf_string(model.urdf), cp)
+    core = ControllerCore.from_table(RobotModel.from_urdf_string(model.urdf), cp)
     stream = build_stream(RobotModel.from_urdf_string(model.urdf), ip, 1.0 / float(ip["rate_hz"]))
     if getattr(stream, "needs_pstil", False):
         raise NodeSetError(f"node set '{ns.name}': the dynamic strategy needs a PSTIL evaluator")
