@@ -35,6 +35,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectoryPoint
 
+from rehab_contracts.codes import METHOD_NAMES, Method, SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
@@ -473,7 +474,7 @@ class HmiNode(RehabNode):
         msg = ExercisePlan()
         msg.plan_id = f"{spec.profile.patient_id}:{spec.exercise}:{spec.movement}"
         msg.exercise = spec.exercise
-        msg.method = "lspb"
+        msg.method = METHOD_NAMES[Method.LSPB]
         msg.joint_names = list(JOINTS)
         pose = spec.start_pose()
         pts = [spec.rom[0]] + [spec.rom[1], spec.rom[0]] * spec.repetitions
@@ -518,7 +519,7 @@ class HmiNode(RehabNode):
         m.header.stamp = ns_to_stamp(step * period_ns(self.rate_hz))
         m.source = self.get_name()
         m.state = state
-        m.state_name = {0: "OK", 1: "SAFE_HOLD", 2: "ESTOP", 3: "STOPPED", 4: "FINISHED"}[state]
+        m.state_name = SafetyState(state).name
         m.stop_category = int(category)
         m.reason = reason
         m.latched = latched

@@ -40,6 +40,7 @@ from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
+    FORCE_SENSORS,
     HMI_ESTOP_SERVICE,
     HMI_PAUSE_SERVICE,
     HMI_RESET_SERVICE,
@@ -135,7 +136,7 @@ class WebBridge(Node):
         self.sampler = Node("web_sampler", context=self.context)
         self.loop_topic(JointState, JOINT_STATES, self.joints_values)
         self.loop_topic(Reference, REFERENCE, self.reference_values)
-        for s in ("thigh", "calf"):
+        for s in FORCE_SENSORS:
             self.loop_topic(WrenchStamped, WRENCH_PREFIX + s, lambda m, s=s: self.wrench_values(s, m))
         self.loop_topic(PstilState, PSTIL, self.pstil_values)
         sub(ControlMode, MODE, self.on_mode, LATCHED_QOS)

@@ -54,14 +54,17 @@ import numpy as np
 from rehab_contracts.limb_split import split_model
 from rehab_contracts.motion_profile import Path
 from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.topics import FORCE_SENSORS
 from rehab_hmi.core.exercise_plan import ExerciseSpec, ModeSpec
 from rehab_hmi.core.exercises import EXERCISES
-from rehab_hmi.core.exercises.base import STOP_PHASES, Phase, Reference
+from rehab_hmi.core.exercises.context import ExerciseSetup
+from rehab_hmi.core.exercises.phases import STOP_PHASES, Phase, Reference
 from rehab_hmi.core.exercises.taught import TaughtMotion
-from rehab_hmi.core.rules import DEG, JOINTS
+from rehab_hmi.core.rules import JOINTS
 from rehab_hmi.core.supervisor import Limits, Stop, Supervisor, controlled_stop_reference
 
-SENSOR_FRAMES = {"thigh": "thigh_sensor", "calf": "calf_sensor"}
+# the URDF frame of each force sensor (rehab_contracts.topics.FORCE_SENSORS): "<sensor>_sensor"
+SENSOR_FRAMES = {s: f"{s}_sensor" for s in FORCE_SENSORS}
 
 
 @dataclass
@@ -82,15 +85,12 @@ class ExerciseSession:
             raise ValueError(f"unknown exercise {spec.exercise}")
         self.spec, self.model, self.dt = spec, model, dt
         self.rules = spec.rules
-        self.ex = self.rules.exercise(spec.exercise)
-        self.thresholds = self.rules.data["session"]
         self.j = spec.j
         self.robot, self.limb, self.has_limb = split_model(model)
         safety = self.rules.data["safety"]
         cats = {e: self.rules.stop_category(e) for e in safety["events"]}
         self.supervisor = Supervisor(Limits(spec.force_limit_n, spec.speed_limit, spec.rom, spec.rom_margin), cats)
         self.ramp_s = float(safety["stop_ramp_s"])
-        self.hold = np.array(spec.start_pose(), dtype=float)
         self.phase = Phase.IDLE
         self.mode: ModeSpec | None = None
         self.limb_gravity = 0.0
@@ -114,7 +114,9 @@ class ExerciseSession:
                 raise ValueError(f"{spec.exercise} needs a stored teaching")
             self.taught = TaughtMotion.from_teaching(teaching, spec, taught_max_force_n)
             self.taught_force_limit = self.taught.force_limit_n
-        self.exercise = kind(self)
+        self.setup = ExerciseSetup.of(spec, dt, self.taught)
+        self.hold = self.setup.hold
+        self.exercise = kind(self.setup, self)   # the exercise sees the setup and SessionControl only
 
     # ------------------------------------------------------------------ helpers
     def interaction_torque(self, q: np.ndarray, forces: dict[str, np.ndarray]) -> np.ndarray:
@@ -135,27 +137,11 @@ class ExerciseSession:
         self.phase, self.phase_t = phase, t
         self.events.append(f"{t:.3f} s: {phase.value}")
 
-    def path_through(self, t: float, points: list[float], speed: float | None = None) -> Path:
-        """An LSPB from time t through `points` at `speed` (default: the exercise's), blended at the
-        rules' ``session.path_accel_deg_s2``."""
-        return Path(points, speed or self.spec.speed, float(self.thresholds["path_accel_deg_s2"]) * DEG, 0.0, t0=t)
+    def set_reps(self, n: int) -> None:
+        self.reps = n
 
-    def path_to(self, t: float, q_from: float, q_to: float, speed: float | None = None,
-                via: list[float] | None = None) -> Path:
-        return self.path_through(t, [q_from, q_to] + (via or []), speed)
-
-    @property
-    def assist_speed(self) -> float:
-        """The speed of the position paths that complete or undo a motion (active assistive's
-        ``assist_speed_deg_s``) [rad/s]."""
-        return float(self.rules.exercise("active_assistive")["assist_speed_deg_s"]) * DEG
-
-    def ref(self, qj: float, vj: float = 0.0, aj: float = 0.0) -> Reference:
-        q = self.hold.copy()
-        v = np.zeros_like(q)
-        a = np.zeros_like(q)
-        q[self.j], v[self.j], a[self.j] = qj, vj, aj
-        return q, v, a
+    def note(self, text: str) -> None:
+        self.events.append(text)
 
     def finish(self, outcome: str, reason: str = "") -> None:
         if not self.finished:
@@ -173,7 +159,7 @@ class ExerciseSession:
         self.t0 = t
         qj = float(q[self.j])
         mode = self.set_mode(self.exercise.start(t, qj), t)
-        return StepOut(self.ref(qj), mode=mode, events=list(self.events))
+        return StepOut(self.setup.ref(qj), mode=mode, events=list(self.events))
 
     # ------------------------------------------------------------------ step
     def step(self, t: float, q: np.ndarray, v: np.ndarray, forces: dict[str, np.ndarray],
@@ -205,7 +191,7 @@ class ExerciseSession:
             ref, m2 = self.exercise.step(t, qj, vj, push)
             out_mode = m2 or out_mode
         if ref is None:   # finished: hold the last reference
-            ref = self.last_ref if self.last_ref is not None else self.ref(qj)
+            ref = self.last_ref if self.last_ref is not None else self.setup.ref(qj)
         self.last_ref = ref
         self.record(t, qj, vj, float(ref[0][self.j]), f, push)
         return StepOut(ref, mode=out_mode, estop=estop, finished=self.finished, events=self.events[n_events:])
@@ -236,7 +222,7 @@ class ExerciseSession:
             return self.stopping_step(t)
         if self.phase == Phase.REINIT:
             return self.reinit_step(t, qj, push)
-        return self.ref(st.get("hold", st["q"])), None, None
+        return self.setup.ref(st.get("hold", st["q"])), None, None
 
     def stopping_step(self, t: float):
         """The controlled stop (categories 1, 2); then brakes (1), a re-initialisation (force limits) or held."""
@@ -252,14 +238,14 @@ class ExerciseSession:
                 self.finish("stopped", f"category 1 ({stop.event}): {stop.reason}")
             elif stop.event in ("force_limit", "taught_force_limit"):
                 start = self.exercise.reinit_target()
-                st["path"] = self.path_to(t, qd, start, speed=self.assist_speed)
+                st["path"] = self.setup.path_to(t, qd, start, speed=self.setup.assist_speed)
                 st["hold"] = start
                 self.enter(Phase.REINIT, t)
             else:
                 st["hold"] = qd
                 self.enter(Phase.STOPPED, t)
                 self.finish("stopped", f"category 2 ({stop.event}): {stop.reason}")
-        return self.ref(qd, vd, ad), None, estop
+        return self.setup.ref(qd, vd, ad), None, estop
 
     def reinit_step(self, t: float, qj: float, push: float):
         """Back to the exercise's start under PID, unless the patient still pushes above the device's limit."""
@@ -274,19 +260,19 @@ class ExerciseSession:
             self.enter(Phase.STOPPED, t)
             self.finish("stopped", f"category 2 ({stop.event}): {stop.reason}; re-initialisation aborted at "
                         f"{math.degrees(qj):.1f} deg (force {abs(push):.1f} N)")
-            return self.ref(qj), None, None
+            return self.setup.ref(qj), None, None
         path: Path = st["path"]
         qd, vd, ad = path.sample(t)
         if t >= path.t_end + float(self.rules.data["safety"]["reinit_settle_s"]):
             self.enter(Phase.STOPPED, t)
             self.finish("stopped", f"category 2 ({stop.event}): {stop.reason}; position re-initialised")
-        return self.ref(qd, vd, ad), None, None
+        return self.setup.ref(qd, vd, ad), None, None
 
     def emergency_stop(self, t: float, requester: str, reason: str) -> StepOut:
         stop = self.supervisor.emergency_button(t, requester, reason)
         qj = self.log["q"][-1] if self.log["q"] else float(self.hold[self.j])
         mode, estop = self.on_stop(stop, t, qj, 0.0) if stop else (None, None)
-        return StepOut(self.ref(qj), mode=mode, estop=estop, finished=self.finished)
+        return StepOut(self.setup.ref(qj), mode=mode, estop=estop, finished=self.finished)
 
     def therapist_stop(self, t: float, event: str, category: int, reason: str) -> StepOut | None:
         """The therapist's pause (category 2: controlled stop, held) or stop (category 1: controlled stop,
@@ -297,7 +283,7 @@ class ExerciseSession:
         qj = self.log["q"][-1] if self.log["q"] else float(self.hold[self.j])
         vj = self.log["v"][-1] if self.log["v"] else 0.0
         mode, estop = self.on_stop(stop, t, qj, vj)
-        return StepOut(self.ref(qj), mode=mode, estop=estop, finished=self.finished)
+        return StepOut(self.setup.ref(qj), mode=mode, estop=estop, finished=self.finished)
 
     # ------------------------------------------------------------------ results
     def arrays(self) -> dict[str, np.ndarray]:

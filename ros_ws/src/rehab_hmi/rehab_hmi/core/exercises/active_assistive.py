@@ -18,14 +18,15 @@ import numpy as np
 
 from rehab_hmi.core.exercise_plan import ModeSpec
 from rehab_hmi.core.exercises.base import AnchoredExercise, Phase, Reference
+from rehab_hmi.core.exercises.context import ExerciseSetup, SessionControl
 from rehab_hmi.core.rules import DEG
 
 
 class ActiveAssistiveExercise(AnchoredExercise):
     name = "active_assistive"
 
-    def __init__(self, session) -> None:
-        super().__init__(session)
+    def __init__(self, setup: ExerciseSetup, session: SessionControl) -> None:
+        super().__init__(setup, session)
         self.push_f: float | None = None         # the (optionally low-passed) push the drop is judged on
         self.pushed = False
         self.switch_point: dict[str, Any] | None = None
@@ -39,7 +40,7 @@ class ActiveAssistiveExercise(AnchoredExercise):
 
     def filtered(self, push: float) -> float:
         tf = float(self.ex.get("force_filter_s", 0.0))
-        dt = self.session.dt
+        dt = self.setup.dt
         self.push_f = push if self.push_f is None or tf <= 0 else self.push_f + dt / (tf + dt) * (push - self.push_f)
         return self.push_f
 
@@ -50,7 +51,7 @@ class ActiveAssistiveExercise(AnchoredExercise):
         return self.position_step(t, qj)
 
     def impedance_step(self, t: float, qj: float, push: float) -> tuple[Reference, ModeSpec | None]:
-        s, session = self.spec, self.session
+        s, session, setup = self.spec, self.session, self.setup
         a, b = s.rom
         d = s.direction
         moved = (qj - a) * d >= float(self.ex["assist_after_move_deg"]) * DEG
@@ -59,27 +60,27 @@ class ActiveAssistiveExercise(AnchoredExercise):
         reached = (qj - b) * d >= -float(self.ex["end_reached_deg"]) * DEG
         if not (reached or (self.pushed and push * d < 0.0)):
             return self.anchor_ref(qj), None
-        session.events.append(f"{t:.3f} s: patient force {push:.2f} N at {math.degrees(qj):.1f} deg: "
+        session.note(f"{t:.3f} s: patient force {push:.2f} N at {math.degrees(qj):.1f} deg: "
                               + ("end reached" if reached else "dropped below zero: position control"))
         self.switch_point = {"t": t, "q_deg": math.degrees(qj), "push_n": push, "reached": reached}
-        self.path = session.path_to(t, qj, b, speed=session.assist_speed, via=[a])
+        self.path = setup.path_to(t, qj, b, speed=setup.assist_speed, via=[a])
         session.enter(Phase.ASSIST, t)
         mode = session.set_mode(s.pid_mode(Phase.ASSIST.value, gains_from=self.name), t)
         self.pushed = False
-        return session.ref(*self.path.sample(t)), mode
+        return setup.ref(*self.path.sample(t)), mode
 
     def position_step(self, t: float, qj: float) -> tuple[Reference, ModeSpec | None]:
-        s, session = self.spec, self.session
+        s, session, setup = self.spec, self.session, self.setup
         qd, vd, ad = self.path.sample(t)
         if session.phase == Phase.ASSIST and self.path.segment_index(t) >= 1:
             session.enter(Phase.RETURN, t)
-        if t < self.path.t_end + float(session.thresholds["path_settle_s"]):
-            return session.ref(qd, vd, ad), None
-        session.reps += 1
-        session.events.append(f"repetition {session.reps}")
+        if t < self.path.t_end + float(setup.thresholds["path_settle_s"]):
+            return setup.ref(qd, vd, ad), None
+        session.set_reps(session.reps + 1)
+        session.note(f"repetition {session.reps}")
         if session.reps >= s.repetitions:
             session.finish("completed")
-            return session.ref(qd, vd, ad), None
+            return setup.ref(qd, vd, ad), None
         self.start_anchor(qj)
         session.enter(Phase.IMPEDANCE, t)
         mode = session.set_mode(s.impedance_mode(Phase.IMPEDANCE.value), t)

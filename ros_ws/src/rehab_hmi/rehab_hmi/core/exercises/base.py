@@ -2,58 +2,25 @@
 its phases, a start (the first controller mode and phase) and a step (the
 reference of the next step, and a new mode when the phase changes).
 
-The session (:class:`rehab_hmi.core.exercise_session.ExerciseSession`) does
-what all exercises share: the safety supervisor, the stops, the log and the
-results; an exercise only moves through its own phases. The phase names are
-those of the recorded data (the session log, the mode switches, the
-``/rehab/plan`` id): a phase is a ``str`` enum whose value is that name.
+The session (rehab_hmi.core.exercise_session) does what all exercises share:
+the safety supervisor, the stops, the log and the results; an exercise only
+moves through its own phases (:mod:`.phases`), and sees of the session only
+its :class:`~.context.ExerciseSetup` and :class:`~.context.SessionControl`.
 """
 from __future__ import annotations
 
-from enum import Enum
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from rehab_hmi.core.exercise_plan import ModeSpec
+from rehab_hmi.core.exercises.context import ExerciseSetup, SessionControl
+from rehab_hmi.core.exercises.phases import Phase, Reference
 
-if TYPE_CHECKING:
-    from rehab_hmi.core.exercise_session import ExerciseSession
-
-Reference = tuple[np.ndarray, np.ndarray, np.ndarray]   # (q, q̇, q̈) of every joint [rad, rad/s, rad/s^2]
+__all__ = ["SAME_ANGLE_RAD", "AnchoredExercise", "Exercise", "Phase", "Reference", "tracking_error"]
 
 # "Equal" for the limb's angle: within round-off of a measured angle (not a rule: a numerical tolerance)
 SAME_ANGLE_RAD = 1e-3
-
-
-class Phase(str, Enum):
-    """The phases of every exercise; the value is the name in the recorded data."""
-
-    IDLE = "idle"
-    MOVING = "moving"            # passive
-    FREE = "free"                # active, isotonic, isokinetic
-    HOLDING = "holding"          # isokinetic: at the set speed
-    TEACHING = "teaching"        # teach
-    IMPEDANCE = "impedance"      # active assistive
-    ASSIST = "assist"            # active assistive (PID), reactive (impedance toward the taught motion)
-    RETURN = "return"            # active assistive, reactive: PID back to the start
-    APPROACH = "approach"        # isometric
-    SETTLE = "settle"
-    LOAD = "load"
-    RELEASE = "release"
-    TO_START = "to_start"        # replay
-    REPLAY = "replay"
-    DRIVE = "drive"              # reactive: PID to the taught limit
-    STOPPING = "stopping"        # any exercise after a supervisor stop
-    REINIT = "reinit"
-    STOPPED = "stopped"
-    DONE = "done"
-
-    __str__ = str.__str__        # the name, in messages and f-strings
-    __format__ = str.__format__
-
-
-STOP_PHASES = (Phase.STOPPING, Phase.REINIT, Phase.STOPPED)
 
 
 class Exercise:
@@ -63,10 +30,11 @@ class Exercise:
     name: ClassVar[str] = ""
     needs_teaching: ClassVar[bool] = False
 
-    def __init__(self, session: ExerciseSession) -> None:
+    def __init__(self, setup: ExerciseSetup, session: SessionControl) -> None:
+        self.setup = setup
         self.session = session
-        self.spec = session.spec
-        self.ex = session.ex                     # this exercise's rules (rules ``exercises.<name>``)
+        self.spec = setup.spec
+        self.ex = setup.rules                    # this exercise's rules (rules ``exercises.<name>``)
 
     def start(self, t: float, qj: float) -> ModeSpec:
         """Enter the first phase at time t, the joint at qj; the first controller mode."""
@@ -90,8 +58,8 @@ class AnchoredExercise(Exercise):
     constant ``anchor_tau_s`` (rules; the paper's Kd gives tens of newtons only
     over a degree or so, so the equilibrium moves with the limb)."""
 
-    def __init__(self, session: ExerciseSession) -> None:
-        super().__init__(session)
+    def __init__(self, setup: ExerciseSetup, session: SessionControl) -> None:
+        super().__init__(setup, session)
         self.anchor: tuple[float, float] = (0.0, 0.0)
 
     def start_anchor(self, qj: float) -> None:
@@ -101,9 +69,9 @@ class AnchoredExercise(Exercise):
         tau_a = float(self.ex["anchor_tau_s"])
         qa, _ = self.anchor
         va = (qj - qa) / tau_a
-        qa = qa + self.session.dt * va
+        qa = qa + self.setup.dt * va
         self.anchor = (qa, va)
-        return self.session.ref(qa, va, 0.0)
+        return self.setup.ref(qa, va, 0.0)
 
 
 def tracking_error(a: dict[str, np.ndarray], phases: tuple[Phase, ...]) -> dict[str, Any]:

@@ -18,6 +18,7 @@ import numpy as np
 
 from rehab_hmi.core.exercise_plan import ModeSpec
 from rehab_hmi.core.exercises.base import AnchoredExercise, Phase, Reference
+from rehab_hmi.core.exercises.context import ExerciseSetup, SessionControl
 from rehab_hmi.core.rules import DEG
 
 
@@ -27,8 +28,8 @@ class FreeExercise(AnchoredExercise):
     first_phase: ClassVar[Phase] = Phase.FREE
     exercise_phases: ClassVar[tuple[Phase, ...]] = (Phase.FREE, Phase.HOLDING, Phase.TEACHING)
 
-    def __init__(self, session) -> None:
-        super().__init__(session)
+    def __init__(self, setup: ExerciseSetup, session: SessionControl) -> None:
+        super().__init__(setup, session)
         self.at_end = False
 
     def mode(self) -> ModeSpec:
@@ -43,15 +44,15 @@ class FreeExercise(AnchoredExercise):
     def count_reps(self, qj: float) -> None:
         """A repetition: within ``rep_band_deg`` (rules) of the far end, then of the start."""
         session = self.session
-        band = float(session.thresholds["rep_band_deg"]) * DEG
+        band = float(self.setup.thresholds["rep_band_deg"]) * DEG
         a, b = self.spec.rom
         d = self.spec.direction
         if not self.at_end and (qj - b) * d >= -band:
             self.at_end = True
         elif self.at_end and (qj - a) * d <= band:
             self.at_end = False
-            session.reps += 1
-            session.events.append(f"repetition {session.reps}")
+            session.set_reps(session.reps + 1)
+            session.note(f"repetition {session.reps}")
 
     def check_end(self, t: float) -> None:
         session, s = self.session, self.spec
@@ -74,7 +75,7 @@ class FreeExercise(AnchoredExercise):
         """The peak force at the sensor per direction of motion: faster than
         ``moving_speed_fraction`` (rules) of the set speed, either way."""
         s = self.spec
-        frac = float(self.session.thresholds["moving_speed_fraction"])
+        frac = float(self.setup.thresholds["moving_speed_fraction"])
         v = a["v"]
         ex_phase = np.isin(a["phase"], [p.value for p in self.exercise_phases])
         fl = (v > frac * s.speed) & ex_phase
@@ -116,5 +117,5 @@ class IsokineticExercise(FreeExercise):
             out.update(holding_speed_min_deg_s=float(sp.min()), holding_speed_max_deg_s=float(sp.max()),
                        holding_speed_p5_deg_s=float(np.percentile(sp, 5)),
                        holding_speed_p95_deg_s=float(np.percentile(sp, 95)),
-                       holding_s=float(hold.sum() * self.session.dt))
+                       holding_s=float(hold.sum() * self.setup.dt))
         return out

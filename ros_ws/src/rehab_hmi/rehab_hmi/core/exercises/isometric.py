@@ -46,7 +46,7 @@ class IsometricExercise(AnchoredExercise):
                 return session.set_mode(s.impedance_mode(Phase.LOAD.value, load=True), t)
         elif phase == Phase.LOAD and waited >= float(self.ex["hold_s"]):
             session.enter(Phase.RELEASE, t)
-            session.reps += 1
+            session.set_reps(session.reps + 1)
             return session.set_mode(s.impedance_mode(Phase.RELEASE.value), t)
         elif phase == Phase.RELEASE and waited >= float(self.ex["release_s"]):
             if session.reps >= s.repetitions:

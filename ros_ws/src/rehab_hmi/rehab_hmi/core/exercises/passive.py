@@ -22,7 +22,7 @@ class PassiveExercise(Exercise):
         # from where the limb is to the start first, unless it is there already
         self.approach = abs(qj - s.rom[0]) > SAME_ANGLE_RAD
         lead = [qj, s.rom[0]] if self.approach else [s.rom[0]]
-        self.path = self.session.path_through(t, lead + [s.rom[1], s.rom[0]] * s.repetitions)
+        self.path = self.setup.path_through(t, lead + [s.rom[1], s.rom[0]] * s.repetitions)
         self.session.enter(Phase.MOVING, t)
         return s.pid_mode(Phase.MOVING.value)
 
@@ -30,11 +30,11 @@ class PassiveExercise(Exercise):
         s, session = self.spec, self.session
         qd, vd, ad = self.path.sample(t)
         seg = self.path.segment_index(t)
-        session.reps = min(s.repetitions, max(0, (seg - 1) // 2 if self.approach else seg // 2))
+        session.set_reps(min(s.repetitions, max(0, (seg - 1) // 2 if self.approach else seg // 2)))
         if t >= self.path.t_end + float(self.ex["settle_s"]):
-            session.reps = s.repetitions
+            session.set_reps(s.repetitions)
             session.finish("completed")
-        return session.ref(qd, vd, ad), None
+        return self.setup.ref(qd, vd, ad), None
 
     def metrics(self, a: dict[str, np.ndarray], q_deg: np.ndarray) -> dict[str, Any]:
         return tracking_error(a, (Phase.MOVING,))

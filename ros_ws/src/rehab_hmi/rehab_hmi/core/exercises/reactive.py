@@ -41,28 +41,28 @@ class ReactiveExercise(TaughtExercise):
                 and math.copysign(1.0, vd) * push < -float(self.ex["resist_force_n"]))
 
     def assist_step(self, t: float, qj: float, push: float) -> tuple[Reference, ModeSpec | None]:
-        session, taught = self.session, self.session.taught
+        session, setup, taught = self.session, self.setup, self.taught
         tt = t - session.t0
         sample = self.repetition_sample(tt)
         if sample is None:
-            return session.ref(taught.end), None
+            return setup.ref(taught.end), None
         qd, vd = sample
         if not self.resists(tt, vd, push):
-            return session.ref(qd, vd), None
+            return setup.ref(qd, vd), None
         lim = taught.limits[1] if vd > 0 else taught.limits[0]
-        session.events.append(f"{t:.3f} s: patient resists ({push:.1f} N): drive to the taught limit "
+        session.note(f"{t:.3f} s: patient resists ({push:.1f} N): drive to the taught limit "
                               f"{math.degrees(lim):.1f} deg")
-        self.path = session.path_to(t, qj, lim, speed=session.assist_speed, via=[taught.start])
+        self.path = setup.path_to(t, qj, lim, speed=setup.assist_speed, via=[taught.start])
         session.enter(Phase.DRIVE, t)
         mode = session.set_mode(self.spec.pid_mode(Phase.DRIVE.value, gains_from=self.name), t)
-        return session.ref(*self.path.sample(t)), mode
+        return setup.ref(*self.path.sample(t)), mode
 
     def drive_step(self, t: float) -> tuple[Reference, ModeSpec | None]:
-        session = self.session
+        session, setup = self.session, self.setup
         qd, vd, ad = self.path.sample(t)
         if session.phase == Phase.DRIVE and self.path.segment_index(t) >= 1:
             session.enter(Phase.RETURN, t)
-        if t >= self.path.t_end + float(session.thresholds["path_settle_s"]):
-            session.reps += 1
+        if t >= self.path.t_end + float(setup.thresholds["path_settle_s"]):
+            session.set_reps(session.reps + 1)
             session.finish("completed")
-        return session.ref(qd, vd, ad), None
+        return setup.ref(qd, vd, ad), None
