@@ -17,6 +17,7 @@ from rehab_control.core.interpolation.plan_stream import PlanSettings
 from rehab_control.core.laws import LAWS
 from rehab_control.core.pstil.evaluator import PstilSettings
 from rehab_control.core.reference_stream import StreamSettings
+from rehab_hmi.core.settings import ExerciseSettings, HmiSettings, PatientSettings
 from rehab_hw_sim.core.simulation import PlantConfig
 
 
@@ -47,13 +48,13 @@ def test_settings_from_round_trips_and_converts():
 
 
 #: every node table built from settings dataclasses, with those dataclasses
-#: (the hmi's table has no settings dataclass: its rows are its own)
 NODE_SETTINGS = [
     ("rehab_control.controller_node", ControllerSettings),
     *[("rehab_control.controller_node", law.Settings) for law in LAWS.values()],
     *[("rehab_control.interpolator_node", f.default_factory) for f in dataclasses.fields(StreamSettings)],
     ("rehab_control.pstil_evaluator_node", PstilSettings),
     ("rehab_hw_sim.plant_parameters", PlantConfig),
+    *[("rehab_hmi.hmi_node", s) for s in (HmiSettings, PatientSettings, ExerciseSettings)],
 ]
 LOOP_TABLES = ["rehab_control.controller_node", "rehab_control.interpolator_node",
                "rehab_control.pstil_evaluator_node", "rehab_hw_sim.plant_parameters", "rehab_hmi.hmi_node"]

@@ -200,6 +200,11 @@ def test_start_exercise_service_accepts_or_refuses_with_the_reason(harness):
         assert harness.spin_until(fut.done, 5)
         return fut.result()
 
+    before = dict(node.p)
+    for bad in ({"speed_deg_s": math.nan}, {"repetitions": 4000}, {"rom_deg": [10.0, math.inf]}):
+        r = call(0, "passive", **bad)      # outside its declaration: refused naming it, nothing changed
+        assert not r.accepted and next(iter(bad)) in r.reason, r.reason
+    assert node.p == before and node.spec is None and node.refused is None
     r = call(1, "isotonic", level="low")
     assert not r.accepted and "Table 1" in r.reason
     assert node.refused is None     # a refused request does not end the node

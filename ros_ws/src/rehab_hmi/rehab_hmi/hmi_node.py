@@ -24,6 +24,7 @@ line and the reason, and the node keeps its last valid rules.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -39,7 +40,7 @@ from rehab_contracts.codes import METHOD_NAMES, Method, SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters, parameter_guard
+from rehab_contracts.params import Param, declare_parameters, parameter_guard, params_of, settings_from
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -65,36 +66,17 @@ from rehab_contracts.topics import (
 from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, ModeSpec, Refusal, plan_exercise
 from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import ProfileError, make_profile
-from rehab_hmi.core.rules import EXERCISES, JOINTS, RuleStore, load_rules
+from rehab_hmi.core.rules import JOINTS, RuleStore, load_rules
+from rehab_hmi.core.settings import ExerciseSettings, HmiSettings, PatientSettings, start_settings
 from rehab_msgs.msg import ControlMode, ExercisePlan, PatientProfile, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
-P = Param
 PARAMETERS: list[Param] = [
-    P("rules_file", "", "rule file (YAML); empty = the shipped rules/akdogan2011.yaml"),
+    *params_of(HmiSettings, skip=("teaching_file", "results_file", "tare", "idle_hold")),
     RATE_HZ,
-    P("patient_id", "patient", "pseudonymous patient id"),
-    P("mass_kg", 80.0, "patient weight [kg] (the device takes up to 100 kg)", 1.0, 500.0),
-    P("height_m", 1.8, "patient height [m]", 0.1, 3.0),
-    P("age_years", 30.0, "patient age [years]", 0.0, 200.0),
-    P("thigh_length_m", 0.0, "thigh length [m]; 0 = Winter's table", 0.0, 2.0),
-    P("calf_length_m", 0.0, "calf length to the sensor [m]; 0 = Winter's table", 0.0, 2.0),
-    P("side", "right", "leg", choices=("left", "right")),
-    P("muscle_tone", 0, "muscle tone score 0..5 (akdogan2011 Table 1)", 0, 10),
-    P("exercise", "", "exercise to start at once; empty = wait for /rehab/hmi/start_exercise",
-      choices=("",) + EXERCISES),
-    P("movement", "knee_flexion", "knee_flexion, hip_flexion or hip_abduction"),
-    P("level", "", "isotonic resistance level: low, medium, high, very_high"),
-    P("rom_deg", [0.0], "therapist's ROM [start, end] in degrees; [0] = the rules' default"),
-    P("speed_deg_s", 0.0, "speed [deg/s]; 0 = the rules' default", 0.0, 1000.0),
-    P("repetitions", 0, "repetitions; 0 = the rules' default", 0, 1000),
-    P("load_kg", 0.0, "isometric load [kg]", 0.0, 1000.0),
-    P("duration_s", 0.0, "teach/active: how long the session watches [s]; 0 = by repetitions", 0.0, 1e5),
-    P("teaching_file", "", "replay/reactive: the stored teaching (JSON: t, q_deg, f_n, max_force_n)"),
-    P("results_file", "", "write the session's results (JSON) here when it finishes"),
-    P("tare", True, "tare the force sensors (/rehab/tare) before the session"),
-    P("idle_hold", False, "with no exercise, hold the limb where it is (its position is the reference) until "
-      "/rehab/hmi/start_exercise starts one: several exercises in one graph"),
+    *params_of(PatientSettings),
+    *params_of(ExerciseSettings),
+    *params_of(HmiSettings, skip=("rules_file",)),
     wait_subscribers("the first reference", REFERENCE, default=2),
 ]
 RESULTS_QOS = QoSProfile(depth=10)        # reliable, volatile: only the exercises that end while one listens
@@ -170,17 +152,14 @@ class HmiNode(RehabNode):
         return None
 
     def profile(self):
-        p = self.p
-        return make_profile(mass_kg=p["mass_kg"], height_m=p["height_m"], age_years=p["age_years"],
-                            muscle_tone=p["muscle_tone"], side=p["side"], thigh_length_m=p["thigh_length_m"] or None,
-                            calf_length_m=p["calf_length_m"] or None, patient_id=p["patient_id"],
+        p = settings_from(PatientSettings, self.p)
+        return make_profile(mass_kg=p.mass_kg, height_m=p.height_m, age_years=p.age_years,
+                            muscle_tone=p.muscle_tone, side=p.side, thigh_length_m=p.thigh_length_m or None,
+                            calf_length_m=p.calf_length_m or None, patient_id=p.patient_id,
                             max_mass_kg=self.store.rules.data["device"]["max_patient_mass_kg"])
 
     def request_from_params(self) -> ExerciseRequest:
-        p = self.p
-        rom = tuple(p["rom_deg"]) if list(p["rom_deg"]) not in ([0.0], [], [0]) else ()
-        return ExerciseRequest(p["exercise"], p["movement"], p["level"], rom, float(p["speed_deg_s"]),
-                               int(p["repetitions"]), float(p["load_kg"]), float(p["duration_s"]))
+        return settings_from(ExerciseSettings, self.p).request()
 
     def on_description(self, msg: String) -> None:
         try:
@@ -390,13 +369,21 @@ class HmiNode(RehabNode):
             response.accepted, response.reason = False, "no robot description yet"
             return response
         pr = request.patient
-        self.p.update(patient_id=pr.patient_id or self.p["patient_id"], mass_kg=pr.mass_kg or self.p["mass_kg"],
-                      height_m=pr.height_m or self.p["height_m"], age_years=pr.age_years or self.p["age_years"],
-                      thigh_length_m=pr.thigh_length_m, calf_length_m=pr.calf_length_m,
-                      side=pr.side or self.p["side"], muscle_tone=int(pr.muscle_tone))
-        req = ExerciseRequest(request.exercise, request.movement or self.p["movement"], request.level,
-                              tuple(request.rom_deg), request.speed_deg_s, int(request.repetitions), request.load_kg,
-                              float(self.p["duration_s"]))
+        try:   # every value against its declaration first: a bad one changes nothing
+            patient, exercise = start_settings(
+                {"patient_id": pr.patient_id, "mass_kg": pr.mass_kg, "height_m": pr.height_m,
+                 "age_years": pr.age_years, "thigh_length_m": pr.thigh_length_m, "calf_length_m": pr.calf_length_m,
+                 "side": pr.side, "muscle_tone": int(pr.muscle_tone)},
+                {"exercise": request.exercise, "movement": request.movement, "level": request.level,
+                 "rom_deg": list(request.rom_deg), "speed_deg_s": request.speed_deg_s,
+                 "repetitions": int(request.repetitions), "load_kg": request.load_kg},
+                settings_from(PatientSettings, self.p), settings_from(ExerciseSettings, self.p))
+        except ValueError as exc:
+            self.diag.report(WARN, "rejected start request", f"{exc}; nothing changed")
+            response.accepted, response.reason = False, str(exc)
+            return response
+        self.p.update(dataclasses.asdict(patient))
+        req = exercise.request()
         self.refused, self.spec, self.session, self.started = None, None, None, False
         if not self.p["idle_hold"]:
             self.last_step = -1
