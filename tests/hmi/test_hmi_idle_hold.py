@@ -8,18 +8,11 @@ import json
 from std_msgs.msg import String
 from test_hmi_node import D, start
 
+from rehab_contracts.topics import HMI_PAUSE_SERVICE, HMI_RESET_SERVICE, HMI_STOP_SERVICE, RESULTS, START_SERVICE
 from rehab_hmi.core.exercise_plan import ExerciseRequest
 from rehab_hmi.core.profile import make_profile
 from rehab_hmi.core.rules import JOINTS
-from rehab_hmi.hmi_node import (
-    HMI_PAUSE_SERVICE,
-    HMI_RESET_SERVICE,
-    HMI_STOP_SERVICE,
-    RESULTS,
-    RESULTS_QOS,
-    START_SERVICE,
-    start_request,
-)
+from rehab_hmi.hmi_messages import RESULTS_QOS, start_request
 from rehab_msgs.srv import StartExercise, StopReset
 
 K = JOINTS.index("knee_flexion")

@@ -16,6 +16,8 @@ from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.stamps import ns_to_stamp
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
+    HMI_ESTOP_SERVICE,
+    HMI_RESET_SERVICE,
     JOINT_STATES,
     MODE,
     PLAN,
@@ -26,7 +28,7 @@ from rehab_contracts.topics import (
     WRENCH_PREFIX,
 )
 from rehab_hmi.core.rules import JOINTS
-from rehab_hmi.hmi_node import HMI_ESTOP_SERVICE, HMI_RESET_SERVICE, HmiNode
+from rehab_hmi.hmi_node import HmiNode
 from rehab_hw_sim.core.physiotherobot import physiotherobot_urdf
 from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StopReset
@@ -184,7 +186,7 @@ def test_a_bad_rules_file_at_run_time_is_refused_and_the_rules_kept(harness, tmp
 
 
 def test_start_exercise_service_accepts_or_refuses_with_the_reason(harness):
-    from rehab_hmi.hmi_node import START_SERVICE
+    from rehab_contracts.topics import START_SERVICE
     from rehab_msgs.msg import PatientProfile
     from rehab_msgs.srv import StartExercise
 

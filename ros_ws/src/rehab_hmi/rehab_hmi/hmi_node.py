@@ -30,13 +30,11 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectoryPoint
 
-from rehab_contracts.codes import METHOD_NAMES, Method, SafetyState
+from rehab_contracts.codes import SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
@@ -68,7 +66,8 @@ from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import ProfileError, make_profile
 from rehab_hmi.core.rules import JOINTS, RuleStore, load_rules
 from rehab_hmi.core.settings import ExerciseSettings, HmiSettings, PatientSettings, start_settings
-from rehab_msgs.msg import ControlMode, ExercisePlan, PatientProfile, Reference, SafetyStatus
+from rehab_hmi.hmi_messages import RESULTS_QOS, mode_message, plan_message, reference_message
+from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
 PARAMETERS: list[Param] = [
@@ -79,22 +78,8 @@ PARAMETERS: list[Param] = [
     *params_of(HmiSettings, skip=("rules_file",)),
     wait_subscribers("the first reference", REFERENCE, default=2),
 ]
-RESULTS_QOS = QoSProfile(depth=10)        # reliable, volatile: only the exercises that end while one listens
 THERAPIST_STOPS = {HMI_PAUSE_SERVICE: ("therapist_pause", 2), HMI_STOP_SERVICE: ("therapist_stop", 1)}
 SENSORS = FORCE_SENSORS
-
-
-def start_request(prof, req: ExerciseRequest) -> StartExercise.Request:
-    """The /rehab/hmi/start_exercise request for a patient (core.profile.Profile) and an exercise (its
-    duration_s is the node's parameter: the service has no field for it)."""
-    return StartExercise.Request(
-        patient=PatientProfile(patient_id=prof.patient_id, mass_kg=float(prof.mass_kg), height_m=float(prof.height_m),
-                               age_years=float(prof.age_years), thigh_length_m=float(prof.thigh_length_m),
-                               calf_length_m=float(prof.calf_length_m), side=prof.side,
-                               muscle_tone=int(prof.muscle_tone)),
-        exercise=req.exercise, level=req.level or "", rom_deg=[float(x) for x in req.rom_deg],
-        speed_deg_s=float(req.speed_deg_s), repetitions=int(req.repetitions), load_kg=float(req.load_kg),
-        movement=req.movement)
 
 
 class HmiNode(RehabNode):
@@ -441,60 +426,19 @@ class HmiNode(RehabNode):
     def publish_mode(self, mode: ModeSpec | None) -> None:
         if mode is None:
             return
-        m = ControlMode()
-        m.header.stamp = ns_to_stamp(max(self.last_step, 0) * period_ns(self.rate_hz))
-        m.exercise = mode.exercise
-        m.law = mode.law
-        m.joint_names = list(JOINTS)
-        m.kp, m.ki, m.kv = ([float(x) for x in v] for v in (mode.kp, mode.ki, mode.kv))
-        m.impedance_mass = [float(x) for x in mode.impedance_mass]
-        m.impedance_damping = [float(x) for x in mode.impedance_damping]
-        m.impedance_stiffness = [float(x) for x in mode.impedance_stiffness]
-        m.wrench_topic = WRENCH_PREFIX + self.spec.sensor
-        m.interaction = ControlMode.INTERACTION_NONE
-        m.parameter_names = list(mode.params)
-        m.parameter_values = [float(v) for v in mode.params.values()]
-        self.pub_mode.publish(m)
+        stamp_ns = max(self.last_step, 0) * period_ns(self.rate_hz)
+        self.pub_mode.publish(mode_message(mode, stamp_ns, WRENCH_PREFIX + self.spec.sensor))
         self.get_logger().info(f"mode: {mode.exercise}/{mode.phase}: {mode.law}")
 
     def publish_plan(self, spec: ExerciseSpec) -> None:
-        msg = ExercisePlan()
-        msg.plan_id = f"{spec.profile.patient_id}:{spec.exercise}:{spec.movement}"
-        msg.exercise = spec.exercise
-        msg.method = METHOD_NAMES[Method.LSPB]
-        msg.joint_names = list(JOINTS)
-        pose = spec.start_pose()
-        pts = [spec.rom[0]] + [spec.rom[1], spec.rom[0]] * spec.repetitions
-        for a in pts:
-            q = list(pose)
-            q[spec.j] = a
-            msg.waypoints.append(JointTrajectoryPoint(positions=[float(x) for x in q]))
-        msg.speed = float(spec.speed)
-        msg.repetitions = int(spec.repetitions)
-        lo, hi = sorted(spec.rom)
-        msg.rom_min = [float(pose[i]) if i != spec.j else lo for i in range(len(JOINTS))]
-        msg.rom_max = [float(pose[i]) if i != spec.j else hi for i in range(len(JOINTS))]
-        msg.load_kg = float(spec.load_kg)
-        extra = {"load_force_n": spec.load_force_n, "load_torque_nm": spec.load_torque_nm,
-                 "force_limit_n": spec.force_limit_n, "speed_limit_rad_s": spec.speed_limit,
-                 "rules_version": float(self.store.rules.version)}
-        msg.parameter_names = list(extra)
-        msg.parameter_values = [float(v) for v in extra.values()]
-        self.pub_plan.publish(msg)
+        self.pub_plan.publish(plan_message(spec, self.store.rules.version))
 
     def publish_reference(self, k: int, ref) -> None:
-        m = Reference()
-        m.header.stamp = ns_to_stamp(k * period_ns(self.rate_hz))
-        m.step = k
-        m.name = list(JOINTS)
-        m.position = [float(x) for x in ref[0]]
-        m.velocity = [float(x) for x in ref[1]]
-        m.acceleration = [float(x) for x in ref[2]]
-        m.method = Reference.METHOD_LSPB if self.session and self.session.mode and \
-            self.session.mode.law == "pid_gravity" else Reference.METHOD_HOLD
-        m.plan_id = f"{self.spec.exercise}:{self.session.phase}" if self.spec else ""
-        m.repetition = int(self.session.reps) if self.session else 0
-        self.pub_ref.publish(m)
+        s = self.session
+        position_control = bool(s and s.mode and s.mode.law == "pid_gravity")
+        plan_id = f"{self.spec.exercise}:{s.phase}" if self.spec else ""
+        self.pub_ref.publish(reference_message(k, k * period_ns(self.rate_hz), ref, position_control, plan_id,
+                                               int(s.reps) if s else 0))
 
     def publish_safety(self, state: int, reason: str, category: int, latched: bool, step: int = 0,
                        once: bool = False) -> None:

@@ -59,7 +59,7 @@ from rehab_hmi.core.database import Database, default_db_path
 from rehab_hmi.core.exercise_plan import ExerciseSpec
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.core.rules import load_rules
-from rehab_hmi.hmi_node import RESULTS_QOS, start_request
+from rehab_hmi.hmi_messages import RESULTS_QOS, start_request
 from rehab_hmi.web.live import DISPLAY_HZ, LiveState
 from rehab_hmi.web.records import record_results
 from rehab_hmi.web.security import SecurityError, check_stored_hash, is_loopback, require_password_for

@@ -46,7 +46,7 @@ class SessionOutput(TypedDict):
 def cmd_start(args: argparse.Namespace) -> int:
     from rehab_hmi.core.exercise_plan import ExerciseRequest, Refusal, plan_exercise
     from rehab_hmi.core.rules import RuleError, load_rules
-    from rehab_hmi.hmi_node import start_request
+    from rehab_hmi.hmi_messages import start_request
     from rehab_hmi.web.records import record_results
     from rehab_tools.nodeset import NodeSetError, load_nodeset
     from rehab_tools.scenarios import default_scenario, expected_duration_s
