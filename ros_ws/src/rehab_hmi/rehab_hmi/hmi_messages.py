@@ -6,6 +6,8 @@ screen, the CLI) build requests and read results.
 """
 from __future__ import annotations
 
+from typing import Any
+
 from rclpy.qos import QoSProfile
 from trajectory_msgs.msg import JointTrajectoryPoint
 
@@ -31,6 +33,19 @@ def start_request(prof, req: ExerciseRequest) -> StartExercise.Request:
         exercise=req.exercise, level=req.level or "", rom_deg=[float(x) for x in req.rom_deg],
         speed_deg_s=float(req.speed_deg_s), repetitions=int(req.repetitions), load_kg=float(req.load_kg),
         movement=req.movement)
+
+
+def start_fields(request: StartExercise.Request) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The patient's and the exercise's fields of a StartExercise request, by their settings' names
+    (rehab_hmi.core.settings.start_settings checks and merges them)."""
+    pr = request.patient
+    patient = {"patient_id": pr.patient_id, "mass_kg": pr.mass_kg, "height_m": pr.height_m, "age_years": pr.age_years,
+               "thigh_length_m": pr.thigh_length_m, "calf_length_m": pr.calf_length_m, "side": pr.side,
+               "muscle_tone": int(pr.muscle_tone)}
+    exercise = {"exercise": request.exercise, "movement": request.movement, "level": request.level,
+                "rom_deg": list(request.rom_deg), "speed_deg_s": request.speed_deg_s,
+                "repetitions": int(request.repetitions), "load_kg": request.load_kg}
+    return patient, exercise
 
 
 def mode_message(mode: ModeSpec, stamp_ns: int, wrench_topic: str) -> ControlMode:

@@ -1,6 +1,8 @@
 """hmi: the therapist's rule engine (akdogan2011 section 3.2, "Human-Machine
-Interface"). (Over 400 lines: the node's services, topics and supervision of
-one session; the engine itself is plain Python in core/.) From the patient profile and the chosen exercise it decides and
+Interface"). (Over 400 lines: one node's configuration, inputs, exercise
+loop, services and outputs around one session; the engine is plain Python in
+core/, the messages are built in hmi_messages, the parameters declared in
+core/settings.) From the patient profile and the chosen exercise it decides and
 publishes the controller mode (/rehab/mode: law, gains, impedance) and the
 exercise plan (/rehab/plan: ROM, speed, repetitions, load), watches the
 session (joint states, the thigh and calf force sensors, the plant's safety)
@@ -21,6 +23,10 @@ therapist's side (requester 'therapist...', 'cli...', 'hmi...') may reset.
 The force sensors are tared (/rehab/tare) before a session starts.
 A `rules_file` set at run time that fails validation is refused with the
 line and the reason, and the node keeps its last valid rules.
+A StartExercise request with a value outside its declaration
+(core/settings: type, finiteness, range, choices) is refused with the
+field's name and one WARN; the node's parameters and session stay as they
+were.
 """
 from __future__ import annotations
 
@@ -66,7 +72,7 @@ from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import ProfileError, make_profile
 from rehab_hmi.core.rules import JOINTS, RuleStore, load_rules
 from rehab_hmi.core.settings import ExerciseSettings, HmiSettings, PatientSettings, start_settings
-from rehab_hmi.hmi_messages import RESULTS_QOS, mode_message, plan_message, reference_message
+from rehab_hmi.hmi_messages import RESULTS_QOS, mode_message, plan_message, reference_message, start_fields
 from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
@@ -353,16 +359,9 @@ class HmiNode(RehabNode):
         if self.model is None:
             response.accepted, response.reason = False, "no robot description yet"
             return response
-        pr = request.patient
         try:   # every value against its declaration first: a bad one changes nothing
-            patient, exercise = start_settings(
-                {"patient_id": pr.patient_id, "mass_kg": pr.mass_kg, "height_m": pr.height_m,
-                 "age_years": pr.age_years, "thigh_length_m": pr.thigh_length_m, "calf_length_m": pr.calf_length_m,
-                 "side": pr.side, "muscle_tone": int(pr.muscle_tone)},
-                {"exercise": request.exercise, "movement": request.movement, "level": request.level,
-                 "rom_deg": list(request.rom_deg), "speed_deg_s": request.speed_deg_s,
-                 "repetitions": int(request.repetitions), "load_kg": request.load_kg},
-                settings_from(PatientSettings, self.p), settings_from(ExerciseSettings, self.p))
+            patient, exercise = start_settings(*start_fields(request), settings_from(PatientSettings, self.p),
+                                               settings_from(ExerciseSettings, self.p))
         except ValueError as exc:
             self.diag.report(WARN, "rejected start request", f"{exc}; nothing changed")
             response.accepted, response.reason = False, str(exc)
