@@ -4,7 +4,9 @@ section 5), without ROS.
 Each exercise is one class of :mod:`rehab_hmi.core.exercises` (the registry
 ``EXERCISES``, by the rules' exercise name) that moves through its own phases
 (:class:`~rehab_hmi.core.exercises.base.Phase`); the session around it does
-what they share: the supervisor, the stops, the log and the results. The
+what they share: the supervisor, the stops, the log and the results. An
+exercise sees of it only its ExerciseSetup and the session as a
+SessionControl (:mod:`rehab_hmi.core.exercises.context`). The
 thresholds are rules (``session``, ``exercises.<name>``, ``safety``,
 ``robototherapy`` in rules/akdogan2011.yaml).
 
@@ -138,9 +140,11 @@ class ExerciseSession:
         self.events.append(f"{t:.3f} s: {phase.value}")
 
     def set_reps(self, n: int) -> None:
+        """SessionControl: the repetitions done."""
         self.reps = n
 
     def note(self, text: str) -> None:
+        """SessionControl: a line of the event log."""
         self.events.append(text)
 
     def finish(self, outcome: str, reason: str = "") -> None:
