@@ -89,3 +89,22 @@ def test_an_exercise_runs_against_the_narrow_interface_alone():
     assert session.outcome == "completed" and session.reps == 2
     lo, hi = sorted(spec.rom)
     assert lo - 1e-9 <= min(seen) and max(seen) <= hi + 1e-9 and max(seen) > hi - 1e-3   # the ROM, reached
+
+
+def test_a_bad_stored_teaching_is_refused_with_the_reason():
+    import math
+
+    import pytest
+
+    from rehab_hmi.core.exercises.taught import check_teaching
+
+    good = {"t": [0.0, 1.0], "q_deg": [30.0, 40.0], "f_n": [0.0, 5.0]}
+    check_teaching(good, 5.0)
+    for bad, why in (({**good, "q_deg": [30.0, math.nan]}, "q_deg"), ({**good, "t": [1.0, 0.0]}, "increase"),
+                     ({"t": [0.0], "q_deg": [1.0]}, "f_n"), ({**good, "f_n": [0.0]}, "one length"),
+                     ({**good, "t": "abc"}, "t"), ([1, 2], "JSON object")):
+        with pytest.raises(ValueError, match=why):
+            check_teaching(bad)
+    for force in (math.inf, -1.0, "9"):
+        with pytest.raises(ValueError, match="max_force_n"):
+            check_teaching(good, force)

@@ -16,6 +16,33 @@ from rehab_hmi.core.exercise_plan import ExerciseSpec
 from rehab_hmi.core.rules import DEG
 
 
+def check_teaching(teaching: Any, taught_max_force_n: Any = None) -> None:
+    """A stored teaching as the replay and reactive therapies need it, else ValueError with the reason:
+    ``t`` [s], ``q_deg`` and ``f_n`` of one length (at least one sample), finite, ``t`` increasing; a given
+    maximum force finite and not negative."""
+    if not isinstance(teaching, dict):
+        raise ValueError("the teaching must be a JSON object with t, q_deg and f_n")
+    arrays = {}
+    for key in ("t", "q_deg", "f_n"):
+        try:
+            a = np.asarray(teaching[key], dtype=float)
+        except KeyError:
+            raise ValueError(f"the teaching lacks {key}") from None
+        except (TypeError, ValueError):
+            raise ValueError(f"the teaching's {key} must be a list of numbers") from None
+        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
+            raise ValueError(f"the teaching's {key} must be a non-empty list of finite numbers")
+        arrays[key] = a
+    if not arrays["t"].size == arrays["q_deg"].size == arrays["f_n"].size:
+        raise ValueError("the teaching's t, q_deg and f_n must have one length")
+    if np.any(np.diff(arrays["t"]) <= 0):
+        raise ValueError("the teaching's t must increase")
+    if taught_max_force_n is not None:
+        ok = isinstance(taught_max_force_n, (int, float)) and not isinstance(taught_max_force_n, bool)
+        if not ok or not np.isfinite(taught_max_force_n) or taught_max_force_n < 0:
+            raise ValueError(f"the teaching's max_force_n must be a finite force >= 0, got {taught_max_force_n!r}")
+
+
 @dataclass
 class TaughtMotion:
     t: np.ndarray                    # [s]
@@ -26,6 +53,7 @@ class TaughtMotion:
     @classmethod
     def from_teaching(cls, teaching: dict[str, Any], spec: ExerciseSpec,
                       taught_max_force_n: float | None = None) -> "TaughtMotion":
+        check_teaching(teaching, taught_max_force_n)
         rt = spec.rules.data["robototherapy"]
         mf = taught_max_force_n if taught_max_force_n is not None else float(np.max(np.abs(teaching["f_n"])))
         limit = min(spec.force_limit_n, rt["force_limit_margin"] * max(mf, rt["min_taught_force_n"]))
