@@ -1,4 +1,7 @@
 """web: the therapist's screen, served by the stack (its own process).
+(Over 400 lines: the one ROS bridge of the screen, its subscriptions
+(WebBridge), the calls the pages make (RosBackend) and the process that
+serves them; the page logic is plain Python in rehab_hmi.web.)
 
 Serves the pages and the live channel of rehab_hmi.web.app and bridges them
 to the graph: it subscribes best effort, keep last, to the loop's topics
