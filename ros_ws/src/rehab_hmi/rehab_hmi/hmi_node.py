@@ -1,6 +1,8 @@
 """hmi: the therapist's rule engine (akdogan2011 section 3.2, "Human-Machine
-Interface"). (Over 400 lines: the node's services, topics and supervision of
-one session; the engine itself is plain Python in core/.) From the patient profile and the chosen exercise it decides and
+Interface"). (Over 400 lines: one node's configuration, inputs, exercise
+loop, services and outputs around one session; the engine is plain Python in
+core/, the messages are built in hmi_messages, the parameters declared in
+core/settings.) From the patient profile and the chosen exercise it decides and
 publishes the controller mode (/rehab/mode: law, gains, impedance) and the
 exercise plan (/rehab/plan: ROM, speed, repetitions, load), watches the
 session (joint states, the thigh and calf force sensors, the plant's safety)
@@ -21,24 +23,28 @@ therapist's side (requester 'therapist...', 'cli...', 'hmi...') may reset.
 The force sensors are tared (/rehab/tare) before a session starts.
 A `rules_file` set at run time that fails validation is refused with the
 line and the reason, and the node keeps its last valid rules.
+A StartExercise request with a value outside its declaration
+(core/settings: type, finiteness, range, choices) is refused with the
+field's name and one WARN; the node's parameters and session stay as they
+were.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectoryPoint
 
+from rehab_contracts.codes import SafetyState
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import ERROR, WARN, Diagnostics
 from rehab_contracts.node_main import WALL_CLOCK, run_node
-from rehab_contracts.params import Param, declare_parameters, parameter_guard
+from rehab_contracts.params import Param, declare_parameters, parameter_guard, params_of, settings_from
 from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
@@ -64,54 +70,22 @@ from rehab_contracts.topics import (
 from rehab_hmi.core.exercise_plan import ExerciseRequest, ExerciseSpec, ModeSpec, Refusal, plan_exercise
 from rehab_hmi.core.exercise_session import ExerciseSession
 from rehab_hmi.core.profile import ProfileError, make_profile
-from rehab_hmi.core.rules import EXERCISES, JOINTS, RuleStore, load_rules
-from rehab_msgs.msg import ControlMode, ExercisePlan, PatientProfile, Reference, SafetyStatus
+from rehab_hmi.core.rules import JOINTS, RuleStore, load_rules
+from rehab_hmi.core.settings import ExerciseSettings, HmiSettings, PatientSettings, start_settings
+from rehab_hmi.hmi_messages import RESULTS_QOS, mode_message, plan_message, reference_message, start_fields
+from rehab_msgs.msg import ControlMode, ExercisePlan, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
-P = Param
 PARAMETERS: list[Param] = [
-    P("rules_file", "", "rule file (YAML); empty = the shipped rules/akdogan2011.yaml"),
+    *params_of(HmiSettings, skip=("teaching_file", "results_file", "tare", "idle_hold")),
     RATE_HZ,
-    P("patient_id", "patient", "pseudonymous patient id"),
-    P("mass_kg", 80.0, "patient weight [kg] (the device takes up to 100 kg)", 1.0, 500.0),
-    P("height_m", 1.8, "patient height [m]", 0.1, 3.0),
-    P("age_years", 30.0, "patient age [years]", 0.0, 200.0),
-    P("thigh_length_m", 0.0, "thigh length [m]; 0 = Winter's table", 0.0, 2.0),
-    P("calf_length_m", 0.0, "calf length to the sensor [m]; 0 = Winter's table", 0.0, 2.0),
-    P("side", "right", "leg", choices=("left", "right")),
-    P("muscle_tone", 0, "muscle tone score 0..5 (akdogan2011 Table 1)", 0, 10),
-    P("exercise", "", "exercise to start at once; empty = wait for /rehab/hmi/start_exercise",
-      choices=("",) + EXERCISES),
-    P("movement", "knee_flexion", "knee_flexion, hip_flexion or hip_abduction"),
-    P("level", "", "isotonic resistance level: low, medium, high, very_high"),
-    P("rom_deg", [0.0], "therapist's ROM [start, end] in degrees; [0] = the rules' default"),
-    P("speed_deg_s", 0.0, "speed [deg/s]; 0 = the rules' default", 0.0, 1000.0),
-    P("repetitions", 0, "repetitions; 0 = the rules' default", 0, 1000),
-    P("load_kg", 0.0, "isometric load [kg]", 0.0, 1000.0),
-    P("duration_s", 0.0, "teach/active: how long the session watches [s]; 0 = by repetitions", 0.0, 1e5),
-    P("teaching_file", "", "replay/reactive: the stored teaching (JSON: t, q_deg, f_n, max_force_n)"),
-    P("results_file", "", "write the session's results (JSON) here when it finishes"),
-    P("tare", True, "tare the force sensors (/rehab/tare) before the session"),
-    P("idle_hold", False, "with no exercise, hold the limb where it is (its position is the reference) until "
-      "/rehab/hmi/start_exercise starts one: several exercises in one graph"),
+    *params_of(PatientSettings),
+    *params_of(ExerciseSettings),
+    *params_of(HmiSettings, skip=("rules_file",)),
     wait_subscribers("the first reference", REFERENCE, default=2),
 ]
-RESULTS_QOS = QoSProfile(depth=10)        # reliable, volatile: only the exercises that end while one listens
 THERAPIST_STOPS = {HMI_PAUSE_SERVICE: ("therapist_pause", 2), HMI_STOP_SERVICE: ("therapist_stop", 1)}
 SENSORS = FORCE_SENSORS
-
-
-def start_request(prof, req: ExerciseRequest) -> StartExercise.Request:
-    """The /rehab/hmi/start_exercise request for a patient (core.profile.Profile) and an exercise (its
-    duration_s is the node's parameter: the service has no field for it)."""
-    return StartExercise.Request(
-        patient=PatientProfile(patient_id=prof.patient_id, mass_kg=float(prof.mass_kg), height_m=float(prof.height_m),
-                               age_years=float(prof.age_years), thigh_length_m=float(prof.thigh_length_m),
-                               calf_length_m=float(prof.calf_length_m), side=prof.side,
-                               muscle_tone=int(prof.muscle_tone)),
-        exercise=req.exercise, level=req.level or "", rom_deg=[float(x) for x in req.rom_deg],
-        speed_deg_s=float(req.speed_deg_s), repetitions=int(req.repetitions), load_kg=float(req.load_kg),
-        movement=req.movement)
 
 
 class HmiNode(RehabNode):
@@ -169,17 +143,14 @@ class HmiNode(RehabNode):
         return None
 
     def profile(self):
-        p = self.p
-        return make_profile(mass_kg=p["mass_kg"], height_m=p["height_m"], age_years=p["age_years"],
-                            muscle_tone=p["muscle_tone"], side=p["side"], thigh_length_m=p["thigh_length_m"] or None,
-                            calf_length_m=p["calf_length_m"] or None, patient_id=p["patient_id"],
+        p = settings_from(PatientSettings, self.p)
+        return make_profile(mass_kg=p.mass_kg, height_m=p.height_m, age_years=p.age_years,
+                            muscle_tone=p.muscle_tone, side=p.side, thigh_length_m=p.thigh_length_m or None,
+                            calf_length_m=p.calf_length_m or None, patient_id=p.patient_id,
                             max_mass_kg=self.store.rules.data["device"]["max_patient_mass_kg"])
 
     def request_from_params(self) -> ExerciseRequest:
-        p = self.p
-        rom = tuple(p["rom_deg"]) if list(p["rom_deg"]) not in ([0.0], [], [0]) else ()
-        return ExerciseRequest(p["exercise"], p["movement"], p["level"], rom, float(p["speed_deg_s"]),
-                               int(p["repetitions"]), float(p["load_kg"]), float(p["duration_s"]))
+        return settings_from(ExerciseSettings, self.p).request()
 
     def on_description(self, msg: String) -> None:
         try:
@@ -388,14 +359,15 @@ class HmiNode(RehabNode):
         if self.model is None:
             response.accepted, response.reason = False, "no robot description yet"
             return response
-        pr = request.patient
-        self.p.update(patient_id=pr.patient_id or self.p["patient_id"], mass_kg=pr.mass_kg or self.p["mass_kg"],
-                      height_m=pr.height_m or self.p["height_m"], age_years=pr.age_years or self.p["age_years"],
-                      thigh_length_m=pr.thigh_length_m, calf_length_m=pr.calf_length_m,
-                      side=pr.side or self.p["side"], muscle_tone=int(pr.muscle_tone))
-        req = ExerciseRequest(request.exercise, request.movement or self.p["movement"], request.level,
-                              tuple(request.rom_deg), request.speed_deg_s, int(request.repetitions), request.load_kg,
-                              float(self.p["duration_s"]))
+        try:   # every value against its declaration first: a bad one changes nothing
+            patient, exercise = start_settings(*start_fields(request), settings_from(PatientSettings, self.p),
+                                               settings_from(ExerciseSettings, self.p))
+        except ValueError as exc:
+            self.diag.report(WARN, "rejected start request", f"{exc}; nothing changed")
+            response.accepted, response.reason = False, str(exc)
+            return response
+        self.p.update(dataclasses.asdict(patient))
+        req = exercise.request()
         self.refused, self.spec, self.session, self.started = None, None, None, False
         if not self.p["idle_hold"]:
             self.last_step = -1
@@ -453,60 +425,19 @@ class HmiNode(RehabNode):
     def publish_mode(self, mode: ModeSpec | None) -> None:
         if mode is None:
             return
-        m = ControlMode()
-        m.header.stamp = ns_to_stamp(max(self.last_step, 0) * period_ns(self.rate_hz))
-        m.exercise = mode.exercise
-        m.law = mode.law
-        m.joint_names = list(JOINTS)
-        m.kp, m.ki, m.kv = ([float(x) for x in v] for v in (mode.kp, mode.ki, mode.kv))
-        m.impedance_mass = [float(x) for x in mode.impedance_mass]
-        m.impedance_damping = [float(x) for x in mode.impedance_damping]
-        m.impedance_stiffness = [float(x) for x in mode.impedance_stiffness]
-        m.wrench_topic = WRENCH_PREFIX + self.spec.sensor
-        m.interaction = ControlMode.INTERACTION_NONE
-        m.parameter_names = list(mode.params)
-        m.parameter_values = [float(v) for v in mode.params.values()]
-        self.pub_mode.publish(m)
+        stamp_ns = max(self.last_step, 0) * period_ns(self.rate_hz)
+        self.pub_mode.publish(mode_message(mode, stamp_ns, WRENCH_PREFIX + self.spec.sensor))
         self.get_logger().info(f"mode: {mode.exercise}/{mode.phase}: {mode.law}")
 
     def publish_plan(self, spec: ExerciseSpec) -> None:
-        msg = ExercisePlan()
-        msg.plan_id = f"{spec.profile.patient_id}:{spec.exercise}:{spec.movement}"
-        msg.exercise = spec.exercise
-        msg.method = "lspb"
-        msg.joint_names = list(JOINTS)
-        pose = spec.start_pose()
-        pts = [spec.rom[0]] + [spec.rom[1], spec.rom[0]] * spec.repetitions
-        for a in pts:
-            q = list(pose)
-            q[spec.j] = a
-            msg.waypoints.append(JointTrajectoryPoint(positions=[float(x) for x in q]))
-        msg.speed = float(spec.speed)
-        msg.repetitions = int(spec.repetitions)
-        lo, hi = sorted(spec.rom)
-        msg.rom_min = [float(pose[i]) if i != spec.j else lo for i in range(len(JOINTS))]
-        msg.rom_max = [float(pose[i]) if i != spec.j else hi for i in range(len(JOINTS))]
-        msg.load_kg = float(spec.load_kg)
-        extra = {"load_force_n": spec.load_force_n, "load_torque_nm": spec.load_torque_nm,
-                 "force_limit_n": spec.force_limit_n, "speed_limit_rad_s": spec.speed_limit,
-                 "rules_version": float(self.store.rules.version)}
-        msg.parameter_names = list(extra)
-        msg.parameter_values = [float(v) for v in extra.values()]
-        self.pub_plan.publish(msg)
+        self.pub_plan.publish(plan_message(spec, self.store.rules.version))
 
     def publish_reference(self, k: int, ref) -> None:
-        m = Reference()
-        m.header.stamp = ns_to_stamp(k * period_ns(self.rate_hz))
-        m.step = k
-        m.name = list(JOINTS)
-        m.position = [float(x) for x in ref[0]]
-        m.velocity = [float(x) for x in ref[1]]
-        m.acceleration = [float(x) for x in ref[2]]
-        m.method = Reference.METHOD_LSPB if self.session and self.session.mode and \
-            self.session.mode.law == "pid_gravity" else Reference.METHOD_HOLD
-        m.plan_id = f"{self.spec.exercise}:{self.session.phase}" if self.spec else ""
-        m.repetition = int(self.session.reps) if self.session else 0
-        self.pub_ref.publish(m)
+        s = self.session
+        position_control = bool(s and s.mode and s.mode.law == "pid_gravity")
+        plan_id = f"{self.spec.exercise}:{s.phase}" if self.spec else ""
+        self.pub_ref.publish(reference_message(k, k * period_ns(self.rate_hz), ref, position_control, plan_id,
+                                               int(s.reps) if s else 0))
 
     def publish_safety(self, state: int, reason: str, category: int, latched: bool, step: int = 0,
                        once: bool = False) -> None:
@@ -518,7 +449,7 @@ class HmiNode(RehabNode):
         m.header.stamp = ns_to_stamp(step * period_ns(self.rate_hz))
         m.source = self.get_name()
         m.state = state
-        m.state_name = {0: "OK", 1: "SAFE_HOLD", 2: "ESTOP", 3: "STOPPED", 4: "FINISHED"}[state]
+        m.state_name = SafetyState(state).name
         m.stop_category = int(category)
         m.reason = reason
         m.latched = latched

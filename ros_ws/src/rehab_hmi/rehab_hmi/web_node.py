@@ -1,4 +1,7 @@
 """web: the therapist's screen, served by the stack (its own process).
+(Over 400 lines: the one ROS bridge of the screen, its subscriptions
+(WebBridge), the calls the pages make (RosBackend) and the process that
+serves them; the page logic is plain Python in rehab_hmi.web.)
 
 Serves the pages and the live channel of rehab_hmi.web.app and bridges them
 to the graph: it subscribes best effort, keep last, to the loop's topics
@@ -40,6 +43,7 @@ from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
+    FORCE_SENSORS,
     HMI_ESTOP_SERVICE,
     HMI_PAUSE_SERVICE,
     HMI_RESET_SERVICE,
@@ -58,7 +62,7 @@ from rehab_hmi.core.database import Database, default_db_path
 from rehab_hmi.core.exercise_plan import ExerciseSpec
 from rehab_hmi.core.profile import Profile
 from rehab_hmi.core.rules import load_rules
-from rehab_hmi.hmi_node import RESULTS_QOS, start_request
+from rehab_hmi.hmi_messages import RESULTS_QOS, start_request
 from rehab_hmi.web.live import DISPLAY_HZ, LiveState
 from rehab_hmi.web.records import record_results
 from rehab_hmi.web.security import SecurityError, check_stored_hash, is_loopback, require_password_for
@@ -135,7 +139,7 @@ class WebBridge(Node):
         self.sampler = Node("web_sampler", context=self.context)
         self.loop_topic(JointState, JOINT_STATES, self.joints_values)
         self.loop_topic(Reference, REFERENCE, self.reference_values)
-        for s in ("thigh", "calf"):
+        for s in FORCE_SENSORS:
             self.loop_topic(WrenchStamped, WRENCH_PREFIX + s, lambda m, s=s: self.wrench_values(s, m))
         self.loop_topic(PstilState, PSTIL, self.pstil_values)
         sub(ControlMode, MODE, self.on_mode, LATCHED_QOS)
