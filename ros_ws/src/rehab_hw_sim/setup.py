@@ -20,6 +20,7 @@ setup(
     entry_points={
         "console_scripts": [
             "plant = rehab_hw_sim.plant_node:main",
+            "robot_state_broadcaster = rehab_hw_sim.robot_state_broadcaster_node:main",
         ],
     },
 )

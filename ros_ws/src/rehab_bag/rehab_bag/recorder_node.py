@@ -45,6 +45,8 @@ from rehab_contracts.topics import (
     REFERENCE,
     ROBOT_DESCRIPTION,
     SAFETY,
+    TF,
+    TF_STATIC,
     WRENCH_PREFIX,
 )
 
@@ -63,8 +65,10 @@ SESSION_TOPICS: dict[str, str] = {
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     ROBOT_DESCRIPTION: "std_msgs/msg/String",
     CLOCK: "rosgraph_msgs/msg/Clock",
+    TF: "tf2_msgs/msg/TFMessage",
+    TF_STATIC: "tf2_msgs/msg/TFMessage",
 }
-LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION}
+LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION, TF_STATIC}
 
 P = Param
 PARAMETERS: list[Param] = [

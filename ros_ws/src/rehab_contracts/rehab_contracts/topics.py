@@ -16,6 +16,8 @@ WRENCH_PREFIX = "/rehab/wrench/"
 DIAGNOSTICS = "/diagnostics"
 ROBOT_DESCRIPTION = "/robot_description"
 CLOCK = "/clock"
+TF = "/tf"
+TF_STATIC = "/tf_static"
 
 # Services
 ESTOP_SERVICE = "/rehab/emergency_stop"

@@ -56,6 +56,7 @@ class InProcessRun:
     tau_voluntary: np.ndarray      # controller's estimate of the patient's torque
     patient: np.ndarray            # /rehab/patient/effort (ground truth)
     extras: dict[str, Any] = field(default_factory=dict)
+    tau_applied: np.ndarray | None = None  # steps 0..N-1: what the plant applied (the next state's effort)
     # extras: "safety_events"; with an evaluator "rho_max" and "level" (index k = the PSTIL of step k,
     # k = 0..N+1 as on /rehab/pstil, 0 before the first); "disturbance_episodes" (the plant's)
 
@@ -104,7 +105,8 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
     shape = (steps + 1, n)
     tau, tau_voluntary = np.zeros(shape), np.zeros(shape)
     # The plant's and the stream's arrays are new every step: kept as they come, stacked at the end.
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "v", "patient", "qd", "qd_dot", "qd_ddot")}
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "v", "patient", "qd", "qd_dot", "qd_ddot",
+                                                         "effort")}
     q_rows, v_rows, patient_rows = rows["q"], rows["v"], rows["patient"]
     qd_rows, qd_dot_rows, qd_ddot_rows = rows["qd"], rows["qd_dot"], rows["qd_ddot"]
     method = np.zeros(steps + 1, dtype=int)
@@ -124,6 +126,7 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
         c = core.step((k * period_ns) * 1e-9, ctrl_dt, m.q, m.v, r.q, r.qd, r.qdd,
                       m.pedal_force.copy() if needs_force else None)
         q_rows.append(m.q)
+        rows["effort"].append(m.effort)
         v_rows.append(m.v)
         patient_rows.append(m.patient_torque)
         qd_rows.append(r.q)
@@ -139,6 +142,7 @@ def run_inprocess(ns: NodeSet, duration_s: float | None = None, overrides: list[
         if k < steps:
             sim.step(c.tau if all(map(math.isfinite, c.tau.tolist())) else None, (r.q, r.qd, r.qdd))
     out = {k: np.array(v, dtype=float).reshape(shape) for k, v in rows.items()}
+    out["tau_applied"] = out.pop("effort")[1:]
     out.update(tau=tau, tau_voluntary=tau_voluntary)
     extras: dict[str, Any] = {"safety_events": list(sim.safety.events),
                               "disturbance_episodes": sim.disturbance.describe()}

@@ -6,6 +6,7 @@ the pedal, in world axes (x forward, y lateral, z up), in newtons.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -15,26 +16,39 @@ from rehab_contracts.zhang2011_model import solve_2x2, static_pedal_force
 
 
 class Encoder:
-    """Joint encoder quantising angles to ``resolution_rad`` (0 = ideal).
+    """Joint encoder quantising positions to ``resolution`` (0 = ideal): one
+    quantum for every joint, or one per joint (rad for a rotary encoder, m
+    for a linear one).
 
     Raises:
-        ValueError: if the resolution is negative or not finite.
+        ValueError: if a resolution is negative or not finite.
     """
 
-    def __init__(self, resolution_rad: float) -> None:
-        res = float(resolution_rad)
-        if not math.isfinite(res) or res < 0.0:
-            raise ValueError(f"resolution_rad must be finite and >= 0, got {res}")
-        self.resolution_rad = res
+    def __init__(self, resolution: float | Sequence[float]) -> None:
+        values = [float(r) for r in resolution] if isinstance(resolution, Sequence) else [float(resolution)]
+        for res in values:
+            if not math.isfinite(res) or res < 0.0:
+                raise ValueError(f"encoder resolution must be finite and >= 0, got {res}")
+        self._per_joint = values if len(set(values)) > 1 else None
+        self.resolution_rad = values[0] if values else 0.0
 
     def read(self, q: np.ndarray) -> np.ndarray:
-        """round(q / res) · res [rad]; a copy of q when the resolution is 0."""
+        """round(q / res) · res; a copy of q when the resolution is 0."""
         q = np.asarray(q, dtype=float)
+        if self._per_joint is not None:
+            return np.array([_quantise(x, res) for x, res in zip(q.tolist(), self._per_joint, strict=True)])
         res = self.resolution_rad
         if res == 0.0:
             return q.copy()
         # joint by joint in floats; round() rounds half to even, as np.round (an inf or NaN passes)
         return np.array([round(r) * res if math.isfinite(r := x / res) else r * res for x in q.tolist()])
+
+
+def _quantise(x: float, res: float) -> float:
+    if res == 0.0:
+        return x
+    r = x / res
+    return round(r) * res if math.isfinite(r) else r * res
 
 
 _NOISE_BLOCK = 1024   # noise samples drawn at once

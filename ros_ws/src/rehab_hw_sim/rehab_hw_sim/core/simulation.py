@@ -47,6 +47,8 @@ class PlantConfig:
     patient_share: float = setting(0.2, "share of the reference's inverse-dynamics torque the patient supplies "
                                    "(zhang2011: 0.2)", 0.0, 1.0)
     encoder_resolution_rad: float = setting(2 * np.pi / 2**17, "encoder quantum [rad]; 0 = ideal", 0.0, 0.1)
+    encoder_resolution_m: float = setting(1e-6, "linear encoder quantum of prismatic joints [m]; 0 = ideal", 0.0,
+                                          0.01)
     pedal_frame: str = setting("foot", "URDF frame of the pedal force sensor; empty = no sensor")
     pedal_noise_std_n: float = setting(0.5, "pedal force noise standard deviation [N]", 0.0, 100.0)
     pedal_bias_n: tuple[float, float, float] = setting((0.0, 0.0, 0.0), "pedal force bias x, y, z [N] (removed "
@@ -138,7 +140,9 @@ class PlantSimulation:
             else self.model
         self.plant = RealPlant(dynamics, c.mass_scale, c.coriolis_scale, c.gravity_scale, c.viscous_friction)
         self.patient = VoluntaryTorqueModel(self.model, c.patient_share)
-        self.encoder = Encoder(c.encoder_resolution_rad)
+        kinds = getattr(self.model, "joint_kinds", ())
+        self.encoder = Encoder([c.encoder_resolution_m if k == "prismatic" else c.encoder_resolution_rad
+                                for k in kinds] if "prismatic" in kinds else c.encoder_resolution_rad)
         if c.force_sensor not in ("pedal", "contact"):
             raise ValueError(f"force_sensor must be 'pedal' or 'contact', not {c.force_sensor!r}")
         if not c.pedal_frame:

@@ -13,16 +13,65 @@ def _root() -> Path:
     return Path(os.environ.get("REHAB_ROOT", Path.cwd()))
 
 
+def nodeset_of(args: argparse.Namespace, log=print):
+    """The node set `args` name: a shipped set (or YAML file), or with ``--robot``
+    the generic set for that URDF (:mod:`rehab_tools.robot_nodeset`); its
+    derivation is logged. NodeSetError for both or neither."""
+    from rehab_tools.nodeset import NodeSetError, load_nodeset
+
+    if getattr(args, "robot", None):
+        from rehab_contracts.urdf_description import LimitFill
+        from rehab_tools.robot_nodeset import RobotExercise, describe, parse_settings, robot_nodeset
+
+        if args.nodeset:
+            raise NodeSetError(f"give a node set or --robot, not both ({args.nodeset!r} and --robot {args.robot})")
+        ns, plan = robot_nodeset(args.robot, joints=_names(args.joints), start=args.start,
+                                 exercise=parse_settings(args.robot_set, RobotExercise),
+                                 fill=parse_settings(args.fill, LimitFill), pedal_frame=args.pedal_frame)
+        for line in describe(plan):
+            log(f"[rehab {args.command}] {line}")
+        return ns
+    if not args.nodeset:
+        raise NodeSetError("name a node set (rehab nodesets) or give --robot URDF")
+    return load_nodeset(args.nodeset)
+
+
+def _names(items: list[str] | None) -> list[str] | None:
+    out = [n for item in items or [] for n in item.replace(",", " ").split()]
+    return out or None
+
+
+def add_robot_arguments(s) -> None:
+    """``--robot`` and its options (rehab up, rehab sim)."""
+    g = s.add_argument_group("your own robot (instead of a node set)")
+    g.add_argument("--robot", default=None, metavar="URDF",
+                   help="a fixed-base serial robot: URDF path, package://PKG/file.urdf or a built-in name; "
+                        "runs the generic node set (README 'Your own robot')")
+    g.add_argument("--joints", action="append", default=None, metavar="NAME[,NAME]",
+                   help="joints the exercise moves (default: all; the others hold the start pose)")
+    g.add_argument("--start", type=float, nargs="+", default=None, metavar="Q",
+                   help="start pose, one value per joint [rad or m] (default: the URDF's zero inside the limits)")
+    g.add_argument("--robot-set", action="append", default=[], metavar="NAME=VALUE",
+                   help="exercise and gain settings: law, bandwidth_hz, damping_ratio, excursion_rad, excursion_m, "
+                        "speed_share, repetitions, ... (rehab_tools/robot_nodeset.py RobotExercise)")
+    g.add_argument("--fill", action="append", default=[], metavar="NAME=VALUE",
+                   help="what a joint without limits gets: position_rad, position_m, velocity_rad_s, velocity_m_s, "
+                        "effort_gravity_factor, effort_min (rehab_contracts/urdf_description.py LimitFill)")
+    g.add_argument("--pedal-frame", default="", metavar="FRAME",
+                   help="simulate a force sensor at this URDF frame (default: none)")
+
+
 def cmd_up(args: argparse.Namespace) -> int:
     from rehab_analysis.bag_analysis import AnalysisError, analyze_bag, format_summary
-    from rehab_tools.nodeset import NodeSetError, load_nodeset
+    from rehab_tools.commands.sim import after_of
+    from rehab_tools.nodeset import NodeSetError
     from rehab_tools.runner import default_bag_path, run_nodeset
 
     def log(msg: str) -> None:
         print(msg, file=sys.stderr if args.json else sys.stdout, flush=True)
 
     try:
-        ns = load_nodeset(args.nodeset)
+        ns = nodeset_of(args, log)
         bag = Path(args.bag) if args.bag else default_bag_path(_root(), ns.name)
         result = run_nodeset(ns, duration_s=args.duration, mode=args.mode, bag=bag, overrides=args.set, log=log,
                              wall_timeout_s=args.wall_timeout, distributed=args.distributed,
@@ -34,7 +83,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     summary = None
     faults = 0
     try:
-        summary = analyze_bag(bag, after_s=args.after)
+        summary = analyze_bag(bag, after_s=after_of(args, ns))
         faults = summary.get("faults", 0)
     except AnalysisError as exc:
         result.problems.append(f"analysis: {exc}")
@@ -54,17 +103,19 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     s = sub.add_parser("up", help="run a node set, record it, analyse the bag")
-    s.add_argument("nodeset", help="node set name (rehab nodesets) or a YAML file")
+    s.add_argument("nodeset", nargs="?", default=None, help="node set name (rehab nodesets) or a YAML file")
     s.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the set's)")
     s.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     s.add_argument("--bag", default=None, help="bag directory to create (default bags/<set>_<date-time>)")
     s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a node parameter (NODE.NAME=VALUE for one node); repeatable")
-    s.add_argument("--after", type=float, default=9.0, help="mae_after_rad counts errors after S seconds")
+    s.add_argument("--after", type=float, default=None,
+                   help="mae_after_rad counts errors after S seconds (default 9; --robot: after the first repetition)")
     s.add_argument("--wall-timeout", type=float, default=None, help="give up after this many wall seconds")
     s.add_argument("--domain-id", type=int, default=None,
                    help="ROS domain id for the session (refused if another session holds it; default: a free one)")
     s.add_argument("--distributed", action="store_true",
                    help="one process per node, ignoring the set's composed processes (for comparison)")
     s.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    s.set_defaults(func=cmd_up)
+    add_robot_arguments(s)
+    s.set_defaults(func=cmd_up, command="up")
