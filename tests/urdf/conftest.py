@@ -8,6 +8,9 @@ from pathlib import Path
 
 import pytest
 
+# the launch-free harness's fixtures (ros_context, harness) live in tests/ros_harness.py
+from ros_harness import harness, ros_context  # noqa: E402,F401
+
 from rehab_contracts.urdf_description import find_package, package_dirs
 
 ROBOTS = {

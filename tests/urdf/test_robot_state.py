@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from ros_harness import harness, params, ros_context  # noqa: F401 - fixtures
+from ros_harness import params
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_hw_sim.core.robot_state import RobotStateTransforms, compose
