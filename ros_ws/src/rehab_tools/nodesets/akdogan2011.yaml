@@ -20,7 +20,7 @@ nodes:
       viscous_friction: 0.5
       patient_share: 1.0       # enables the limb scenario's patient torque (it has its own intent)
       pedal_frame: ""
-      wait_subscribers: 3      # controller, hmi, recorder
+      wait_subscribers: 4      # controller, hmi, recorder, robot_state
   controller:
     package: rehab_control
     executable: controller
@@ -38,10 +38,15 @@ nodes:
     executable: hmi
     parameters:
       wait_subscribers: 3      # controller, plant, recorder
+  robot_state:
+    package: rehab_hw_sim
+    executable: robot_state_broadcaster
+    parameters:
+      wait_subscribers: 1      # recorder (/tf at 20 Hz of stamp time, /tf_static once)
   recorder:
     package: rehab_bag
     executable: recorder
     parameters:
       topics: [/joint_states, /rehab/command, /rehab/reference, /rehab/wrench/thigh, /rehab/wrench/calf,
                /rehab/patient/effort, /rehab/mode, /rehab/plan, /rehab/safety, /diagnostics,
-               /robot_description, /clock]
+               /robot_description, /clock, /tf, /tf_static]

@@ -40,7 +40,7 @@ nodes:
       # with its hold torque: the graph runs are compared with the in-process
       # runs to round-off (a real timeout still ends in the hold).
       lockstep_timeout_s: 5.0
-      wait_subscribers: 4             # controller, interpolator, evaluator, recorder
+      wait_subscribers: 5             # controller, interpolator, evaluator, recorder, robot_state
   controller:
     package: rehab_control
     executable: controller
@@ -84,16 +84,22 @@ nodes:
       rho_large: 0.4
       rho_hysteresis: 0.02
       wait_subscribers: 2             # interpolator, recorder
+  robot_state:
+    package: rehab_hw_sim
+    executable: robot_state_broadcaster
+    parameters:
+      wait_subscribers: 1      # recorder (/tf at 20 Hz of stamp time, /tf_static once)
   recorder:
     package: rehab_bag
     executable: recorder
     parameters:
       topics: [/joint_states, /rehab/command, /rehab/reference, /rehab/wrench/handle, /rehab/patient/effort,
-               /rehab/pstil, /rehab/mode, /rehab/plan, /rehab/safety, /diagnostics, /robot_description, /clock]
+               /rehab/pstil, /rehab/mode, /rehab/plan, /rehab/safety, /diagnostics, /robot_description, /clock,
+               /tf, /tf_static]
 
 # The loop in one process (direct in-process delivery; rehab up --distributed: one per node).
 processes:
-  loop: [recorder, plant, controller, interpolator, pstil_evaluator]
+  loop: [recorder, plant, controller, interpolator, pstil_evaluator, robot_state]
 
 # Read by `rehab repro pan2013` (the node-set loader ignores it).
 pan2013:

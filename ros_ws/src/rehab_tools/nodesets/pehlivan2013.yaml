@@ -24,7 +24,7 @@ nodes:
       pedal_frame: ""
       payload_frame: hand_load
       payload_kg: 1.0
-      wait_subscribers: 3      # controller, interpolator, recorder
+      wait_subscribers: 4      # controller, interpolator, recorder, robot_state
   controller:
     package: rehab_control
     executable: controller
@@ -53,10 +53,15 @@ nodes:
       end_frame: hand_load
       max_velocity: [1.9373]   # pehlivan2013 Fig. 3: ~111 deg/s ceiling (eq. 11)
       wait_subscribers: 2      # controller, recorder (the plant reads the reference only for a patient model)
+  robot_state:
+    package: rehab_hw_sim
+    executable: robot_state_broadcaster
+    parameters:
+      wait_subscribers: 1      # recorder (/tf at 20 Hz of stamp time, /tf_static once)
   recorder:
     package: rehab_bag
     executable: recorder
     parameters: {}
 # The loop in one process (direct in-process delivery; rehab up --distributed: one per node).
 processes:
-  loop: [recorder, plant, controller, interpolator]
+  loop: [recorder, plant, controller, interpolator, robot_state]

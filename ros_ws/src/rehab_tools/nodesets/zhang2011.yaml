@@ -14,7 +14,7 @@ nodes:
       robot: zhang2011_leg
       # IK of the circle's start point (0.73, 0): the leg starts on the path.
       initial_positions: [0.4894678648443908, -0.991974178964503]
-      wait_subscribers: 3      # controller, interpolator, recorder
+      wait_subscribers: 4      # controller, interpolator, recorder, robot_state
   controller:
     package: rehab_control
     executable: controller
@@ -30,6 +30,11 @@ nodes:
     parameters:
       source: circle
       wait_subscribers: 3      # controller, plant, recorder
+  robot_state:
+    package: rehab_hw_sim
+    executable: robot_state_broadcaster
+    parameters:
+      wait_subscribers: 1      # recorder (/tf at 20 Hz of stamp time, /tf_static once)
   recorder:
     package: rehab_bag
     executable: recorder
@@ -38,4 +43,4 @@ nodes:
 # plant -> controller -> plant without a DDS hop; every topic is still
 # published for the recorder. `rehab up --distributed` runs one per node.
 processes:
-  loop: [recorder, plant, controller, interpolator]
+  loop: [recorder, plant, controller, interpolator, robot_state]
