@@ -77,6 +77,7 @@ class RobotPlan:
     kv: np.ndarray
     duration_s: float
     warnings: list[str]
+    law: str = ""
 
 
 def parse_settings(items: list[str], cls=RobotExercise):
@@ -207,7 +208,7 @@ def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float
     ns = NodeSet(f"robot_{_slug(src.stem)}", f"{src.name}: {model.nq} joints, quintic via points, {s.law}, "
                  "neutral plant", nodes, duration, None,
                  {"loop": ["recorder", "plant", "controller", "interpolator", "robot_state"]})
-    return ns, RobotPlan(path, model, q0, points, times, kp, kv, duration, warnings)
+    return ns, RobotPlan(path, model, q0, points, times, kp, kv, duration, warnings, s.law)
 
 
 def _slug(name: str) -> str:
@@ -223,14 +224,19 @@ def _write(path: Path, xml: str) -> Path:
 def describe(plan: RobotPlan) -> list[str]:
     """Lines for the user: the robot, the start pose, the plan and the gains."""
     m = plan.model
-    unit = [u for u in m.position_units]
-    lines = [f"robot {plan.urdf_path.name}: {m.nq} joints ({', '.join(f'{n} [{k}]' for n, k in zip(m.joint_names, m.joint_kinds, strict=True))})"]
+    unit = m.position_units
+    kinds = ", ".join(f"{n} [{k}]" for n, k in zip(m.joint_names, m.joint_kinds, strict=True))
+    lines = [f"robot {plan.urdf_path.name}: {m.nq} joints ({kinds})"]
     if m.mimic_joints:
         lines.append("followed, not commanded: " + ", ".join(f"{j} = {mul:g} x {lead} + {off:g}"
                                                           for j, (lead, mul, off) in m.mimic_joints.items()))
     lines.append("start pose: " + ", ".join(f"{v:.4g} {u}" for v, u in zip(plan.q0, unit, strict=True)))
     lines.append(f"plan: {len(plan.via_points)} via points, times {plan.times_s.tolist()} s, "
                  f"{plan.duration_s:g} s session")
-    lines.append("gains kp " + ", ".join(f"{k:.4g}" for k in plan.kp) + "; kv " + ", ".join(f"{k:.4g}" for k in plan.kv))
+    lines.append(f"gains ({plan.law}) kp " + ", ".join(f"{k:.4g}" for k in plan.kp) + "; kv "
+                 + ", ".join(f"{k:.4g}" for k in plan.kv))
+    linear = [n for n, k in zip(m.joint_names, m.joint_kinds, strict=True) if k == "prismatic"]
+    if linear:
+        lines.append(f"prismatic: {', '.join(linear)} - their MAE/SAE/RMS below are in m, MAT in N, MART in N/s")
     lines += [f"URDF: {w}" for w in plan.warnings]
     return lines
