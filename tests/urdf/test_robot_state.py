@@ -85,6 +85,10 @@ def test_the_broadcaster_publishes_tf_from_joint_states(harness, urdf_text):
     states.publish(JointState(name=m.joint_names, position=list(q), header=_header(ns_to_stamp(80_000_000))))
     assert harness.spin_until(lambda: len(got) >= 5, 10.0)
     assert [t.transforms[0].header.stamp.nanosec for t in got[3:5]] == [40_000_000, 80_000_000]
+    for msg in got[3:5]:   # the reversed message gives the same pose as the ordered one
+        r = {t.child_frame_id: t for t in msg.transforms}["panda_link4"].transform.rotation
+        want = next(t for t in RobotStateTransforms(m).moving(q) if t.child == "panda_link4")
+        assert (r.x, r.y, r.z, r.w) == pytest.approx(want.rotation, abs=1e-12)
     assert node.diag.counts.get("rejected joint state") == 1
 
 

@@ -63,6 +63,7 @@ class RobotStateBroadcasterNode(RehabNode):
         self.period_ns = int(round(1e9 / float(self.p["publish_rate_hz"])))
         self.kinematics: RobotStateTransforms | None = None
         self.order: list[int] | None = None
+        self.order_key: tuple[str, ...] | None = None     # the joint names the order was made for
         self.last_ns: int | None = None
         self.early: list[JointState] = []     # states before the description: handled when it comes
         self.held: list[TFMessage] = []       # /tf before its readers matched: published then
@@ -83,7 +84,7 @@ class RobotStateBroadcasterNode(RehabNode):
         except ValueError as exc:
             self.diag.report(WARN, "rejected robot description", str(exc))
             return
-        self.order = None
+        self.order, self.order_key = None, None
         self.last_ns = None
         fixed = self.kinematics.static()
         if fixed:  # (tf2 ignores the stamp of a static transform: 0 keeps the bag the same every run)
@@ -103,12 +104,13 @@ class RobotStateBroadcasterNode(RehabNode):
         if self.last_ns is not None and t_ns - self.last_ns < self.period_ns:
             return
         names = self.kinematics.robot.joint_names
-        if self.order is None or len(msg.name) != len(names):
-            if sorted(msg.name) != sorted(names):
+        key = tuple(msg.name)
+        if key != self.order_key:
+            if sorted(key) != sorted(names) or len(set(key)) != len(key):
                 self.diag.report(WARN, "rejected joint state", f"joints {list(msg.name)} do not match the "
                                  f"robot's {names}", stamp=msg.header.stamp)
                 return
-            self.order = [list(msg.name).index(n) for n in names]
+            self.order_key, self.order = key, [key.index(n) for n in names]
         q = [msg.position[i] for i in self.order] if len(msg.position) == len(names) else None
         if q is None or not all(map(math.isfinite, q)):
             self.diag.report(WARN, "rejected joint state", "positions missing or not finite",
