@@ -12,6 +12,7 @@ NODE_MODULES = {
     "recorder": "rehab_bag.recorder_node",
     "player": "rehab_bag.player_node",
     "pstil_evaluator": "rehab_control.pstil_evaluator_node",
+    "robot_state_broadcaster": "rehab_hw_sim.robot_state_broadcaster_node",
     "hmi": "rehab_hmi.hmi_node",
 }
 
