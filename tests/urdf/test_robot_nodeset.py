@@ -100,6 +100,24 @@ def test_sim_reports_the_safety_events_and_the_applied_torque():
     assert f"faults {res['faults']}" in text.stdout and "safety event at t =" in text.stdout
 
 
+def test_the_safe_hold_is_stable_on_a_light_wrist():
+    """UR5 forced into its safe hold (overspeed at 0.05 rad/s): with the hold
+    gains made for it the 0.017 kg m² wrist holds still; with the plant's
+    defaults (made for a 15 kg thigh) it chatters at its 28 N m limit."""
+    over = ["plant.velocity_limits=[0.05,0.05,0.05,0.05,0.05,0.05]"]
+    ns, plan = robot_nodeset(robot_uri("ur5"))
+    run = run_inprocess(ns, 3.0, over)
+    assert any("safe hold" in what for _, what in run.extras["safety_events"])
+    late = run.t[:-1] > 1.0
+    assert np.max(np.abs(run.tau_applied[late, 5])) < 0.1 * plan.model.effort_limit[5]
+    # it settles (slowly on the heavy shoulder: one kd for all joints, bounded by the light wrist)
+    speed = np.max(np.abs(run.v), axis=1)
+    assert np.max(speed[run.t > 2.5]) < 0.5 * np.max(speed[(run.t > 0.5) & (run.t < 1.0)])
+    ns, _ = robot_nodeset(robot_uri("ur5"))
+    stiff = run_inprocess(ns, 3.0, over + ["plant.hold_kp=2000", "plant.hold_kd=100"])
+    assert np.max(np.abs(stiff.tau_applied[late, 5])) == pytest.approx(plan.model.effort_limit[5])
+
+
 def test_sim_refuses_a_massless_link_in_one_line(tmp_path):
     xml = robot_path("twodofs").read_text()
     at = xml.index('<link name="Link2"')

@@ -12,6 +12,8 @@ instead of reading one of ``nodesets/*.yaml``:
   ``speed_share`` of its velocity limit (and ``max_speed_rad_s``);
 - **plant**: neutral - no model error (scales 1), no friction, no patient,
   no force sensor unless ``pedal_frame`` is given;
+- **safe hold**: the plant's hold PD made stable on the lightest joint
+  (:func:`hold_gains`);
 - **gains** from the robot's own mass matrix M(q0) at the start pose, so the
   same defaults track a 2 kg and a 20 kg arm: computed torque gets the
   error dynamics ë + 2ζω ė + ω² e = 0 (kp = ω², kv = 2ζω: M0 is in the
@@ -62,6 +64,11 @@ class RobotExercise:
     min_segment_s: float = setting(1.0, "no segment of the plan shorter than this [s]", 0.05, 100.0)
     repetitions: int = setting(2, "repetitions of the plan", 1, 1000)
     settle_s: float = setting(1.0, "the session runs this long after the plan ends [s]", 0.0, 60.0)
+    hold_damping_step: float = setting(0.5, "plant safe hold: kd dt / min M_ii, the damping the lightest joint gets "
+                                       "per period with the torque held (stable below 2, monotone below 1)", 0.01,
+                                       1.0)
+    hold_damping_ratio: float = setting(0.5, "plant safe hold: ζ of the heaviest joint (sets kp = (kd / 2ζ)² / "
+                                        "max M_ii)", 0.05, 5.0)
 
 
 @dataclass
@@ -159,6 +166,22 @@ def gains(model: RobotModel, q0: np.ndarray, s: RobotExercise) -> tuple[np.ndarr
     return kp, kv
 
 
+def hold_gains(model: RobotModel, q0: np.ndarray, s: RobotExercise, dt: float) -> tuple[float, float]:
+    """The plant's safe-hold PD (one kp, kd for every joint) for this robot.
+
+    The hold torque is computed once per period and held (ZOH), so its
+    damping is an explicit velocity feedback: v <- v (1 - kd dt / M_ii) per
+    period, stable only for kd dt / M_ii < 2. The shipped robots' kd = 100
+    N m s/rad (a 15 kg thigh) is 6x that on a UR5's 0.017 kg m² wrist, which
+    then chatters at its torque limit. So kd = hold_damping_step min M_ii / dt
+    and kp = (kd / 2ζ)² / max M_ii (the heaviest joint damped with ζ, the
+    lighter ones more), never above the plant's defaults (2000, 100)."""
+    inertia = np.diag(model.mass_matrix(q0))
+    kd = min(100.0, s.hold_damping_step * float(inertia.min()) / dt)
+    kp = min(2000.0, (kd / (2.0 * s.hold_damping_ratio)) ** 2 / float(inertia.max()))
+    return kp, kd
+
+
 def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float] | None = None,
                   exercise: RobotExercise | None = None, fill: LimitFill | None = None,
                   pedal_frame: str = "", out_dir: Path | None = None) -> tuple[NodeSet, RobotPlan]:
@@ -185,6 +208,7 @@ def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float
     points = via_points(model, q0, moving, s)
     times = segment_times(model, points, s)
     kp, kv = gains(model, q0, s)
+    hold_kp, hold_kd = hold_gains(model, q0, s, 1.0 / _plant_default("rate_hz"))
     duration = round(float(times[-1]) * s.repetitions + s.settle_s, 3)
     uses_pedal = bool(pedal_frame)
     if uses_pedal:
@@ -193,7 +217,8 @@ def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float
         NodeSpec("plant", "rehab_hw_sim", "plant", {
             "robot": str(path), "initial_positions": q0.tolist(), "mass_scale": 1.0, "coriolis_scale": 1.0,
             "gravity_scale": 1.0, "viscous_friction": 0.0, "patient_share": 0.0, "pedal_frame": pedal_frame,
-            "force_sensor": "contact", "wrench_sensor": "pedal", "wait_subscribers": 4}),
+            "force_sensor": "contact", "wrench_sensor": "pedal", "hold_kp": hold_kp, "hold_kd": hold_kd,
+            "wait_subscribers": 4}),
         NodeSpec("controller", "rehab_control", "controller", {
             "law": s.law, "kp": kp.tolist(), "kv": kv.tolist(), "compensate_voluntary": False,
             "wrench_topic": "/rehab/wrench/pedal" if uses_pedal else "", "sensor_frame": pedal_frame or "",
@@ -209,6 +234,12 @@ def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float
                  "neutral plant", nodes, duration, None,
                  {"loop": ["recorder", "plant", "controller", "interpolator", "robot_state"]})
     return ns, RobotPlan(path, model, q0, points, times, kp, kv, duration, warnings, s.law)
+
+
+def _plant_default(name: str):
+    from rehab_hw_sim.plant_parameters import PARAMETERS
+
+    return next(p.default for p in PARAMETERS if p.name == name)
 
 
 def _slug(name: str) -> str:
