@@ -90,6 +90,10 @@ def test_the_broadcaster_publishes_tf_from_joint_states(harness, urdf_text):
         want = next(t for t in RobotStateTransforms(m).moving(q) if t.child == "panda_link4")
         assert (r.x, r.y, r.z, r.w) == pytest.approx(want.rotation, abs=1e-12)
     assert node.diag.counts.get("rejected joint state") == 1
+    # time going back (a bag played again from its start) does not silence /tf
+    states.publish(JointState(name=m.joint_names, position=list(q), header=_header(ns_to_stamp(5_000_000))))
+    assert harness.spin_until(lambda: len(got) >= 6, 10.0)
+    assert got[5].transforms[0].header.stamp.nanosec == 5_000_000
 
 
 def _header(stamp):

@@ -101,8 +101,8 @@ class RobotStateBroadcasterNode(RehabNode):
             del self.early[:-LOOP_DEPTH]
             return
         t_ns = stamp_to_ns(msg.header.stamp)
-        if self.last_ns is not None and t_ns - self.last_ns < self.period_ns:
-            return
+        if self.last_ns is not None and 0 <= t_ns - self.last_ns < self.period_ns:
+            return  # (a stamp before the last one - a bag played again, a reset clock - starts afresh)
         names = self.kinematics.robot.joint_names
         key = tuple(msg.name)
         if key != self.order_key:
