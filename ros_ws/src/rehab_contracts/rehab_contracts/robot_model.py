@@ -195,7 +195,8 @@ class RobotModel:
             bad = [i for i in range(self.nq) if not m[i, i] > INERTIA_FLOOR]
             if bad:
                 name = self.joint_names[bad[0]]
-                link = str(self.model.frames[self._child_frame(name)].name) if self._child_frame(name) else "?"
+                fid = self._child_frame(name)
+                link = str(self.model.frames[fid].name) if fid else "?"
                 raise ValueError(
                     f"joint '{name}' moves no inertia: link '{link}' (and what it carries) has no <inertial> "
                     f"mass or inertia about the joint's axis (M[{bad[0]},{bad[0]}] = {m[bad[0], bad[0]]:.3g}); "
@@ -207,6 +208,7 @@ class RobotModel:
                                  "URDF's <inertial> values") from exc
 
     def _child_frame(self, joint: str) -> int:
+        """The frame of the link `joint` moves (its child), 0 if none."""
         jid = int(self.model.getJointId(joint))
         for fid, f in enumerate(self.model.frames):
             if f.type == pin.FrameType.BODY and f.parentJoint == jid:
