@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import ROBOTS, robot_path, robot_uri, without
+from urdf_robots import ROBOTS, robot_path, robot_uri, without
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_tools.commands.sim import first_non_finite, summary_of

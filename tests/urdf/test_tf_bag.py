@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import robot_uri
 from rosbags.highlevel import AnyReader
+from urdf_robots import robot_uri
 
 from rehab_analysis.bag_analysis import analyze_bag
 from rehab_bag.typestore import rehab_typestore

@@ -10,7 +10,7 @@ from urllib.parse import urlparse
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import without
+from urdf_robots import without
 
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.urdf_description import LimitFill
