@@ -53,6 +53,20 @@ def test_joints_and_start_pose_options():
         robot_nodeset(robot_uri("ur5"), start=[0, 0, 4.0, 0, 0, 0])
 
 
+def test_exercise_and_fill_settings_are_checked():
+    from rehab_contracts.urdf_description import LimitFill
+    from rehab_tools.robot_nodeset import parse_settings
+
+    assert parse_settings(["bandwidth_hz=2", "law=pd"]).bandwidth_hz == 2.0
+    assert parse_settings(["effort_min=5"], LimitFill).effort_min == 5.0
+    with pytest.raises(NodeSetError, match="bandwidth_hz=500"):
+        parse_settings(["bandwidth_hz=500"])
+    with pytest.raises(NodeSetError, match="not one of"):
+        parse_settings(["law=slotine"])
+    with pytest.raises(NodeSetError, match="NAME one of"):
+        parse_settings(["gain=3"])
+
+
 def test_pd_gains_scale_with_the_joint_inertias():
     light = RobotModel.from_urdf_file(robot_path("twodofs"))
     heavy = RobotModel.from_urdf_file(robot_path("ur5"))

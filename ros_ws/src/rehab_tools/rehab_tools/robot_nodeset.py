@@ -26,12 +26,12 @@ instead of reading one of ``nodesets/*.yaml``:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from rehab_contracts.params import setting, settings_from
+from rehab_contracts.params import params_of, setting, settings_from
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.urdf_description import LimitFill
 from rehab_hw_sim.core.robots import complete_urdf, source_urdf, write_completed
@@ -91,13 +91,16 @@ def parse_settings(items: list[str], cls=RobotExercise):
     """``NAME=VALUE`` items -> the settings dataclass (NodeSetError on an unknown name or a bad value)."""
     import yaml
 
-    names = {f.name for f in fields(cls)}
+    declared = {q.name: q for q in params_of(cls)}
     values = {}
     for item in items:
         key, sep, raw = item.partition("=")
-        if not sep or key not in names:
-            raise NodeSetError(f"{item!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(names))}")
+        if not sep or key not in declared:
+            raise NodeSetError(f"{item!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(declared))}")
         values[key] = yaml.safe_load(raw)
+        reason = declared[key].check(values[key])
+        if reason:
+            raise NodeSetError(f"{item!r}: {reason}")
     try:
         return settings_from(cls, values)
     except (TypeError, ValueError) as exc:
