@@ -70,3 +70,27 @@ def test_the_recorded_tf_is_the_forward_kinematics_of_the_recorded_states(panda_
         assert left[1, 3] == pytest.approx(-right[1, 3], abs=1e-12) and left[1, 3] == pytest.approx(q[7])
         checked += 1
     assert checked == len(tfs)
+
+
+def test_rehab_up_robot_is_one_command(tmp_path):
+    """What a new user types: `rehab up --robot URDF` - tracked, recorded (with /tf), analysed."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from urdf_robots import robot_path
+
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}   # it leases a free domain
+    bag = tmp_path / "twodofs"
+    out = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "up", "--robot", str(robot_path("twodofs")),
+                          "--duration", "1.5", "--after", "1", "--bag", str(bag), "--json"],
+                         capture_output=True, text=True, timeout=600, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    res = json.loads(out.stdout)
+    assert res["ok"] and res["problems"] == []
+    a = res["analysis"]
+    assert a["faults"] == 0 and a["joints"] == ["J1", "J2"]
+    assert a["topics"]["/tf"] == 31 and a["topics"]["/tf_static"] == 1
+    assert max(v["mae_rad"] for v in a["per_joint"].values()) < 0.002
+    assert "start pose: 0 rad, 0 rad" in out.stderr and "gains (computed_torque)" in out.stderr
