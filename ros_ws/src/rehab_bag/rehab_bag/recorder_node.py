@@ -56,6 +56,8 @@ from rehab_contracts.topics import (
     ROBOT_DESCRIPTION,
     SAFETY,
     TYPES,
+    TF,
+    TF_STATIC,
     WRENCH_PREFIX,
     WRENCH_TYPE,
 )
@@ -65,9 +67,9 @@ SESSION_TOPICS: dict[str, str] = {
     **{t: TYPES[t] for t in (JOINT_STATES, COMMAND, REFERENCE)},
     WRENCH_PREFIX + "pedal": WRENCH_TYPE,
     **{t: TYPES[t] for t in (PATIENT_EFFORT, INTERACTION, PSTIL, MODE, PLAN, SAFETY, DIAGNOSTICS,
-                             ROBOT_DESCRIPTION, CLOCK)},
+                             ROBOT_DESCRIPTION, CLOCK, TF, TF_STATIC)},
 }
-LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION}
+LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION, TF_STATIC}
 
 P = Param
 PARAMETERS: list[Param] = [

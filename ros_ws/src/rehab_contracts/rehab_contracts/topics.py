@@ -18,6 +18,8 @@ DIAGNOSTICS = "/diagnostics"
 ROBOT_DESCRIPTION = "/robot_description"
 CLOCK = "/clock"
 RESULTS = "/rehab/hmi/results"            # std_msgs/String: each exercise's results (JSON) when it ends
+TF = "/tf"
+TF_STATIC = "/tf_static"
 
 #: message type of a wrench topic (``WRENCH_PREFIX + sensor``)
 WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
@@ -36,6 +38,8 @@ TYPES: dict[str, str] = {
     ROBOT_DESCRIPTION: "std_msgs/msg/String",
     CLOCK: "rosgraph_msgs/msg/Clock",
     RESULTS: "std_msgs/msg/String",
+    TF: "tf2_msgs/msg/TFMessage",
+    TF_STATIC: "tf2_msgs/msg/TFMessage",
 }
 
 # Services
