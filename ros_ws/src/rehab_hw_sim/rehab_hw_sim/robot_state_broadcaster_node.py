@@ -16,9 +16,11 @@ is rejected with a WARN on /diagnostics; the node goes on.
 from __future__ import annotations
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
@@ -55,6 +57,10 @@ def to_msg(transforms: list[Transform], stamp) -> TFMessage:
     return msg
 
 
+_STAMP = struct.Struct("<iI")       # CDR little endian (encapsulation 0x0001)
+_STAMP_BE = struct.Struct(">iI")
+
+
 class RobotStateBroadcasterNode(RehabNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("robot_state_broadcaster", **kwargs)
@@ -70,7 +76,9 @@ class RobotStateBroadcasterNode(RehabNode):
         self.pub = self.loop_publisher(TFMessage, TF, LOOP_QOS)
         self.pub_static = self.create_publisher(TFMessage, TF_STATIC, LATCHED_QOS)
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, LATCHED_QOS)
-        self.loop_subscription(JointState, JOINT_STATES, self.on_state)
+        # Serialized states (an observer of the loop, or raw from DDS): only the stamp is read of each, and
+        # a state is decoded only when a transform is due (publish_rate_hz of stamp time, 20 Hz of 1 kHz).
+        self.loop_subscription(JointState, JOINT_STATES, self.on_state_cdr, observer=True)
         self.open_when_matched(self.pub, self.p["wait_subscribers"], self.publish_held)
 
     def publish_held(self) -> None:
@@ -94,6 +102,15 @@ class RobotStateBroadcasterNode(RehabNode):
         early, self.early = self.early, []
         for m in early:
             self.on_state(m)
+
+    def on_state_cdr(self, data: bytes) -> None:
+        """A serialized JointState: its header stamp is the first field after the 4-byte CDR encapsulation
+        (int32 sec, uint32 nanosec); decoded whole only when due."""
+        if self.kinematics is not None and self.last_ns is not None and len(data) >= 12:
+            sec, nanosec = _STAMP.unpack_from(data, 4) if data[1] == 1 else _STAMP_BE.unpack_from(data, 4)
+            if 0 <= sec * 1_000_000_000 + nanosec - self.last_ns < self.period_ns:
+                return
+        self.on_state(deserialize_message(data, JointState))
 
     def on_state(self, msg: JointState) -> None:
         if self.kinematics is None:
