@@ -110,14 +110,17 @@ def test_sim_reports_the_safety_events_and_the_applied_torque():
     assert any("safe hold" in e["event"] and "overspeed" in e["event"] for e in res["safety_events"])
     assert res["torque_source"].endswith("(applied)")
     assert max(v["mat_nm"] for v in res["per_joint"].values()) <= 0.02 + 1e-12
-    text = _rehab("sim", "--robot", str(robot_path("twodofs")), "--set", "plant.velocity_limits=[0.05,0.05]")
+    text = _rehab("sim", "--robot", str(robot_path("twodofs")), "--set", "plant.velocity_limits=[0.05,0.05]",
+                  "--set", "plant.effort_limits=[0.02,0.02]")     # the same run, as text
     assert f"faults {res['faults']}" in text.stdout and "safety event at t =" in text.stdout
 
 
 def test_the_safe_hold_is_stable_on_a_light_wrist():
     """UR5 forced into its safe hold (overspeed at 0.05 rad/s): with the hold
-    gains made for it the 0.017 kg m² wrist holds still; with the plant's
-    defaults (made for a 15 kg thigh) it chatters at its 28 N m limit."""
+    gains the generic set gives it the 0.017 kg m² wrist holds still; and so
+    it does under the old fixed gains for a 15 kg thigh (2000 N m/rad, 100 N m
+    s/rad), which chattered at its 28 N m limit before the hold took its gains
+    from the inertia at the pose (they are now only ceilings)."""
     over = ["plant.velocity_limits=[0.05,0.05,0.05,0.05,0.05,0.05]"]
     ns, plan = robot_nodeset(robot_uri("ur5"))
     run = run_inprocess(ns, 3.0, over)
@@ -129,7 +132,7 @@ def test_the_safe_hold_is_stable_on_a_light_wrist():
     assert np.max(speed[run.t > 2.5]) < 0.5 * np.max(speed[(run.t > 0.5) & (run.t < 1.0)])
     ns, _ = robot_nodeset(robot_uri("ur5"))
     stiff = run_inprocess(ns, 3.0, over + ["plant.hold_kp=2000", "plant.hold_kd=100"])
-    assert np.max(np.abs(stiff.tau_applied[late, 5])) == pytest.approx(plan.model.effort_limit[5])
+    assert np.max(np.abs(stiff.tau_applied[late, 5])) < 0.1 * plan.model.effort_limit[5]
 
 
 def test_sim_refuses_a_massless_link_in_one_line(tmp_path):
