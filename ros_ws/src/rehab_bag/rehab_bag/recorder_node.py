@@ -55,9 +55,9 @@ from rehab_contracts.topics import (
     REFERENCE,
     ROBOT_DESCRIPTION,
     SAFETY,
-    TYPES,
     TF,
     TF_STATIC,
+    TYPES,
     WRENCH_PREFIX,
     WRENCH_TYPE,
 )

@@ -31,6 +31,8 @@ class EmulatedCanopenHardware(CanopenHardware):
     """CanopenHardware + EmulatedRobot on a private virtual bus."""
 
     name = "canopen (emulated drives)"
+    #: the plant node hands it its own simulated-plant settings (rehab_hw_sim.hardware.loader.driver_config)
+    takes_plant_settings = True
 
     def __init__(self, model: RobotModel, drives: Mapping[str, Any], plant: PlantConfig, period_s: float) -> None:
         raw = dict(drives)

@@ -72,7 +72,7 @@ from rehab_hw_sim.core.plant_core import PlantCore, safety_layer_for
 from rehab_hw_sim.core.robots import resolve_robot_urdf
 from rehab_hw_sim.core.safety_layer import SafetyState
 from rehab_hw_sim.core.simulation import PlantConfig
-from rehab_hw_sim.hardware.loader import SIM, load_config, make_component
+from rehab_hw_sim.hardware.loader import SIM, driver_config, make_component
 from rehab_hw_sim.plant_parameters import PARAMETERS
 from rehab_msgs.msg import EffortCommand, Reference, SafetyStatus
 from rehab_msgs.srv import ClaimCommand, StopReset
@@ -108,7 +108,7 @@ class PlantNode(RehabNode):
         # plant's own safety layer, limits and watchdog (core/plant_core.py).
         cfg = PlantConfig.from_params(p, n, dt)
         spec = p["hardware"]
-        self.hw = make_component(spec, self.model, p if spec == SIM else load_config(p["hardware_config"]), dt)
+        self.hw = make_component(spec, self.model, p if spec == SIM else driver_config(spec, p), dt)
         self.sim = PlantCore(self.hw, safety_layer_for(self.model, cfg), dt)
         self.sim.safety.limits.reset_ramp_s = float(p["reset_ramp_s"])
         self.sim.configure()
@@ -228,8 +228,15 @@ class PlantNode(RehabNode):
             getattr(self.pub_safety, "dds", self.pub_safety).wait_for_all_acked(Duration(seconds=0.5))
 
     def close(self) -> None:
-        """Closed before the session's end: the safe state first, recorded."""
+        """Closed before the session's end: the safe state first, recorded;
+        then the hardware component lets go of its device (a driver's bus)."""
         self.stopping()
+        shutdown = getattr(self.hw, "shutdown", None)
+        if callable(shutdown):
+            try:
+                shutdown()
+            except Exception as exc:  # noqa: BLE001 - closing must finish; say what failed
+                self.get_logger().error(f"hardware shutdown failed: {exc!r}")
 
     # ------------------------------------------------------------------ time
     def stamp(self, step: int | None = None):

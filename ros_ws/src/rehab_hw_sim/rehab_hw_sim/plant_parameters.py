@@ -13,6 +13,8 @@ PARAMETERS: list[Param] = [
       "'package.module:Class' (rehab_contracts.hardware_interface; docs/hardware.md)"),
     P("hardware_config", "", "a driver's YAML configuration file (its from_config gets the mapping); "
       "ignored by sim"),
+    P("hardware_bus", "", "a driver's bus, overriding its configuration's 'bus' (e.g. socketcan:can0, "
+      "loopback:PORT); empty = the configuration's; ignored by sim"),
     P("robot", "zhang2011_leg", "built-in robot name (urdf/<robot>.urdf of rehab_hw_sim) or a URDF file path"),
     P("mode", "lockstep", "lockstep: step when the command arrives; realtime: step on the wall clock",
       choices=("lockstep", "realtime")),

@@ -13,6 +13,8 @@ from rehab_contracts.robot_model import RobotModel
 
 SIM = "sim"
 SIM_SPEC = "rehab_hw_sim.hardware.simulated:SimulatedHardware"
+#: a lockstep session's wait for a driver's process data in a period [s] (realtime: the driver's own, one period)
+LOCKSTEP_TPDO_TIMEOUT_S = 2.0
 
 
 def component_class(spec: str) -> type:
@@ -45,6 +47,28 @@ def load_config(path: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError(f"hardware_config {path!r}: expected a mapping, got {type(data).__name__}")
     return data
+
+
+def driver_config(spec: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """A driver's configuration from the plant's parameters: its YAML file
+    (``hardware_config``), the bus from ``hardware_bus`` when given, and for a
+    component that emulates its robot on the simulated plant (its class says
+    ``takes_plant_settings``) the plant's own settings under ``plant`` (start
+    pose, model error, patient, seed: the node set's, as the sim gets them)."""
+    config = load_config(str(params.get("hardware_config", "")))
+    if params.get("hardware_bus"):
+        config["bus"] = str(params["hardware_bus"])
+    if params.get("mode") == "lockstep" and not config.get("tpdo_timeout_s"):
+        # lockstep waits for the drives' process data as it waits for a live commander (not one period)
+        config["tpdo_timeout_s"] = LOCKSTEP_TPDO_TIMEOUT_S
+    if getattr(component_class(spec), "takes_plant_settings", False):
+        from rehab_contracts.params import params_of
+        from rehab_hw_sim.core.simulation import PlantConfig
+
+        names = {p.name for p in params_of(PlantConfig)} | {"initial_positions", "effort_limits", "velocity_limits"}
+        # the session's settings win over the file's (the file may give a robot's own defaults)
+        config["plant"] = {**dict(config.get("plant") or {}), **{k: v for k, v in params.items() if k in names}}
+    return config
 
 
 def make_component(spec: str, model: RobotModel, config: Mapping[str, Any], period_s: float) -> HardwareInterface:

@@ -100,8 +100,9 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     try:
         ns = nodeset_of(args, log)
+        overrides = [*hardware_overrides(ns, args.hardware, args.can, args.hardware_config), *args.set]
         bag = Path(args.bag) if args.bag else default_bag_path(_root(), ns.name)
-        result = run_nodeset(ns, duration_s=args.duration, mode=args.mode, bag=bag, overrides=args.set, log=log,
+        result = run_nodeset(ns, duration_s=args.duration, mode=args.mode, bag=bag, overrides=overrides, log=log,
                              wall_timeout_s=args.wall_timeout, distributed=args.distributed,
                              domain_id=args.domain_id)
     except NodeSetError as exc:
@@ -127,6 +128,43 @@ def cmd_up(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+#: rehab up --hardware canopen: the emulated drives (--can virtual) or the driver on a real bus
+CANOPEN_EMULATED = "rehab_hw_canopen.emulated:EmulatedCanopenHardware"
+CANOPEN_DRIVER = "rehab_hw_canopen.driver:CanopenHardware"
+
+
+def hardware_overrides(ns: Any, hardware: str, can: str | None, config: str | None) -> list[str]:
+    """``--hardware``/``--can``/``--hardware-config`` as parameter overrides of
+    the set's hardware node (its role, not its name): ``sim`` changes nothing;
+    ``canopen`` runs CiA 402 drives, emulated on the simulated plant with
+    ``--can virtual`` (the default) or on a real bus (``socketcan:can0``,
+    ``loopback:PORT``), configured by ``--hardware-config`` or the shipped
+    ``rehab_hw_canopen/config/<robot>.yaml``."""
+    from rehab_tools.nodeset import NodeSetError
+
+    if hardware == "sim":
+        if can or config:
+            raise NodeSetError("--can and --hardware-config need --hardware canopen")
+        return []
+    plant = next((n for n in ns.nodes if n.role == "hardware"), None)
+    if plant is None:
+        raise NodeSetError(f"node set '{ns.name}' has no hardware node (role: hardware)")
+    bus = can or "virtual"
+    if config is None:
+        import rehab_hw_canopen
+
+        robot = str(plant.parameters.get("robot", "zhang2011_leg"))
+        path = Path(rehab_hw_canopen.__file__).resolve().parent / "config" / f"{Path(robot).stem}.yaml"
+        if not path.is_file():
+            raise NodeSetError(f"no CANopen configuration ships for robot '{robot}': give --hardware-config YAML")
+        config = str(path)
+    spec = CANOPEN_EMULATED if bus == "virtual" else CANOPEN_DRIVER
+    out = [f"{plant.name}.hardware={spec}", f"{plant.name}.hardware_config={config}"]
+    if bus != "virtual":
+        out.append(f"{plant.name}.hardware_bus={bus}")
+    return out
+
+
 def register(sub: Any) -> None:
     s = sub.add_parser("up", help="run a node set, record it, analyse the bag")
     s.add_argument("nodeset", nargs="?", default=None, help="node set name (rehab nodesets) or a YAML file")
@@ -143,5 +181,13 @@ def register(sub: Any) -> None:
     s.add_argument("--distributed", action="store_true",
                    help="one process per node, ignoring the set's composed processes (for comparison)")
     s.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    s.add_argument("--hardware", choices=("sim", "canopen"), default="sim",
+                   help="the hardware below the plant's safety layer: sim (default) or CiA 402 drives over CANopen")
+    s.add_argument("--can", default=None, metavar="BUS",
+                   help="with --hardware canopen: virtual (emulated drives on the simulated plant, default), "
+                        "socketcan:can0 (a real bus) or loopback:PORT (drives in another process)")
+    s.add_argument("--hardware-config", default=None, metavar="YAML",
+                   help="with --hardware canopen: the drives' configuration (default rehab_hw_canopen/config/"
+                        "<robot>.yaml)")
     add_robot_arguments(s)
     s.set_defaults(func=cmd_up, command="up")
