@@ -165,7 +165,9 @@ def complete_limits(xml: str, fill: LimitFill | None = None,
             prismatic = j.get("type") == "prismatic"
             g = float(extent.get(name, 0.0))
             effort = max(fill.effort_min, fill.effort_gravity_factor * g)
-            j.find("limit").set("effort", _fmt(effort))
+            limit = j.find("limit")
+            assert limit is not None   # every joint without one got one above
+            limit.set("effort", _fmt(effort))
             unit = "N" if prismatic else "N m"
             warnings.append(f"joint '{name}': no effort limit, {effort:.4g} {unit} used "
                             f"({fill.effort_gravity_factor:g} x its largest gravity load {g:.4g} {unit})")

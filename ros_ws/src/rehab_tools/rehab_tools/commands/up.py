@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypedDict
 
@@ -41,7 +42,7 @@ def fault_problems(summary: BagAnalysis) -> list[str]:
     return out
 
 
-def nodeset_of(args: argparse.Namespace, log=print):
+def nodeset_of(args: argparse.Namespace, log: Callable[[str], None] = print) -> Any:
     """The node set `args` name: a shipped set (or YAML file), or with ``--robot``
     the generic set for that URDF (:mod:`rehab_tools.robot_nodeset`); its
     derivation is logged. NodeSetError for both or neither."""
@@ -69,7 +70,7 @@ def _names(items: list[str] | None) -> list[str] | None:
     return out or None
 
 
-def add_robot_arguments(s) -> None:
+def add_robot_arguments(s: Any) -> None:
     """``--robot`` and its options (rehab up, rehab sim)."""
     g = s.add_argument_group("your own robot (instead of a node set)")
     g.add_argument("--robot", default=None, metavar="URDF",
@@ -151,7 +152,7 @@ def hardware_overrides(ns: Any, hardware: str, can: str | None, config: str | No
         raise NodeSetError(f"node set '{ns.name}' has no hardware node (role: hardware)")
     bus = can or "virtual"
     if config is None:
-        import rehab_hw_canopen
+        import rehab_hw_canopen  # type: ignore[import-untyped]
 
         robot = str(plant.parameters.get("robot", "zhang2011_leg"))
         path = Path(rehab_hw_canopen.__file__).resolve().parent / "config" / f"{Path(robot).stem}.yaml"
