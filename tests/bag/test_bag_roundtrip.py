@@ -480,7 +480,7 @@ def test_bag_without_reference(tmp_path: Path) -> None:
 
 def test_session_types_take_the_column_path() -> None:
     """The vectorised decoding applies to the session's message types."""
-    from rehab_bag.reader import _make_layout
+    from rehab_bag.cdr_columns import make_layout
 
     for msgtype, msg in (
         ("sensor_msgs/msg/JointState", _state(7)),
@@ -488,5 +488,5 @@ def test_session_types_take_the_column_path() -> None:
         ("rehab_msgs/msg/EffortCommand", _command(7)),
     ):
         for little in (True, False):
-            layout, _ = _make_layout(TS, msgtype, bytes(TS.serialize_cdr(msg, msgtype, little_endian=little)))
+            layout, _ = make_layout(TS, msgtype, bytes(TS.serialize_cdr(msg, msgtype, little_endian=little)))
             assert layout is not None, (msgtype, little)

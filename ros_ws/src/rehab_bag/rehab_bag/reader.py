@@ -36,7 +36,3 @@ __all__ = [
     "make_layout",
     "reading_unclosed_bags",
 ]
-
-#: the old private name, still imported by rehab_tools/bench/synthetic.py (not
-#: this package's to edit); use :func:`rehab_bag.cdr_columns.make_layout`
-_make_layout = make_layout

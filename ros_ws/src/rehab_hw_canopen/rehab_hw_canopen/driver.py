@@ -1,5 +1,9 @@
 """The CANopen (CiA 402) hardware component: one servo drive per joint.
 
+(Over 400 lines: the lifecycle, the period's read/write and every fault
+path of one component, which must be read together; units, the object
+dictionary check, the PDO layout and the error codes are modules of their own.)
+
 Lifecycle (rehab_contracts.hardware_interface):
 
 - ``on_configure``: open the bus, per drive: the EDS checked for the PDO

@@ -1,5 +1,8 @@
 """The therapist's screen as an aiohttp application around a backend.
 
+(Over 400 lines: one route table and its handlers, each short; the page
+logic they call is in forms, pages, security and live.)
+
 The backend is what reaches the robot (rehab_hmi.web_node's ROS bridge, or a
 fake in the tests): it starts exercises, forwards the emergency stop, pause,
 stop and reset, and holds the live state. Everything else — pages, forms,

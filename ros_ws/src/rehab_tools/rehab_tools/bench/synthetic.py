@@ -18,9 +18,25 @@ from pathlib import Path
 
 import numpy as np
 
-from rehab_bag.reader import _make_layout
+from rehab_bag.cdr_columns import make_layout
 from rehab_bag.typestore import rehab_typestore
 from rehab_bag.writer import SessionBagWriter
+from rehab_contracts.topics import (
+    CLOCK,
+    COMMAND,
+    DIAGNOSTICS,
+    INTERACTION,
+    JOINT_STATES,
+    MODE,
+    PATIENT_EFFORT,
+    PSTIL,
+    REFERENCE,
+    ROBOT_DESCRIPTION,
+    SAFETY,
+    WRENCH_PREFIX,
+)
+
+PEDAL = WRENCH_PREFIX + "pedal"
 
 __all__ = ["write_synthetic_session"]
 
@@ -38,26 +54,26 @@ def _templates(store):
     z2 = np.zeros(2)
     v3 = T["geometry_msgs/msg/Vector3"]
     return {
-        "/joint_states": ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
+        JOINT_STATES: ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
             header=hdr, name=list(JOINTS), position=z2, velocity=z2, effort=z2)),
-        "/rehab/reference": ("rehab_msgs/msg/Reference", T["rehab_msgs/msg/Reference"](
+        REFERENCE: ("rehab_msgs/msg/Reference", T["rehab_msgs/msg/Reference"](
             header=hdr, step=0, name=list(JOINTS), position=z2, velocity=z2, acceleration=z2, method=5,
             plan_id="synthetic", repetition=0)),
-        "/rehab/command": ("rehab_msgs/msg/EffortCommand", T["rehab_msgs/msg/EffortCommand"](
+        COMMAND: ("rehab_msgs/msg/EffortCommand", T["rehab_msgs/msg/EffortCommand"](
             header=hdr, step=0, name=list(JOINTS), effort=z2, law="computed_torque", commander="controller",
             claim=1)),
-        "/rehab/wrench/pedal": ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](
+        PEDAL: ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](
             header=hdr, wrench=T["geometry_msgs/msg/Wrench"](force=v3(x=0.0, y=0.0, z=0.0),
                                                              torque=v3(x=0.0, y=0.0, z=0.0)))),
-        "/rehab/patient/effort": ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
+        PATIENT_EFFORT: ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
             header=hdr, name=list(JOINTS), position=np.zeros(0), velocity=np.zeros(0), effort=z2)),
-        "/rehab/interaction": ("rehab_msgs/msg/InteractionState", T["rehab_msgs/msg/InteractionState"](
+        INTERACTION: ("rehab_msgs/msg/InteractionState", T["rehab_msgs/msg/InteractionState"](
             header=hdr, step=0, name=list(JOINTS), voluntary_torque=z2, robot_torque=z2,
             voluntary_force=v3(x=0.0, y=0.0, z=0.0), static_force=0.0, measured_force=0.0, mode=1)),
-        "/rehab/pstil": ("rehab_msgs/msg/PstilState", T["rehab_msgs/msg/PstilState"](
+        PSTIL: ("rehab_msgs/msg/PstilState", T["rehab_msgs/msg/PstilState"](
             header=hdr, step=0, name=list(JOINTS), position_feature=z2, velocity_feature=z2, error_range=z2,
             chi_p=z2, chi_v=z2, rho=z2, rho_max=0.0, level=0)),
-        "/clock": ("rosgraph_msgs/msg/Clock", T["rosgraph_msgs/msg/Clock"](
+        CLOCK: ("rosgraph_msgs/msg/Clock", T["rosgraph_msgs/msg/Clock"](
             clock=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0))),
     }
 
@@ -68,7 +84,7 @@ class _Block:
     def __init__(self, store, msgtype: str, msg) -> None:
         self.store, self.msgtype, self.msg = store, msgtype, msg
         raw = bytes(store.serialize_cdr(msg, msgtype))
-        layout, _ = _make_layout(store, msgtype, raw)
+        layout, _ = make_layout(store, msgtype, raw)
         if layout is None:
             raise RuntimeError(f"no fixed layout for {msgtype}")
         self.template = np.frombuffer(raw, dtype=np.uint8)
@@ -98,12 +114,12 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
     with SessionBagWriter(path, store) as bag:
         for topic, (msgtype, _) in _templates(store).items():
             bag.add_topic(topic, msgtype, LOOP_QOS)
-        for topic, msgtype, qos in (("/rehab/safety", "rehab_msgs/msg/SafetyStatus", LATCHED_QOS.replace(
-                "depth: 1", "depth: 50")), ("/rehab/mode", "rehab_msgs/msg/ControlMode", LATCHED_QOS),
-                ("/robot_description", "std_msgs/msg/String", LATCHED_QOS),
-                ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", LOOP_QOS.replace("2000", "500"))):
+        for topic, msgtype, qos in ((SAFETY, "rehab_msgs/msg/SafetyStatus", LATCHED_QOS.replace(
+                "depth: 1", "depth: 50")), (MODE, "rehab_msgs/msg/ControlMode", LATCHED_QOS),
+                (ROBOT_DESCRIPTION, "std_msgs/msg/String", LATCHED_QOS),
+                (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", LOOP_QOS.replace("2000", "500"))):
             bag.add_topic(topic, msgtype, qos)
-        bag.write("/robot_description", 0, T["std_msgs/msg/String"](data="<robot name='synthetic'/>"))
+        bag.write(ROBOT_DESCRIPTION, 0, T["std_msgs/msg/String"](data="<robot name='synthetic'/>"))
         methods = np.array([0, 1, 2, 5])
         for b0 in range(0, steps, BLOCK):
             k = np.arange(b0, min(steps, b0 + BLOCK), dtype=np.int64)
@@ -123,26 +139,26 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
             method = methods[(t // 30).astype(np.int64) % methods.size]
             st = _stamp("header.stamp", ns)
             rows = {
-                "/joint_states": blocks["/joint_states"].rows(n, {**st, "position": q, "velocity": qdot,
+                JOINT_STATES: blocks[JOINT_STATES].rows(n, {**st, "position": q, "velocity": qdot,
                                                                    "effort": tau}),
-                "/rehab/reference": blocks["/rehab/reference"].rows(n, {**st, "step": k, "position": qd,
+                REFERENCE: blocks[REFERENCE].rows(n, {**st, "step": k, "position": qd,
                                                                          "velocity": qdot, "method": method}),
-                "/rehab/command": blocks["/rehab/command"].rows(n, {**st, "step": k, "effort": tau}),
-                "/rehab/wrench/pedal": blocks["/rehab/wrench/pedal"].rows(n, {
+                COMMAND: blocks[COMMAND].rows(n, {**st, "step": k, "effort": tau}),
+                PEDAL: blocks[PEDAL].rows(n, {
                     **st, "wrench.force.x": force[:, 0], "wrench.force.y": force[:, 1],
                     "wrench.force.z": force[:, 2]}),
-                "/rehab/patient/effort": blocks["/rehab/patient/effort"].rows(n, {**st, "effort": tau_p}),
-                "/rehab/interaction": blocks["/rehab/interaction"].rows(n, {
+                PATIENT_EFFORT: blocks[PATIENT_EFFORT].rows(n, {**st, "effort": tau_p}),
+                INTERACTION: blocks[INTERACTION].rows(n, {
                     **st, "step": k, "voluntary_torque": tau_p, "robot_torque": tau - tau_p,
                     "voluntary_force.x": force[:, 0] * 0.2, "voluntary_force.z": force[:, 2] * 0.2,
                     "static_force": np.full(n, 120.0), "measured_force": force[:, 2]}),
-                "/rehab/pstil": blocks["/rehab/pstil"].rows(n, {**st, "step": k, "rho": np.column_stack([rho, rho]),
+                PSTIL: blocks[PSTIL].rows(n, {**st, "step": k, "rho": np.column_stack([rho, rho]),
                                                                  "rho_max": rho, "level": level}),
             }
             ck = k % 10 == 0
-            rows["/clock"] = blocks["/clock"].rows(int(ck.sum()), _stamp("clock", ns[ck]))
+            rows[CLOCK] = blocks[CLOCK].rows(int(ck.sum()), _stamp("clock", ns[ck]))
             # the template path must give what rosbags serialises
-            first = store.deserialize_cdr(rows["/joint_states"][0].tobytes(), "sensor_msgs/msg/JointState")
+            first = store.deserialize_cdr(rows[JOINT_STATES][0].tobytes(), "sensor_msgs/msg/JointState")
             assert first.header.stamp.sec * 10**9 + first.header.stamp.nanosec == ns[0]
             assert np.array_equal(first.position, q[0])
             clock_i = 0
@@ -157,15 +173,15 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
                         kv=np.zeros(0), impedance_mass=np.zeros(0), impedance_damping=np.zeros(0),
                         impedance_stiffness=np.zeros(0), wrench_topic="", interaction=1, parameter_names=[],
                         parameter_values=np.zeros(0))
-                    bag.write("/rehab/mode", s, mode)
-                for topic in ("/joint_states", "/rehab/wrench/pedal", "/rehab/patient/effort", "/rehab/command",
-                              "/rehab/interaction", "/rehab/reference", "/rehab/pstil"):
+                    bag.write(MODE, s, mode)
+                for topic in (JOINT_STATES, PEDAL, PATIENT_EFFORT, COMMAND,
+                              INTERACTION, REFERENCE, PSTIL):
                     bag.write_raw(topic, s, rows[topic][i].tobytes())
                 if ck[i]:
-                    bag.write_raw("/clock", s, rows["/clock"][clock_i].tobytes())
+                    bag.write_raw(CLOCK, s, rows[CLOCK][clock_i].tobytes())
                     clock_i += 1
                 if k[i] % 100 == 0:
-                    bag.write("/rehab/safety", s, _safety(T, s, int(k[i])))
+                    bag.write(SAFETY, s, _safety(T, s, int(k[i])))
         end = int((steps - 1) * period)
         diag = T["diagnostic_msgs/msg/DiagnosticArray"](
             header=T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](
@@ -173,7 +189,7 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
             status=[T["diagnostic_msgs/msg/DiagnosticStatus"](level=0, name="plant: finished",
                                                               message=f"{steps} steps", hardware_id="synthetic",
                                                               values=[])])
-        bag.write("/diagnostics", end, diag)
+        bag.write(DIAGNOSTICS, end, diag)
         return bag.counts
 
 
