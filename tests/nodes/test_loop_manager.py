@@ -152,7 +152,8 @@ def test_an_exception_in_an_executor_callback_is_contained(loops, monkeypatch):
 
     monkeypatch.setattr(loop.controller.core, "select", boom)
     pub = loop.helper("mode_tester").create_publisher(ControlMode, MODE, LATCHED_QOS)
-    pub.publish(ControlMode(law="slotine_li_rbf", parameter_names=["sl_rbf_count"], parameter_values=[1e300]))
+    # (a valid mode, so it passes the declarations' checks and reaches the law switch, which raises)
+    pub.publish(ControlMode(law="slotine_li_rbf", parameter_names=["sl_rbf_count"], parameter_values=[10.0]))
     assert loop.wait(lambda: loop.plant.sim.safety.state == SafetyState.SAFE_HOLD)
     assert "node 'controller' failed in on_mode" in loop.plant.sim.safety.reason
     assert "OverflowError" in loop.plant.sim.safety.reason

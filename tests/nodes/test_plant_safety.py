@@ -368,7 +368,7 @@ def test_a_non_finite_state_is_the_plants_own_fault(harness):
     holder = Holder(harness)
     plant = make_plant(harness)
     assert harness.spin_until(lambda: plant.sim.step_index >= 50, timeout=20)
-    plant.sim.plant.acceleration_floats = lambda q, v, tau: [math.nan] * len(q)
+    plant.hw.sim.plant.acceleration_floats = lambda q, v, tau: [math.nan] * len(q)   # the simulated component's dynamics
     assert harness.spin_until(lambda: plant.sim.step_index >= 150, timeout=20)
     s = plant.sim.safety
     assert s.state == SafetyState.ESTOP and s.reason.startswith("plant: non-finite state"), s.reason

@@ -74,7 +74,9 @@ def test_every_command_refuses_every_broken_bag(broken, command, tmp_path, capfd
                 assert "Traceback" not in err
                 continue
         assert code != 0, (command[0], name, out, err)
-        assert err.startswith(f"rehab {command[0]}:"), (command[0], name, code, out, err)
+        # (after any progress lines of a batch: `rehab compare` shows its bags' progress on stderr)
+        lines = [ln for ln in err.splitlines() if not ln.startswith(f"[{command[0]}] ")]
+        assert lines and lines[0].startswith(f"rehab {command[0]}:"), (command[0], name, code, out, err)
         assert "Traceback" not in err
         for w in words:
             assert w in err, (command[0], name, w, err)
