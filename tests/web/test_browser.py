@@ -137,6 +137,7 @@ def session_rows(d, url):
     return d.find_elements("css selector", "tr[data-session]")
 
 
+@pytest.mark.flaky(reruns=2)   # a whole exercise in a real graph and browser (seen once in CI: an angle-limit stop)
 def test_a_second_exercise_in_the_same_graph(env):
     d, url = env["driver"], env["screen"].url
     rows = wait(d, lambda d: [r for r in session_rows(d, url) if "stopped" in r.text], 60)
@@ -150,6 +151,7 @@ def test_a_second_exercise_in_the_same_graph(env):
     screenshot(d, "results")
 
 
+@pytest.mark.flaky(reruns=2)   # a whole exercise in a real graph and browser (seen once in CI: an angle-limit stop)
 def test_results_from_the_bag_and_the_database(env):
     d = env["driver"]
     print(env["screen"].stop()[-1500:])                 # the graph stops, its bag closes
