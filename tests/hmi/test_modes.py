@@ -161,3 +161,18 @@ def test_an_angle_limit_is_a_category_1_stop_then_brakes(rules):
     res = simulate(rules, subject(4), ExerciseRequest("active", KNEE, rom_deg=(20, 30), speed_deg_s=20,
                                                       repetitions=1, duration_s=4), scen, 15)
     assert not res.session.supervisor.history and res.results["metrics"]["beyond_rom_deg"] < 1.0
+
+
+def test_a_passive_exercise_started_beyond_its_rom_brings_the_limb_in_first(rules):
+    # the limb left at 59.3 deg by an earlier session (as on the screen after an e-stop), a ROM of 20..50 deg
+    # with a 5 deg margin: the approach is not an angle-limit stop, the exercise then runs inside the ROM
+    req = ExerciseRequest("passive", KNEE, rom_deg=(20, 50), speed_deg_s=30, repetitions=1)
+    spec = plan_exercise(rules, subject(0), req)
+    q0 = list(spec.start_pose())
+    q0[spec.j] = math.radians(59.3)
+    res = simulate(rules, subject(0), req, {}, 20, q0=q0)
+    r = res.results
+    assert not res.session.supervisor.history, res.session.supervisor.history
+    assert r["metrics"]["outcome"] == "completed" and r["repetitions"] == 1
+    after = res.t > res.t[np.argmax(np.degrees(res.q[:, spec.j]) < 50.0)]     # once inside the ROM
+    assert np.degrees(res.q[after, 2]).max() < 50.0 + 1.0

@@ -64,3 +64,20 @@ def test_controlled_stop_reference_decelerates_to_rest():
     assert (q, v) == (q0, v0) and a < 0
     q, v, _ = controlled_stop_reference(q0, v0, ramp, 1.0)
     assert v == 0.0 and math.isclose(q, q0 + v0 * ramp / 2)
+
+
+def test_an_approach_from_outside_the_rom_is_allowed_and_then_the_band_narrows():
+    s = sup(tared=True)
+    s.start_from(95 * D)                            # left there by an earlier stop: 15 deg beyond the ROM
+    assert s.check(1.0, 95 * D, 0.0, 0.0) is None    # where it stands is not a limit event
+    assert s.check(1.1, 99 * D, 0.0, 0.0) is None    # within the margin of the approach's start
+    st = s.check(1.2, 101 * D, 0.0, 0.0)             # further out than it started: the angle limit
+    assert st.event == "angle_limit" and "approach from 95.0 deg" in st.reason
+    s = sup(tared=True)
+    s.start_from(95 * D)
+    assert s.check(1.0, 70 * D, 0.0, 0.0) is None    # in the ROM: the approach is over
+    st = s.check(1.1, 90 * D, 0.0, 0.0)              # the ROM's own band again (80 + 5)
+    assert st.event == "angle_limit" and "approach" not in st.reason
+    s = sup(tared=True)
+    s.start_from(50 * D)                             # inside the ROM: nothing widens
+    assert s.limits.approach_from is None and s.check(1.0, 86 * D, 0.0, 0.0).event == "angle_limit"

@@ -362,3 +362,43 @@ def test_rehab_analyze_reads_the_killed_bag_then_the_recovered_one(killed_record
     assert r.returncode == 0 and r.stderr == ""
     after = json.loads(r.stdout)
     assert after["state_samples"] == n and after["per_joint"] == before["per_joint"]
+
+
+def test_after_a_stop_the_recorder_waits_for_the_safety_publishers_of_other_processes(harness, tmp_path):
+    """Every node of a distributed session gets its stop signal at once: the
+    recorder keeps reading while a node outside its process still publishes
+    the safety status (the plant's last status comes after its hold), and
+    ends once that node is gone — or after drain_max_s."""
+    import time
+
+    import rclpy
+
+    from rehab_contracts.qos import SAFETY_QOS
+    from rehab_contracts.topics import SAFETY
+    from rehab_msgs.msg import SafetyStatus
+
+    s = Session(harness, tmp_path, topics=(JOINT_STATES,), drain_s=0.0)
+    plant = rclpy.create_node("plant_elsewhere")     # not in the recorder's executor: "another process"
+    pub = plant.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
+    assert harness.spin_until(lambda: s.node.safety_publishers_elsewhere() == 1)
+    harness.spin_for(0.05)
+    assert s.node.draining()                        # quiet, but the plant is still up
+    pub.publish(SafetyStatus(state=SafetyStatus.STATE_SAFE_HOLD, reason="plant stopped mid-session"))
+    assert harness.spin_until(lambda: s.node.received == 1)
+    harness.spin_for(0.05)
+    assert s.node.draining()                        # its status is in, the plant is still up
+    plant.destroy_node()
+    assert harness.spin_until(lambda: not s.node.draining(), timeout=15.0)
+    s.node.close()
+    assert s.node.writer.counts[SAFETY] == 1
+    # a publisher that never goes: the drain ends after drain_max_s
+    s2 = Session(harness, tmp_path / "two", topics=(JOINT_STATES,), drain_s=0.0, drain_max_s=0.3)
+    stays = rclpy.create_node("plant_that_stays")
+    stays.create_publisher(SafetyStatus, SAFETY, SAFETY_QOS)
+    assert harness.spin_until(lambda: s2.node.safety_publishers_elsewhere() == 1)
+    t0 = time.monotonic()
+    assert s2.node.draining()
+    assert harness.spin_until(lambda: not s2.node.draining(), timeout=15.0)
+    assert time.monotonic() - t0 >= 0.3
+    s2.node.close()
+    stays.destroy_node()

@@ -137,11 +137,12 @@ def session_rows(d, url):
     return d.find_elements("css selector", "tr[data-session]")
 
 
-@pytest.mark.flaky(reruns=2)   # a whole exercise in a real graph and browser (seen once in CI: an angle-limit stop)
 def test_a_second_exercise_in_the_same_graph(env):
     d, url = env["driver"], env["screen"].url
     rows = wait(d, lambda d: [r for r in session_rows(d, url) if "stopped" in r.text], 60)
     assert "emergency" in rows[0].text or "category 0" in rows[0].text
+    # the limb stands where the e-stop left it, anywhere in the first ROM (10..60 deg): an exercise that
+    # starts outside its own ROM (20..50 deg) brings the limb in first, without an angle-limit stop
     d.get(url + "/session/new?patient=B1")
     fill(d, {"rom_start_deg": "20", "rom_end_deg": "50", "speed_deg_s": "30", "repetitions": "1"})
     by_id(d, "start").click()
@@ -151,7 +152,6 @@ def test_a_second_exercise_in_the_same_graph(env):
     screenshot(d, "results")
 
 
-@pytest.mark.flaky(reruns=2)   # a whole exercise in a real graph and browser (seen once in CI: an angle-limit stop)
 def test_results_from_the_bag_and_the_database(env):
     d = env["driver"]
     print(env["screen"].stop()[-1500:])                 # the graph stops, its bag closes

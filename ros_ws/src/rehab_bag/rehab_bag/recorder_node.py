@@ -76,6 +76,9 @@ PARAMETERS: list[Param] = [
     P("bag_path", "", "bag directory to create; empty = bags/session_<date-time>"),
     P("topics", list(SESSION_TOPICS), "topics to record"),
     P("drain_s", 0.5, "on shutdown, keep reading until no message came for this long [s]", 0.0, 60.0),
+    P("drain_max_s", 10.0, "on shutdown, keep reading at most this long while a node of another process that "
+      "publishes the safety status is still in the graph (its last status: the safe state it stopped in) [s]",
+      0.0, 30.0),
     P("chunk_s", CHUNK_S, "write the bag in chunks of at most this much log (and wall) time, each handed to "
       "the OS when complete: what a killed recorder loses at most [s]", 0.01, 10.0, read_only=True),
 ]
@@ -103,6 +106,7 @@ class RecorderNode(RehabNode):
         self.writer = BagWriterProcess(self.bag_path, chunk_s)
         self.typestore = rehab_typestore()
         self.last_message = time.monotonic()
+        self.stop_seen: float | None = None    # the first draining() call: when the stop came
         self.received = 0
         self.pending: list[str] = []
         for topic in self.p["topics"]:
@@ -155,8 +159,23 @@ class RecorderNode(RehabNode):
         self.last_message = time.monotonic()
 
     def draining(self) -> bool:
-        """After a stop signal: go on while messages still came recently."""
-        return bool(self.writer.pending) or time.monotonic() - self.last_message < self.p["drain_s"]
+        """After a stop signal: go on while messages still came recently, and
+        (at most ``drain_max_s``) while a safety publisher of another process
+        is still up: every node of a session gets its stop signal at once, and
+        the plant's last status (the safe hold it stopped in) comes after its
+        hold, however busy the machine is."""
+        now = time.monotonic()
+        if self.stop_seen is None:
+            self.stop_seen = now
+        if self.writer.pending or now - self.last_message < self.p["drain_s"]:
+            return True
+        return now - self.stop_seen < self.p["drain_max_s"] and self.safety_publishers_elsewhere() > 0
+
+    def safety_publishers_elsewhere(self) -> int:
+        """Publishers of the safety status whose node is not in this process."""
+        executor = self.executor
+        here = {n.get_name() for n in executor.get_nodes()} if executor is not None else {self.get_name()}
+        return sum(1 for info in self.get_publishers_info_by_topic(SAFETY) if info.node_name not in here)
 
     def close(self) -> None:
         self.writer.close()

@@ -13,6 +13,7 @@ what ``rehab repro akdogan2011`` runs, and what the tests drive.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,12 +75,13 @@ class SimResult:
 
 def simulate(rules: RuleBook, profile: Profile, request: ExerciseRequest, scenario: dict | None = None,
              max_duration_s: float = 60.0, seed: int = 0, teaching: dict | None = None,
-             taught_max_force_n: float | None = None, dt: float = 0.001, linger_s: float = 0.2) -> SimResult:
+             taught_max_force_n: float | None = None, dt: float = 0.001, linger_s: float = 0.2,
+             q0: Sequence[float] | None = None) -> SimResult:
     spec = plan_exercise(rules, profile, request)
     urdf = physiotherobot_urdf(profile.mass_kg, profile.height_m, profile.thigh_length_m or None,
                                profile.calf_length_m or profile.calf_m, split=True)
     model = RobotModel.from_urdf_string(urdf)
-    q0 = spec.start_pose()
+    q0 = spec.start_pose() if q0 is None else [float(x) for x in q0]   # else where the limb was left
     plant = PhysiotherobotPlant(model, scenario, q0, rules.data["device"]["mechanism_friction_nm_s_rad"], seed, dt)
     core = ControllerCore(RobotModel.from_urdf_string(urdf), PIDGravitySettings(),
                           ControllerSettings(compensate_voluntary=False, sensor_frame=SENSOR_FRAME[spec.sensor]))

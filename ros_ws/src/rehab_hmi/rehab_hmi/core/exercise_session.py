@@ -162,6 +162,7 @@ class ExerciseSession:
             raise ValueError(reason)
         self.t0 = t
         qj = float(q[self.j])
+        self.supervisor.start_from(qj)
         mode = self.set_mode(self.exercise.start(t, qj), t)
         return StepOut(self.setup.ref(qj), mode=mode, events=list(self.events))
 

@@ -45,15 +45,28 @@ class Stop:
 
 @dataclass
 class Limits:
+    """The exercise's limits. ``approach_from`` is where the limb stood when
+    the exercise started, while the robot is still bringing it into the ROM:
+    the angle band then reaches back to that angle (the approach moves the
+    limb toward the ROM, never further out) and narrows to the ROM once the
+    limb is inside it."""
     force_n: float
     speed_rad_s: float
     rom: tuple[float, float]       # the therapist's ROM (any order) [rad]
     rom_margin_rad: float
+    approach_from: float | None = None
+
+    @property
+    def rom_band(self) -> tuple[float, float]:
+        lo, hi = sorted(self.rom)
+        return lo - self.rom_margin_rad, hi + self.rom_margin_rad
 
     @property
     def angle_band(self) -> tuple[float, float]:
-        lo, hi = sorted(self.rom)
-        return lo - self.rom_margin_rad, hi + self.rom_margin_rad
+        lo, hi = self.rom_band
+        if self.approach_from is None:
+            return lo, hi
+        return min(lo, self.approach_from - self.rom_margin_rad), max(hi, self.approach_from + self.rom_margin_rad)
 
 
 @dataclass
@@ -88,6 +101,12 @@ class Supervisor:
         self.history.append(s)
         return s
 
+    def start_from(self, q: float) -> None:
+        """The exercise starts with the limb at `q`: outside the ROM band the
+        angle limit allows the approach from there (see `Limits`)."""
+        lo, hi = self.limits.rom_band
+        self.limits.approach_from = None if lo <= q <= hi else float(q)
+
     def check(self, t: float, q: float, v: float, force_n: float, taught_force_limit_n: float | None = None,
               plant_fault: str | None = None) -> Stop | None:
         """Check one step of the exercise joint (angle q, speed v, force at the sensor)."""
@@ -98,11 +117,16 @@ class Supervisor:
         lim = self.limits
         if not (math.isfinite(q) and math.isfinite(v) and math.isfinite(force_n)):
             return self.trigger(t, "sensor_fault", "a non-finite joint or force reading")
+        if lim.approach_from is not None and lim.rom_band[0] <= q <= lim.rom_band[1]:
+            lim.approach_from = None           # in the ROM: the approach is over, the band narrows
         lo, hi = lim.angle_band
         if not lo <= q <= hi:
+            r_lo, r_hi = sorted(lim.rom)
+            via = "" if lim.approach_from is None else \
+                f" and the approach from {math.degrees(lim.approach_from):.1f} deg"
             return self.trigger(t, "angle_limit", f"angle {math.degrees(q):.1f} deg outside the ROM "
-                                f"{math.degrees(lo + lim.rom_margin_rad):.1f}..{math.degrees(hi - lim.rom_margin_rad):.1f}"
-                                f" deg by more than {math.degrees(lim.rom_margin_rad):.1f} deg")
+                                f"{math.degrees(r_lo):.1f}..{math.degrees(r_hi):.1f} deg{via}"
+                                f" by more than {math.degrees(lim.rom_margin_rad):.1f} deg")
         if abs(v) > lim.speed_rad_s:
             return self.trigger(t, "speed_limit", f"speed {math.degrees(abs(v)):.1f} deg/s above the limit "
                                 f"{math.degrees(lim.speed_rad_s):.1f} deg/s")
