@@ -244,7 +244,7 @@ def test_recorder_closes_the_bag_cleanly_on_sigterm(tmp_path):
         deadline = time.monotonic() + 30
         while not (bag / "metadata.yaml").exists() and not any(bag.glob("*.mcap")) and time.monotonic() < deadline:
             time.sleep(0.1)
-        time.sleep(0.5)
+        # the bag's file exists once the node is built; its stop signals are handled from before that
         p.send_signal(signal.SIGTERM)
         out, _ = p.communicate(timeout=30)
     finally:

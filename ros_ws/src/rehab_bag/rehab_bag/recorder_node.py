@@ -79,6 +79,9 @@ PARAMETERS: list[Param] = [
     P("drain_max_s", 10.0, "on shutdown, keep reading at most this long while a node of another process that "
       "publishes the safety status is still in the graph (its last status: the safe state it stopped in) [s]",
       0.0, 30.0),
+    P("writer_thread", False, "in a managed loop, frame and send to the writer process from a thread of its own "
+      "(true) instead of from the loop's thread between periods (false); a recorder outside a loop always uses "
+      "the thread", read_only=True),
     P("chunk_s", CHUNK_S, "write the bag in chunks of at most this much log (and wall) time, each handed to "
       "the OS when complete: what a killed recorder loses at most [s]", 0.01, 10.0, read_only=True),
 ]
@@ -103,7 +106,10 @@ class RecorderNode(RehabNode):
         self.bag_path = Path(path)
         chunk_s = float(self.p["chunk_s"])
         # the bag is written by a process of its own (rehab_bag.writer_process): off the loop
-        self.writer = BagWriterProcess(self.bag_path, chunk_s)
+        pumped = self.composed and not self.p["writer_thread"]
+        self.writer = BagWriterProcess(self.bag_path, chunk_s, threaded=not pumped)
+        if pumped:
+            self._manager.on_idle(self.writer.pump)
         self.typestore = rehab_typestore()
         self.last_message = time.monotonic()
         self.stop_seen: float | None = None    # the first draining() call: when the stop came
@@ -164,6 +170,7 @@ class RecorderNode(RehabNode):
         is still up: every node of a session gets its stop signal at once, and
         the plant's last status (the safe hold it stopped in) comes after its
         hold, however busy the machine is."""
+        self.writer.pump()           # the loop has stopped: this thread sends what it left (no-op threaded)
         now = time.monotonic()
         if self.stop_seen is None:
             self.stop_seen = now

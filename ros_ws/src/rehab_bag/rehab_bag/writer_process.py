@@ -1,14 +1,20 @@
 """The bag written off the loop: a writer process of its own (no rclpy).
 
 The recorder hands each message's CDR to :class:`BagWriterProcess`, which
-only appends it to a queue; a sender thread frames what has gathered
-(a few bytes of header per message) and writes it in bulk to the pipe of
-a child process (``python -m rehab_bag.writer_process``), which
+only appends it to a queue; what has gathered is framed (a few bytes of
+header per message) and written in bulk to the pipe of a child process (``python -m rehab_bag.writer_process``), which
 canonicalises, stamps and writes the messages with
 :class:`~rehab_bag.writer.SessionBagWriter`: MCAP chunks, the summary, the
 metadata. Recording then costs the loop's process an append per message and
 a share of the framing, not the ~20-50 µs of Python per message the writer
 needs (on a 2-core machine the writer's own CPU runs beside the loop).
+
+Who frames and writes: a sender thread of its own (``threaded``, the
+recorder in a process of its own), or — in a managed loop — the loop's own
+thread between two periods (:meth:`BagWriterProcess.pump`, non-blocking: a
+full pipe keeps the rest for the next pump). A second Python thread that
+wakes beside a 1 kHz loop takes the interpreter's lock from it for up to a
+switch interval, which is what made realtime periods start late.
 
 Loss: the child writes every complete chunk as it closes it; killed, it
 loses at most the chunk being filled. If the recorder's process dies
@@ -38,10 +44,15 @@ _HEAD = struct.Struct("<BI")
 _INDEX = struct.Struct("<H")
 
 
-class BagWriterProcess:
-    """The recorder's side: a queue, a sender thread, the child process."""
+#: the most messages one pump frames: its cost stays a few tens of µs a period, and a queue that grew while the
+#: writer lagged drains at eight times the default session's rate (~8 messages a period)
+PUMP_MOST = 64
 
-    def __init__(self, path: Path, chunk_s: float) -> None:
+
+class BagWriterProcess:
+    """The recorder's side: a queue, a sender (thread or :meth:`pump`), the child process."""
+
+    def __init__(self, path: Path, chunk_s: float, threaded: bool = True) -> None:
         self.path = Path(path)
         self.proc = subprocess.Popen([sys.executable, "-m", "rehab_bag.writer_process", str(self.path), str(chunk_s)],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
@@ -60,8 +71,14 @@ class BagWriterProcess:
         self._wake = threading.Event()
         self._running = True
         self._closed = False
-        self._thread = threading.Thread(target=self._send_loop, name="bag sender", daemon=True)
-        self._thread.start()
+        self._held = memoryview(b"")          # pump: the part of a blob the pipe did not take yet
+        self.threaded = threaded
+        self._thread: threading.Thread | None = None
+        if threaded:
+            self._thread = threading.Thread(target=self._send_loop, name="bag sender", daemon=True)
+            self._thread.start()
+        else:
+            os.set_blocking(self.fd, False)
 
     # ------------------------------------------------------------ the recorder's calls
     def add_topic(self, topic: str, msgtype: str, qos: str, *, latched: bool, stamped: bool) -> None:
@@ -80,7 +97,31 @@ class BagWriterProcess:
 
     @property
     def pending(self) -> int:
-        return len(self.queue)
+        return len(self.queue) + (1 if self._held else 0)
+
+    def pump(self) -> int:
+        """Without a sender thread: frame what is queued and hand the pipe
+        what it takes now, never waiting (the rest stays for the next call).
+        Returns the messages framed."""
+        if self.threaded or self._closed:
+            return 0
+        n = 0
+        if not self._held and self.queue:
+            blob, n = self._frame(self.queue, PUMP_MOST)
+            self._held = memoryview(blob)
+        while self._held:
+            try:
+                done = os.write(self.fd, self._held)
+            except BlockingIOError:
+                break
+            except OSError:          # the child died: what it was not handed is lost (counted)
+                self.lost += n + len(self.queue)
+                self.queue.clear()
+                self._held = memoryview(b"")
+                break
+            self._held = self._held[done:]
+        self.sent += n
+        return n
 
     def close(self) -> None:
         """Send what is queued, then close the bag; the child's counts."""
@@ -88,8 +129,18 @@ class BagWriterProcess:
             return
         self._running = False
         self._wake.set()
-        self._thread.join(timeout=60)
+        if self._thread is not None:
+            self._thread.join(timeout=60)
         try:
+            if not self.threaded:
+                os.set_blocking(self.fd, True)
+                rest = bytes(self._held)
+                self._held = memoryview(b"")
+                while self.queue:
+                    blob, n = self._frame(self.queue)
+                    rest += blob
+                    self.sent += n
+                self._write_all(rest)
             self._write_all(_HEAD.pack(CLOSE, 0))
             self.proc.stdin.close()
         except OSError:
@@ -105,28 +156,34 @@ class BagWriterProcess:
         self._closed = True
 
     # ------------------------------------------------------------ the sender thread
+    @staticmethod
+    def _frame(q: deque[Any], most: int = 4096) -> tuple[bytes, int]:
+        """Up to `most` queued messages (and any ADDs among them) as one blob of frames."""
+        head, index = _HEAD.pack, _INDEX.pack
+        parts: list[bytes] = []
+        n = 0
+        while q and n < most:
+            item = q.popleft()
+            if isinstance(item, bytes):
+                parts.append(item)
+            else:
+                i, data = item
+                parts.append(head(MSG, len(data) + 2))
+                parts.append(index(i))
+                parts.append(data)
+                n += 1
+        return b"".join(parts), n
+
     def _send_loop(self) -> None:
         q = self.queue
-        head, index = _HEAD.pack, _INDEX.pack
         while self._running or q:
             if not q:
                 self._wake.wait(0.002)
                 self._wake.clear()
                 continue
-            parts: list[bytes] = []
-            n = 0
-            while q and n < 4096:
-                item = q.popleft()
-                if isinstance(item, bytes):
-                    parts.append(item)
-                else:
-                    i, data = item
-                    parts.append(head(MSG, len(data) + 2))
-                    parts.append(index(i))
-                    parts.append(data)
-                    n += 1
+            blob, n = self._frame(q)
             try:
-                self._write_all(b"".join(parts))
+                self._write_all(blob)
                 self.sent += n
             except OSError:          # the child died: what it was not handed is lost (counted)
                 self.lost += n + len(q)

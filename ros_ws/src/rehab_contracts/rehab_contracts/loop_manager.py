@@ -38,6 +38,7 @@ the plant enters its safe hold (``on_peer_fault``), the loop goes on.
 """
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -110,6 +111,8 @@ class LoopManager:
 
     #: how often the loop's counters go to /diagnostics [s of wall time]
     REPORT_S = 1.0
+    #: the idle work runs at least every this many periods, with or without time left
+    IDLE_AT_LEAST = 50
 
     def __init__(self) -> None:
         self.nodes: dict[str, Any] = {}                 # role -> node
@@ -135,6 +138,7 @@ class LoopManager:
         self.cost = PeriodCost()              # what a period's work takes (read → write, the broadcasts)
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
+        self.idle: list[Callable[[], object]] = []   # the loop thread's work between periods (the bag's pipe)
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -145,6 +149,12 @@ class LoopManager:
     def __exit__(self, *exc: Any) -> None:
         global _ACTIVE
         _ACTIVE = None
+
+    def on_idle(self, work: Callable[[], object]) -> None:
+        """`work` runs in the loop's thread after each period's publishes,
+        while the period has time left (in lockstep: every period), so that
+        no thread of its own competes with the loop for the interpreter."""
+        self.idle.append(work)
 
     def register(self, role: str, node: Any) -> None:
         if role in self.nodes:
@@ -244,6 +254,24 @@ class LoopManager:
         self._executor_thread = threading.Thread(target=spin, name="executor", daemon=True)
         self._executor_thread.start()
 
+    #: SCHED_FIFO priority of the executor's thread in realtime (below the loop's, rehab_contracts.realtime)
+    EXECUTOR_PRIORITY = 10
+
+    def executor_priority(self) -> str:
+        """Realtime: the executor's thread runs its callbacks under the loop's
+        lock (and the interpreter's): if the OS preempts it there for another
+        process, the loop waits behind it (priority inversion). SCHED_FIFO,
+        below the loop's priority, keeps it running while it holds them; it
+        sleeps when it has nothing to do. Returns what was done, for the log."""
+        t = self._executor_thread
+        if t is None or t.native_id is None:
+            return "executor thread: not started"
+        try:
+            os.sched_setscheduler(t.native_id, os.SCHED_FIFO, os.sched_param(self.EXECUTOR_PRIORITY))
+        except (OSError, AttributeError):
+            return "executor thread: default scheduling (no permission for SCHED_FIFO)"
+        return f"executor thread SCHED_FIFO {self.EXECUTOR_PRIORITY}"
+
     def stop_executor(self) -> None:
         self._executor_running = False
         if self._executor_thread is not None:
@@ -310,12 +338,14 @@ class LoopManager:
         if realtime_period_ns is not None:
             notes = prepare_process()
             sys.setswitchinterval(0.0002)   # the executor's thread gets the GIL within a fraction of a period
+            notes.append(self.executor_priority())
             hw.get_logger().info(f"managed realtime loop at {1e9 / realtime_period_ns:g} Hz: {', '.join(notes)}")
         ticker: Ticker | None = None
         free_t0 = None
         free_steps = 0
         margin_s = 0.0002
         skipped = 0
+        idle_at = 0
         while running() and not hw.loop_done():
             with self.lock:
                 ok = self.ready()
@@ -341,6 +371,12 @@ class LoopManager:
             with self.lock:
                 self.period()
             self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
+            if self.idle:
+                # while the period has time left; at least every IDLE_AT_LEAST periods (an overrun loop's bag)
+                if ticker is None or ticker.remaining_s() > margin_s or self.periods - idle_at >= self.IDLE_AT_LEAST:
+                    idle_at = self.periods
+                    for work in self.idle:
+                        work()
             self.cost.add(time.perf_counter_ns() - t0)
             if self._waiting:
                 self.let_in(ticker)

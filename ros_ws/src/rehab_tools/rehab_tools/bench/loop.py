@@ -158,9 +158,11 @@ def _estop_wall_s(bag: Path) -> float | None:
 
 
 def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = False,
-            keep: Path | None = None, recorder: bool = True, probe: list[str] | None = None) -> dict[str, Any]:
+            keep: Path | None = None, recorder: bool = True, probe: list[str] | None = None,
+            overrides: tuple[str, ...] = ()) -> dict[str, Any]:
     """One run of the default set; the plant's timing and the bag's figures.
     `recorder` False: no recorder (the plant's timing from its log);
+    `overrides`: NODE.NAME=VALUE as `rehab up --set`;
     `probe`: a rehab_tools.bench.probe process in the session's domain."""
     from rehab_analysis.bag_analysis import analyze_bag
     from rehab_tools.isolation import DomainLease, isolated_env
@@ -177,7 +179,7 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
             try:
                 res = run_nodeset(ns, duration_s=duration_s, mode=mode, bag=bag if recorder else None,
-                                  log=lambda m: None, distributed=distributed, lease=lease,
+                                  overrides=list(overrides), log=lambda m: None, distributed=distributed, lease=lease,
                                   wall_timeout_s=max(120.0, 20 * duration_s))
                 if proc is not None:
                     out, _ = proc.communicate(timeout=60)
@@ -272,6 +274,20 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
     if "lockstep" in report:
         report.setdefault("recorder", {})["loop_cost_us"] = (report["lockstep"]["us_per_step"]
                                                              - report["lockstep"]["us_per_step_without_recorder"])
+    if "writer" in parts:
+        # who sends the bag's frames to the writer process: the loop's thread between periods (the
+        # default) or a sender thread of its own; realtime sessions alternated, A B A B, in this run
+        runs: dict[str, list[dict[str, Any]]] = {"loop": [], "thread": []}
+        for _ in range(2):
+            for name, flag in (("loop", "false"), ("thread", "true")):
+                runs[name].append(_realtime_figures(session(
+                    max(5.0, realtime_s / 4), mode="realtime", overrides=(f"recorder.writer_thread={flag}",))))
+        report["writer"] = {name: {"late_share": sum(r["late_share"] for r in rs) / len(rs),
+                                   "latency_us_p999": max(r["latency_us"].get("p999", 0.0) for r in rs),
+                                   "runs": rs} for name, rs in runs.items()}
+        loop_late = report["writer"]["loop"]["late_share"]
+        report["writer"]["late_ratio_thread_over_loop"] = (report["writer"]["thread"]["late_share"] / loop_late
+                                                           if loop_late else None)
     if "estop" in parts:
         es = session(5.0, mode="realtime", probe=["estop", "--after-step", "2000"])
         rt_ = report.setdefault("realtime", {})
@@ -371,6 +387,13 @@ def print_report(r: dict[str, Any]) -> None:
         if "loop_cost_us" in s:
             print(f"recorder: adds {s['loop_cost_us']:.1f} us to a managed lockstep period "
                   f"({_goal(s['loop_cost_us'], GOALS['recorder.loop_cost_us'], smaller=True)})")
+    if "writer" in r:
+        w = r["writer"]
+        ratio = w["late_ratio_thread_over_loop"]
+        print(f"writer: realtime late share with the frames sent from the loop's thread {100 * w['loop']['late_share']:.3f} %"
+              f", from a sender thread {100 * w['thread']['late_share']:.3f} % (p99.9 {w['loop']['latency_us_p999']:.0f}"
+              f" / {w['thread']['latency_us_p999']:.0f} us; thread / loop "
+              + ("n/a" if ratio is None else f"{ratio:.2f}x") + f"; {len(w['loop']['runs'])} runs each, alternated)")
     if "batch" in r:
         s = r["batch"]
         print(f"batch: rehab sim zhang2011, {s['sim_s']:g} s in {s['wall_s']:.2f} s (best of {s['repeats']}) = "

@@ -60,7 +60,8 @@ def register(sub) -> None:
                    "(no flag: the whole loop suite, realtime and batch included)")
     s.add_argument("--realtime-s", type=float, default=60.0, help="length of the realtime run [s]")
     s.add_argument("--parts", default="", metavar="A,B", help="the loop suite's parts to run (transport, lockstep, "
-                   "realtime, batch, estop, reader, screen; default all)")
+                   "realtime, batch, estop, reader, screen; default all; writer: the bag's sender, loop thread vs "
+                   "a thread of its own, alternated realtime runs, not in the default suite)")
     s.add_argument("--laws", action="store_true", help="compute time per control step of every law, in-process")
     s.add_argument("--steps", type=int, default=3000, help="round trips (--loop) or control steps (--laws)")
     s.add_argument("--duration", type=float, default=10.0, help="simulated seconds of the lockstep run")
