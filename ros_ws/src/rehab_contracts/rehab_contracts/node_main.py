@@ -180,8 +180,11 @@ def _managed_loop(bus: Any, executor: Any, period_ns: int | None, running: Calla
     checks = {"n": 0}
 
     def still() -> bool:
-        checks["n"] += 1   # rclpy.ok() costs tens of µs: every 64th period
-        return running() and bool(checks["n"] & 63 or rclpy.ok())
+        # every 16th period (the plant's own end is checked by the loop each period): the nodes' hooks,
+        # and rclpy.ok() (tens of µs) every 64th
+        checks["n"] += 1
+        n = checks["n"]
+        return bool(n & 15) or (running() and bool(n & 63 or rclpy.ok()))
 
     bus.start_executor(executor)
     bus.run(still, period_ns)
