@@ -128,7 +128,7 @@ def write_known_session(path: Path, *, storage: str = "mcap", log_offset_ns: int
 
     types = {
         **{t: tp.TYPES[t] for t in (tp.JOINT_STATES, tp.REFERENCE, tp.COMMAND, tp.PATIENT_EFFORT, tp.INTERACTION)},
-        tp.WRENCH_PREFIX + "pedal": tp.WRENCH_TYPE,
+        tp.PEDAL_WRENCH: tp.WRENCH_TYPE,
         **{t: tp.TYPES[t] for t in (tp.PSTIL, tp.MODE, tp.SAFETY, tp.DIAGNOSTICS, tp.ROBOT_DESCRIPTION, tp.CLOCK)},
     }
     if topics is not None:

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import yaml
 
-from rehab_bag.recorder_node import LATCHED, SESSION_TOPICS
 from rehab_bag.typestore import rehab_typestore
-from rehab_contracts.topics import WRENCH_PREFIX
+from rehab_contracts.topics import LATCHED, SESSION_TOPICS, WRENCH_PREFIX
 
 ROOT = Path(__file__).resolve().parents[2]
 

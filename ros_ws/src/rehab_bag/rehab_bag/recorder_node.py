@@ -42,34 +42,7 @@ from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters
 from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
-from rehab_contracts.topics import (
-    CLOCK,
-    COMMAND,
-    DIAGNOSTICS,
-    INTERACTION,
-    JOINT_STATES,
-    MODE,
-    PATIENT_EFFORT,
-    PLAN,
-    PSTIL,
-    REFERENCE,
-    ROBOT_DESCRIPTION,
-    SAFETY,
-    TF,
-    TF_STATIC,
-    TYPES,
-    WRENCH_PREFIX,
-    WRENCH_TYPE,
-)
-
-# The session topics and their types; anything else is found in the graph.
-SESSION_TOPICS: dict[str, str] = {
-    **{t: TYPES[t] for t in (JOINT_STATES, COMMAND, REFERENCE)},
-    WRENCH_PREFIX + "pedal": WRENCH_TYPE,
-    **{t: TYPES[t] for t in (PATIENT_EFFORT, INTERACTION, PSTIL, MODE, PLAN, SAFETY, DIAGNOSTICS,
-                             ROBOT_DESCRIPTION, CLOCK, TF, TF_STATIC)},
-}
-LATCHED = {MODE, PLAN, ROBOT_DESCRIPTION, TF_STATIC}
+from rehab_contracts.topics import DIAGNOSTICS, LATCHED, SAFETY, SESSION_TOPICS, WRENCH_PREFIX, WRENCH_TYPE
 
 P = Param
 PARAMETERS: list[Param] = [

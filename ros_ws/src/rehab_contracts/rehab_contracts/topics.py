@@ -42,6 +42,21 @@ TYPES: dict[str, str] = {
     TF_STATIC: "tf2_msgs/msg/TFMessage",
 }
 
+#: the force sensor at the pedal: the controller's default wrench topic is ``WRENCH_PREFIX + PEDAL_SENSOR``
+PEDAL_SENSOR = "pedal"
+PEDAL_WRENCH = WRENCH_PREFIX + PEDAL_SENSOR
+#: the topics of a session (what the recorder records by default, and a
+#: synthetic session bag holds), with their types; another wrench topic is
+#: found in the graph
+SESSION_TOPICS: dict[str, str] = {
+    **{t: TYPES[t] for t in (JOINT_STATES, COMMAND, REFERENCE)},
+    PEDAL_WRENCH: WRENCH_TYPE,
+    **{t: TYPES[t] for t in (PATIENT_EFFORT, INTERACTION, PSTIL, MODE, PLAN, SAFETY, DIAGNOSTICS,
+                             ROBOT_DESCRIPTION, CLOCK, TF, TF_STATIC)},
+}
+#: the session topics published once and kept for late joiners (LATCHED_QOS)
+LATCHED: frozenset[str] = frozenset({MODE, PLAN, ROBOT_DESCRIPTION, TF_STATIC})
+
 # Services
 ESTOP_SERVICE = "/rehab/emergency_stop"
 RESET_SERVICE = "/rehab/reset"

@@ -30,10 +30,10 @@ from rehab_contracts.topics import (
     INTERACTION,
     JOINT_STATES,
     MODE,
+    PEDAL_WRENCH,
     REFERENCE,
     ROBOT_DESCRIPTION,
     SAFETY,
-    WRENCH_PREFIX,
 )
 from rehab_control.core.controller_core import ControllerCore, ControllerSettings
 from rehab_control.core.laws import LAW_PARAMETERS, LAW_TABLE, LAWS
@@ -42,7 +42,7 @@ from rehab_msgs.msg import ControlMode, EffortCommand, InteractionState, Referen
 from rehab_msgs.srv import ClaimCommand
 
 LAW = Param("law", "computed_torque", "control law", choices=tuple(sorted(LAWS)))
-WRENCH_TOPIC = Param("wrench_topic", WRENCH_PREFIX + "pedal", "force sensor: voluntary-torque estimate and "
+WRENCH_TOPIC = Param("wrench_topic", PEDAL_WRENCH, "force sensor: voluntary-torque estimate and "
                      "impedance laws; empty = none")
 #: the node's table: its own rows, the controller core's settings and every law's settings fields
 PARAMETERS: list[Param] = [

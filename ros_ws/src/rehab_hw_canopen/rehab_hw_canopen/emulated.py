@@ -18,12 +18,12 @@ from typing import Any
 
 from rehab_contracts.hardware_interface import HardwareCommand, HardwareInfo, HardwareState, Lifecycle
 from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.topics import PEDAL_SENSOR
 from rehab_hw_canopen.config import ConfigError, parse_config
 from rehab_hw_canopen.driver import CanopenHardware
 from rehab_hw_canopen.emulator.robot import EmulatedRobot
 from rehab_hw_sim.core.simulation import PlantConfig
 
-PEDAL_SENSOR = "pedal"
 _channels = itertools.count()
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.loop_manager import PUBLISH_RATE
 from rehab_contracts.params import Param, params_of
-from rehab_contracts.topics import JOINT_STATES
+from rehab_contracts.topics import JOINT_STATES, PEDAL_SENSOR
 from rehab_hw_sim.core.simulation import PlantConfig
 
 P = Param
@@ -21,7 +21,7 @@ PARAMETERS: list[Param] = [
     RATE_HZ,
     P("duration_s", 0.0, "stop stepping after this much simulated time [s]; 0 = run until stopped", 0.0, 1e6),
     P("exit_when_finished", True, "the process exits when duration_s is reached"),
-    P("wrench_sensor", "pedal", "sensor name: the wrench goes to /rehab/wrench/<name>"),
+    P("wrench_sensor", PEDAL_SENSOR, "sensor name: the wrench goes to /rehab/wrench/<name>"),
     P("initial_positions", [0.0], "initial joint positions [rad]; [] or one 0 = all zero"),
     P("effort_limits", [0.0], "torque saturation per joint [N m]; [0] = the URDF's effort limits"),
     P("velocity_limits", [0.0], "overspeed limit per joint [rad/s]; [0] = the URDF's velocity limits"),

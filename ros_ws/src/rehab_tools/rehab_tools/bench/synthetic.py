@@ -29,14 +29,13 @@ from rehab_contracts.topics import (
     JOINT_STATES,
     MODE,
     PATIENT_EFFORT,
+    PEDAL_WRENCH,
     PSTIL,
     REFERENCE,
     ROBOT_DESCRIPTION,
     SAFETY,
-    WRENCH_PREFIX,
+    SESSION_TOPICS,
 )
-
-PEDAL = WRENCH_PREFIX + "pedal"
 
 __all__ = ["write_synthetic_session"]
 
@@ -53,28 +52,26 @@ def _templates(store):
     hdr = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id="")
     z2 = np.zeros(2)
     v3 = T["geometry_msgs/msg/Vector3"]
+
+    def template(topic: str, **fields):
+        return SESSION_TOPICS[topic], T[SESSION_TOPICS[topic]](**fields)
+
     return {
-        JOINT_STATES: ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
-            header=hdr, name=list(JOINTS), position=z2, velocity=z2, effort=z2)),
-        REFERENCE: ("rehab_msgs/msg/Reference", T["rehab_msgs/msg/Reference"](
-            header=hdr, step=0, name=list(JOINTS), position=z2, velocity=z2, acceleration=z2, method=5,
-            plan_id="synthetic", repetition=0)),
-        COMMAND: ("rehab_msgs/msg/EffortCommand", T["rehab_msgs/msg/EffortCommand"](
-            header=hdr, step=0, name=list(JOINTS), effort=z2, law="computed_torque", commander="controller",
-            claim=1)),
-        PEDAL: ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](
-            header=hdr, wrench=T["geometry_msgs/msg/Wrench"](force=v3(x=0.0, y=0.0, z=0.0),
-                                                             torque=v3(x=0.0, y=0.0, z=0.0)))),
-        PATIENT_EFFORT: ("sensor_msgs/msg/JointState", T["sensor_msgs/msg/JointState"](
-            header=hdr, name=list(JOINTS), position=np.zeros(0), velocity=np.zeros(0), effort=z2)),
-        INTERACTION: ("rehab_msgs/msg/InteractionState", T["rehab_msgs/msg/InteractionState"](
-            header=hdr, step=0, name=list(JOINTS), voluntary_torque=z2, robot_torque=z2,
-            voluntary_force=v3(x=0.0, y=0.0, z=0.0), static_force=0.0, measured_force=0.0, mode=1)),
-        PSTIL: ("rehab_msgs/msg/PstilState", T["rehab_msgs/msg/PstilState"](
-            header=hdr, step=0, name=list(JOINTS), position_feature=z2, velocity_feature=z2, error_range=z2,
-            chi_p=z2, chi_v=z2, rho=z2, rho_max=0.0, level=0)),
-        CLOCK: ("rosgraph_msgs/msg/Clock", T["rosgraph_msgs/msg/Clock"](
-            clock=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0))),
+        JOINT_STATES: template(JOINT_STATES, header=hdr, name=list(JOINTS), position=z2, velocity=z2, effort=z2),
+        REFERENCE: template(REFERENCE, header=hdr, step=0, name=list(JOINTS), position=z2, velocity=z2,
+                            acceleration=z2, method=5, plan_id="synthetic", repetition=0),
+        COMMAND: template(COMMAND, header=hdr, step=0, name=list(JOINTS), effort=z2, law="computed_torque",
+                          commander="controller", claim=1),
+        PEDAL_WRENCH: template(PEDAL_WRENCH, header=hdr, wrench=T["geometry_msgs/msg/Wrench"](force=v3(x=0.0, y=0.0, z=0.0),
+                                                                                torque=v3(x=0.0, y=0.0, z=0.0))),
+        PATIENT_EFFORT: template(PATIENT_EFFORT, header=hdr, name=list(JOINTS), position=np.zeros(0),
+                                 velocity=np.zeros(0), effort=z2),
+        INTERACTION: template(INTERACTION, header=hdr, step=0, name=list(JOINTS), voluntary_torque=z2,
+                              robot_torque=z2, voluntary_force=v3(x=0.0, y=0.0, z=0.0), static_force=0.0,
+                              measured_force=0.0, mode=1),
+        PSTIL: template(PSTIL, header=hdr, step=0, name=list(JOINTS), position_feature=z2, velocity_feature=z2,
+                        error_range=z2, chi_p=z2, chi_v=z2, rho=z2, rho_max=0.0, level=0),
+        CLOCK: template(CLOCK, clock=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0)),
     }
 
 
@@ -114,11 +111,9 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
     with SessionBagWriter(path, store) as bag:
         for topic, (msgtype, _) in _templates(store).items():
             bag.add_topic(topic, msgtype, LOOP_QOS)
-        for topic, msgtype, qos in ((SAFETY, "rehab_msgs/msg/SafetyStatus", LATCHED_QOS.replace(
-                "depth: 1", "depth: 50")), (MODE, "rehab_msgs/msg/ControlMode", LATCHED_QOS),
-                (ROBOT_DESCRIPTION, "std_msgs/msg/String", LATCHED_QOS),
-                (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", LOOP_QOS.replace("2000", "500"))):
-            bag.add_topic(topic, msgtype, qos)
+        for topic, qos in ((SAFETY, LATCHED_QOS.replace("depth: 1", "depth: 50")), (MODE, LATCHED_QOS),
+                           (ROBOT_DESCRIPTION, LATCHED_QOS), (DIAGNOSTICS, LOOP_QOS.replace("2000", "500"))):
+            bag.add_topic(topic, SESSION_TOPICS[topic], qos)
         bag.write(ROBOT_DESCRIPTION, 0, T["std_msgs/msg/String"](data="<robot name='synthetic'/>"))
         methods = np.array([0, 1, 2, 5])
         for b0 in range(0, steps, BLOCK):
@@ -144,7 +139,7 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
                 REFERENCE: blocks[REFERENCE].rows(n, {**st, "step": k, "position": qd,
                                                                          "velocity": qdot, "method": method}),
                 COMMAND: blocks[COMMAND].rows(n, {**st, "step": k, "effort": tau}),
-                PEDAL: blocks[PEDAL].rows(n, {
+                PEDAL_WRENCH: blocks[PEDAL_WRENCH].rows(n, {
                     **st, "wrench.force.x": force[:, 0], "wrench.force.y": force[:, 1],
                     "wrench.force.z": force[:, 2]}),
                 PATIENT_EFFORT: blocks[PATIENT_EFFORT].rows(n, {**st, "effort": tau_p}),
@@ -158,7 +153,7 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
             ck = k % 10 == 0
             rows[CLOCK] = blocks[CLOCK].rows(int(ck.sum()), _stamp("clock", ns[ck]))
             # the template path must give what rosbags serialises
-            first = store.deserialize_cdr(rows[JOINT_STATES][0].tobytes(), "sensor_msgs/msg/JointState")
+            first = store.deserialize_cdr(rows[JOINT_STATES][0].tobytes(), SESSION_TOPICS[JOINT_STATES])
             assert first.header.stamp.sec * 10**9 + first.header.stamp.nanosec == ns[0]
             assert np.array_equal(first.position, q[0])
             clock_i = 0
@@ -174,7 +169,7 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
                         impedance_stiffness=np.zeros(0), wrench_topic="", interaction=1, parameter_names=[],
                         parameter_values=np.zeros(0))
                     bag.write(MODE, s, mode)
-                for topic in (JOINT_STATES, PEDAL, PATIENT_EFFORT, COMMAND,
+                for topic in (JOINT_STATES, PEDAL_WRENCH, PATIENT_EFFORT, COMMAND,
                               INTERACTION, REFERENCE, PSTIL):
                     bag.write_raw(topic, s, rows[topic][i].tobytes())
                 if ck[i]:
