@@ -25,10 +25,10 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from rehab_contracts.qos import LOOP_QOS
+from rehab_contracts.qos import LOOP_QOS, NEWEST_QOS
 from rehab_contracts.stamps import step_of
 from rehab_contracts.topics import COMMAND, ESTOP_SERVICE, JOINT_STATES, RESET_SERVICE
 from rehab_msgs.msg import EffortCommand
@@ -55,8 +55,7 @@ def main(argv: list[str]) -> int:
     last: dict = {"state": None}
     # the newest state only (best effort, depth 1): a lockstep loop runs faster than real time, and a reader
     # that takes every state falls behind it on a loaded machine (its "now" would lag by seconds)
-    newest = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-    node.create_subscription(JointState, JOINT_STATES, lambda m: last.__setitem__("state", m), newest)
+    node.create_subscription(JointState, JOINT_STATES, lambda m: last.__setitem__("state", m), NEWEST_QOS)
 
     def step() -> int:
         s = last["state"]
@@ -90,7 +89,7 @@ def main(argv: list[str]) -> int:
                 pub.publish(c)
                 sent["n"] += 1
 
-            node.create_subscription(JointState, JOINT_STATES, send, newest)
+            node.create_subscription(JointState, JOINT_STATES, send, NEWEST_QOS)
             node.create_timer(0.001, send)
             end = time.monotonic() + a.seconds
             while time.monotonic() < end:

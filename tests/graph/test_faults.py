@@ -23,7 +23,7 @@ from rehab_bag.reader import BagStream
 from rehab_contracts.codes import SafetyState
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import load_nodeset
-from rehab_tools.runner import run_nodeset
+from rehab_tools.runner import run_nodeset, session_logs
 
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = Path(__file__).resolve().parent / "fault_agent.py"
@@ -136,6 +136,12 @@ def rehab_up(*args: str, env: dict | None = None) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
 
 
+def rehab_up_zhang2011(bag: Path, layout: str) -> subprocess.Popen:
+    """`rehab up zhang2011` for 60 s recording to `bag`, its nodes composed or distributed (`layout`)."""
+    extra = ["--distributed"] if layout == "distributed" else []
+    return rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+
+
 @pytest.fixture(autouse=True)
 def free_domain(monkeypatch):
     """Sessions run here pick a domain no other session holds (not the test run's own)."""
@@ -148,7 +154,7 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
     The plant holds the leg (SAFE_HOLD, reason naming the commander), the bag says so
     and the analysis counts the fault."""
     bag = tmp_path / "killed"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     killed: dict = {}
 
     def killer() -> None:
@@ -222,7 +228,7 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
     from rehab_bag.recover import recover_bag
 
     bag = tmp_path / "killed_loop"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
 
     def killer() -> None:
         end = time.monotonic() + 60
@@ -261,9 +267,8 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     from rehab_bag.typestore import rehab_typestore
 
     bag = tmp_path / f"term_{layout}_{sig.name}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         end = time.monotonic() + 60
         while time.monotonic() < end and not any(bag.glob("*.mcap")):
@@ -434,9 +439,8 @@ def test_a_sigkilled_rehab_up_leaves_no_orphan_and_a_closed_bag(tmp_path, layout
     for the recorder): every node notices its runner's death, stops in the
     safe state, the recorder drains and closes the bag."""
     bag = tmp_path / f"orphan_{layout}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         pids = wait_for_session(bag, logs)
         p.kill()
@@ -460,7 +464,7 @@ def test_sigint_stops_rehab_up_started_with_sigint_ignored(tmp_path):
     """A background job of a script starts with SIGINT ignored; `rehab up`
     installs its handler anyway, so SIGINT stops it as Ctrl-C does."""
     bag = tmp_path / "sigint_ignored"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     p = subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", "zhang2011", "--duration", "60", "--bag",
                           str(bag)], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
@@ -508,9 +512,8 @@ def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
     (none on 0.0.0.0, none on the machine's external addresses, no
     multicast group), and the session still records."""
     bag = tmp_path / f"sockets_{layout}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         pids = wait_for_session(bag, logs)
         sockets = {re.search(r"(\w+)\.params\.yaml", cmd).group(1): udp_sockets(pid) for pid, cmd in pids.items()}
@@ -628,7 +631,7 @@ def test_a_moving_link_without_mass_is_the_plants_own_fault(tmp_path):
     bag = tmp_path / "massless"
     res = run_nodeset(load_nodeset("zhang2011"), duration_s=3.0, bag=bag, log=lambda m: None, distributed=True,
                       wall_timeout_s=120, overrides=[f"plant.robot={urdf}"])
-    plant_log = (bag.parent / (bag.name + ".logs") / "plant.log").read_text(errors="replace")
+    plant_log = (session_logs(bag) / "plant.log").read_text(errors="replace")
     refused = any("plant" in p and "exited early with code 2" in p for p in res.problems)
     if refused:                                  # the model refused at load: nothing ran on it
         print(f"\nmassless moving link: refused at load: {res.problems}")

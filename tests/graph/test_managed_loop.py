@@ -16,7 +16,7 @@ from bag_digest import digest
 from rehab_bag.reader import BagStream
 from rehab_contracts.codes import SafetyState
 from rehab_tools.nodeset import load_nodeset
-from rehab_tools.runner import prepare, run_nodeset
+from rehab_tools.runner import prepare, run_nodeset, session_logs
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -147,7 +147,7 @@ def test_a_killed_loop_process_is_reported_and_its_bag_recovered_saying_so(tmp_p
     from rehab_bag.recover import CRASH_NAME
 
     bag = tmp_path / "crash"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     killed: dict = {}
 
     def killer() -> None:
@@ -181,7 +181,7 @@ def test_a_stall_of_the_loop_process_is_on_diagnostics_and_in_the_bag(tmp_path):
     from test_faults import node_pids, recorded_s, wait_until
 
     bag = tmp_path / "stall"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     stalled: dict = {}
 
     def staller() -> None:

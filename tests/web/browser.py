@@ -3,7 +3,6 @@ headless Chromium driven by Selenium (rehab_tools.browser; both installed by scr
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -11,6 +10,7 @@ import time
 from pathlib import Path
 
 from rehab_tools.browser import chromium  # noqa: F401 - the tests' browser
+from rehab_tools.web_process import wait_for_url
 
 ROOT = Path(__file__).resolve().parents[2]
 #: where each test's page goes (REHAB_SCREENSHOTS=docs/screenshots refreshes the README's)
@@ -26,15 +26,9 @@ class Screen:
                "--bags", str(tmp / "bags")]
         self.f = open(self.log, "w")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(cmd, stdout=self.f, stderr=subprocess.STDOUT, cwd=tmp, start_new_session=True)
-        self.url = ""
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and self.proc.poll() is None:
-            m = re.search(r"the therapist's screen: (http://\S+)", self.log.read_text())
-            if m:
-                self.url = m.group(1).rstrip("/")
-                return
-            time.sleep(0.2)
-        raise RuntimeError(f"the screen did not start:\n{self.log.read_text()}")
+        self.url = wait_for_url(self.log, self.proc).rstrip("/")
+        if not self.url:
+            raise RuntimeError(f"the screen did not start:\n{self.log.read_text()}")
 
     def stop(self) -> str:
         if self.proc.poll() is None:

@@ -175,42 +175,26 @@ def test_results_from_the_bag_and_the_database(env):
 
 def test_login_with_a_password(tmp_path):
     """The web executable alone (no graph), bound beyond loopback with a hashed password: the login page."""
-    import re
-    import subprocess
-    import sys
+    from urllib.parse import urlsplit
+
+    from web_helpers import web_node
 
     from rehab_hmi.web.security import hash_password
 
     (tmp_path / "pw").write_text(hash_password("s3cret"))
-    log = tmp_path / "web.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "host:=0.0.0.0",
-                                 "-p", "port:=0", "-p", f"db:={tmp_path / 'db.sqlite'}",
-                                 "-p", f"password_file:={tmp_path / 'pw'}"], stdout=f, stderr=subprocess.STDOUT)
-    driver = None
-    try:
-        port = None
-        for _ in range(300):
-            m = re.search(r"screen: http://0\.0\.0\.0:(\d+)/", log.read_text())
-            if m:
-                port = m.group(1)
-                break
-            time.sleep(0.1)
-        assert port, log.read_text()
-        driver = chromium(tmp_path / "profile")
-        d = driver
-        d.get(f"http://127.0.0.1:{port}/live")
-        assert "/login" in d.current_url
-        fill(d, {"password": "wrong"})
-        by_id(d, "login").click()
-        assert "wrong password" in wait(d, lambda d: by_id(d, "login-error")).text
-        screenshot(d, "login")
-        fill(d, {"password": "s3cret"})
-        by_id(d, "login").click()
-        wait(d, lambda d: d.current_url.endswith("/live"))
-        assert by_id(d, "estop").is_displayed()
-    finally:
-        if driver is not None:
-            driver.quit()
-        proc.terminate()
-        proc.wait(30)
+    with web_node(tmp_path, "host:=0.0.0.0", "port:=0", f"db:={tmp_path / 'db.sqlite'}",
+                  f"password_file:={tmp_path / 'pw'}") as (url, _):
+        d = chromium(tmp_path / "profile")
+        try:
+            d.get(f"http://127.0.0.1:{urlsplit(url).port}/live")
+            assert "/login" in d.current_url
+            fill(d, {"password": "wrong"})
+            by_id(d, "login").click()
+            assert "wrong password" in wait(d, lambda d: by_id(d, "login-error")).text
+            screenshot(d, "login")
+            fill(d, {"password": "s3cret"})
+            by_id(d, "login").click()
+            wait(d, lambda d: d.current_url.endswith("/live"))
+            assert by_id(d, "estop").is_displayed()
+        finally:
+            d.quit()

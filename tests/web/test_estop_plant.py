@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import asyncio
 import re
-import subprocess
-import sys
 import threading
 import time
 
 import pytest
 from browser import chromium, screenshot
 from ros_harness import Harness, params, ros_context  # noqa: F401 - the rclpy context fixture
+from web_helpers import web_node
 
 from rehab_hmi.web.security import hash_password
 
@@ -35,28 +34,17 @@ def plant_and_screen(tmp_path_factory):
     spin = threading.Thread(target=h.executor.spin, name="plant", daemon=True)
     spin.start()
     (tmp / "pw").write_text(hash_password(PASSWORD))
-    log = tmp / "web.log"
-    f = open(log, "w")  # noqa: SIM115 - closed below
-    proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "port:=0",
-                             "-p", f"db:={tmp / 'db.sqlite'}", "-p", f"password_file:={tmp / 'pw'}",
-                             "-p", f"login_backoff_s:={BACKOFF_S}"], stdout=f, stderr=subprocess.STDOUT)
-    url = ""
-    t_end = time.monotonic() + 60
-    while time.monotonic() < t_end and not url and proc.poll() is None:
-        m = re.search(r"screen: (http://\S+)", log.read_text())
-        url = m.group(1).rstrip("/") if m else ""
-        time.sleep(0.1)
+    log = None
     try:
-        assert url, log.read_text()
-        yield {"plant": plant, "url": url, "tmp": tmp, "harness": h}
+        with web_node(tmp, "port:=0", f"db:={tmp / 'db.sqlite'}", f"password_file:={tmp / 'pw'}",
+                      f"login_backoff_s:={BACKOFF_S}") as (url, log):
+            yield {"plant": plant, "url": url.rstrip("/"), "tmp": tmp, "harness": h}
     finally:
-        proc.terminate()
-        proc.wait(30)
-        f.close()
         h.executor.shutdown()
         spin.join(10)
         h.close()
-        print(log.read_text()[-3000:])
+        if log is not None:
+            print(log.read_text()[-3000:])
 
 
 def reset_plant(plant, harness) -> None:

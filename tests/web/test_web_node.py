@@ -3,18 +3,17 @@ hashed password, and it refuses a clear-text password file."""
 from __future__ import annotations
 
 import subprocess
-import sys
+from urllib.parse import urlsplit
 
 import pytest
+from web_helpers import web_node
 
 from rehab_hmi.web.security import hash_password
+from rehab_tools.web_process import web_node_command
 
 
 def run_web(*params: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    args = [sys.executable, "-m", "rehab_hmi.web_node", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.run(args, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(web_node_command(*params), capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.mark.parametrize("password", [None, "hunter2"])
@@ -29,26 +28,14 @@ def test_beyond_loopback_needs_a_hashed_password(tmp_path, password):
 
 
 def test_with_a_hashed_password_it_serves_and_asks_for_a_login(tmp_path):
-    import re
-    import time
     import urllib.error
     import urllib.request
 
     (tmp_path / "pw").write_text(hash_password("s3cret") + "\n")
-    log = tmp_path / "web.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "host:=0.0.0.0",
-                                 "-p", "port:=0", "-p", f"db:={tmp_path / 'db.sqlite'}",
-                                 "-p", f"password_file:={tmp_path / 'pw'}"], stdout=f, stderr=subprocess.STDOUT)
-    try:
-        url = ""
-        for _ in range(300):
-            m = re.search(r"screen: http://0\.0\.0\.0:(\d+)/", log.read_text())
-            if m:
-                url = f"http://127.0.0.1:{m.group(1)}"
-                break
-            time.sleep(0.1)
-        assert url, log.read_text()
+    with web_node(tmp_path, "host:=0.0.0.0", "port:=0", f"db:={tmp_path / 'db.sqlite'}",
+                  f"password_file:={tmp_path / 'pw'}") as (served, _):
+        assert served.startswith("http://0.0.0.0:"), served
+        url = f"http://127.0.0.1:{urlsplit(served).port}"
         with urllib.request.urlopen(url + "/patients") as r:      # redirected to the login page
             assert r.url.endswith("/login?next=/patients") and 'type="password"' in r.read().decode()
         with pytest.raises(urllib.error.HTTPError) as err:
@@ -58,42 +45,23 @@ def test_with_a_hashed_password_it_serves_and_asks_for_a_login(tmp_path):
             urllib.request.urlopen(urllib.request.Request(url + "/api/estop", b"", method="POST"))
         text = err.value.read().decode()
         assert err.value.code == 503 and "did not confirm" in text and "not identified" in text
-    finally:
-        proc.terminate()
-        proc.wait(30)
 
 
 def test_tls_serves_https_with_a_secure_cookie(tmp_path):
-    import re
     import ssl
-    import time
     import urllib.request
 
     cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
     subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=localhost",
                     "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
-    log = tmp_path / "web.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "port:=0",
-                                 "-p", f"db:={tmp_path / 'db.sqlite'}", "-p", f"tls_cert:={cert}",
-                                 "-p", f"tls_key:={key}"], stdout=f, stderr=subprocess.STDOUT)
-    try:
-        url = ""
-        for _ in range(300):
-            m = re.search(r"screen: (https://\S+)", log.read_text())
-            if m:
-                url = m.group(1)
-                break
-            time.sleep(0.1)
-        assert url, log.read_text()
+    with web_node(tmp_path, "port:=0", f"db:={tmp_path / 'db.sqlite'}", f"tls_cert:={cert}",
+                  f"tls_key:={key}") as (url, _):
+        assert url.startswith("https://"), url
         ctx = ssl.create_default_context(cafile=str(cert))
         ctx.check_hostname = False
         with urllib.request.urlopen(url + "patients", context=ctx) as r:
             cookie = r.headers["Set-Cookie"]
             assert r.status == 200 and "Secure" in cookie and "HttpOnly" in cookie
-    finally:
-        proc.terminate()
-        proc.wait(30)
     assert run_web("port:=0", f"db:={tmp_path / 'db2.sqlite'}", f"tls_cert:={cert}").returncode == 2   # no key
 
 
@@ -105,27 +73,14 @@ def test_an_ipv6_host_is_read_as_an_address_not_a_traceback(tmp_path):
 
 
 def test_hsts_and_nosniff_under_tls(tmp_path):
-    import re
     import ssl
-    import time
     import urllib.request
 
     cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
     subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=localhost",
                     "-keyout", str(key), "-out", str(cert)], check=True, capture_output=True)
-    log = tmp_path / "web.log"
-    with open(log, "w") as f:
-        proc = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "host:=::1",
-                                 "-p", "port:=0", "-p", f"db:={tmp_path / 'db.sqlite'}", "-p", f"tls_cert:={cert}",
-                                 "-p", f"tls_key:={key}"], stdout=f, stderr=subprocess.STDOUT)
-    try:
-        url = ""
-        for _ in range(300):
-            m = re.search(r"screen: (https://\S+)", log.read_text())
-            if m:
-                url = m.group(1)
-                break
-            time.sleep(0.1)
+    with web_node(tmp_path, "host:=::1", "port:=0", f"db:={tmp_path / 'db.sqlite'}", f"tls_cert:={cert}",
+                  f"tls_key:={key}") as (url, log):
         assert url.startswith("https://[::1]:"), log.read_text()
         ctx = ssl.create_default_context(cafile=str(cert))
         ctx.check_hostname = False
@@ -133,6 +88,3 @@ def test_hsts_and_nosniff_under_tls(tmp_path):
             with urllib.request.urlopen(url + path, context=ctx) as r:
                 assert r.headers["Strict-Transport-Security"].startswith("max-age=")
                 assert r.headers["X-Content-Type-Options"] == "nosniff"
-    finally:
-        proc.terminate()
-        proc.wait(30)

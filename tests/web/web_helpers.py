@@ -3,9 +3,15 @@ from __future__ import annotations
 
 import asyncio
 import re
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from rehab_hmi.web.live import LiveState
+from rehab_tools.web_process import wait_for_url, web_node_command
 
 CSRF_RE = re.compile(r'name="csrf" value="([^"]+)"')
 
@@ -89,3 +95,19 @@ def csrf_of(html: str) -> str:
     m = CSRF_RE.search(html)
     assert m, "no CSRF token on the page"
     return m.group(1)
+
+
+@contextmanager
+def web_node(tmp: Path, *params: str) -> Iterator[tuple[str, Path]]:
+    """The web executable as a real process, each of `params` (``name:=value``) a ROS parameter: its address
+    once it serves (asserted, the log shown otherwise) and its log; terminated on leaving."""
+    log = tmp / f"web_{time.monotonic_ns()}.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(web_node_command(*params), stdout=f, stderr=subprocess.STDOUT)
+    try:
+        url = wait_for_url(log, proc)
+        assert url, log.read_text()
+        yield url, log
+    finally:
+        proc.terminate()
+        proc.wait(30)

@@ -34,13 +34,12 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rehab_contracts.codes import METHOD_NAMES, PSTIL_LEVELS
 from rehab_contracts.params import Param, declare_parameters
-from rehab_contracts.qos import LATCHED_QOS, SAFETY_QOS
+from rehab_contracts.qos import LATCHED_QOS, NEWEST_QOS, SAFETY_QOS
 from rehab_contracts.topics import (
     ESTOP_SERVICE,
     FORCE_SENSORS,
@@ -69,9 +68,9 @@ from rehab_hmi.web.security import SecurityError, check_stored_hash, is_loopback
 from rehab_msgs.msg import ControlMode, PstilState, Reference, SafetyStatus
 from rehab_msgs.srv import StartExercise, StopReset
 
-#: the screen's subscriptions: newest sample only, never a retransmission that could hold a publisher back
-DISPLAY_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
 SERVICE_TIMEOUT_S = 3.0
+#: what the executable prints once it serves, followed by its address
+URL_LINE = "[web] the therapist's screen: "
 #: once the plant confirmed a stop, how long its answer waits for the hmi's (the hmi's call goes on after) [s]
 HMI_ESTOP_GRACE_S = 0.2
 P = Param
@@ -155,7 +154,7 @@ class WebBridge(Node):
 
     def loop_topic(self, msg_type: type, topic: str, values: Callable[[Any], dict[str, Any]]) -> None:
         """A 1 kHz topic, pulled: its newest message is taken (and deserialized) only when the page reads."""
-        sub = self.sampler.create_subscription(msg_type, topic, lambda _m: None, DISPLAY_QOS)
+        sub = self.sampler.create_subscription(msg_type, topic, lambda _m: None, NEWEST_QOS)
 
         def newest() -> dict[str, Any] | None:
             msg = None
@@ -400,7 +399,7 @@ def serve(args: list[str] | None = None, launcher: Launcher | None = None, ready
         port = site._server.sockets[0].getsockname()[1]   # noqa: SLF001 - the bound port when port is 0
         host = p["host"] if ":" not in p["host"] else f"[{p['host']}]"
         url = f"{'https' if tls else 'http'}://{host}:{port}/"
-        (ready or (lambda u: print(f"[web] the therapist's screen: {u}", flush=True)))(url)
+        (ready or (lambda u: print(f"{URL_LINE}{u}", flush=True)))(url)
         try:
             await asyncio.Event().wait()
         finally:

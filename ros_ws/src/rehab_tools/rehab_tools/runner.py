@@ -139,6 +139,11 @@ def prepare(ns: NodeSet, *, duration_s: float | None, mode: str, bag: Path | Non
     return duration
 
 
+def session_logs(bag: Path) -> Path:
+    """Where a session recording to `bag` writes its nodes' logs and parameter files: ``<bag>.logs`` beside it."""
+    return bag.parent / (bag.name + ".logs")
+
+
 def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep", bag: Path | None,
                 overrides: list[str] | None = None, log=print, domain_id: int | None = None,
                 stop_timeout_s: float = 10.0, wall_timeout_s: float | None = None,
@@ -149,7 +154,7 @@ def run_nodeset(ns: NodeSet, *, duration_s: float | None, mode: str = "lockstep"
     caller holds already (its own nodes join the graph); `stop`: set it to
     stop the node set (a set with no duration runs until then)."""
     duration = prepare(ns, duration_s=duration_s, mode=mode, bag=bag, overrides=overrides)
-    logs = (bag.parent / (bag.name + ".logs")) if bag is not None else Path(
+    logs = session_logs(bag) if bag is not None else Path(
         f"/tmp/rehab_{ns.name}_{os.getpid()}.logs")
     logs.mkdir(parents=True, exist_ok=True)
     if bag is not None:

@@ -19,10 +19,9 @@ import time
 def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from rehab_contracts.qos import LOOP_QOS
+    from rehab_contracts.qos import LOOP_QOS, NEWEST_QOS
     from rehab_contracts.stamps import step_of
     from rehab_contracts.topics import ESTOP_SERVICE, JOINT_STATES
     from rehab_msgs.srv import StopReset
@@ -46,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # estop: only the newest state (best effort, depth 1), so the answer is not queued behind a backlog
     # of states in this process; reader: every state, reliably, as the recorder would take them
-    qos = LOOP_QOS if a.what == "reader" else QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    qos = LOOP_QOS if a.what == "reader" else NEWEST_QOS
     node.create_subscription(JointState, JOINT_STATES, on_state, qos)
     out: dict = {}
     end = time.monotonic() + (a.seconds if a.what == "reader" else a.timeout)

@@ -14,12 +14,9 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import signal
 import subprocess
-import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +33,7 @@ def _run(seconds: float, web_node: bool, page: bool, tmp: Path) -> dict[str, Any
     from rehab_tools.isolation import DomainLease, isolated_env
     from rehab_tools.nodeset import load_nodeset
     from rehab_tools.runner import run_nodeset
+    from rehab_tools.web_process import wait_for_url, web_node_command
 
     bag = tmp / f"screen_{int(web_node)}{int(page)}"
     out: dict[str, Any] = {"web_node": web_node, "page_open": page}
@@ -45,16 +43,9 @@ def _run(seconds: float, web_node: bool, page: bool, tmp: Path) -> dict[str, Any
         log = tmp / f"web_{int(page)}.log"
         if web_node:
             with open(log, "w") as f:
-                web = subprocess.Popen([sys.executable, "-m", "rehab_hmi.web_node", "--ros-args", "-p", "port:=0",
-                                        "-p", f"db:={tmp / 'rehab.db'}"], stdout=f, stderr=subprocess.STDOUT,
-                                       env=env, start_new_session=True)
-            url = ""
-            for _ in range(300):
-                m = re.search(r"screen: (http://\S+)", log.read_text())
-                if m:
-                    url = m.group(1)
-                    break
-                time.sleep(0.1)
+                web = subprocess.Popen(web_node_command("port:=0", f"db:={tmp / 'rehab.db'}"), stdout=f,
+                                       stderr=subprocess.STDOUT, env=env, start_new_session=True)
+            url = wait_for_url(log, web, timeout_s=30.0)
             if page:
                 driver = chromium(tmp / "profile")
                 driver.get(url + "live")
