@@ -8,36 +8,18 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from contextlib import asynccontextmanager
 
 import pytest
 from aiohttp import WSMsgType
-from aiohttp.test_utils import TestClient, TestServer
-from web_helpers import FakeBackend, csrf_of, run
+from web_helpers import csrf_of, run, served
 
-from rehab_hmi.web.app import WS_SESSION_ENDED, Config, make_app
-from rehab_hmi.web.security import Sessions, hash_password
+from rehab_hmi.web.app import WS_SESSION_ENDED
+from rehab_hmi.web.security import Sessions
 
 PATIENT = {"patient_id": "H1", "age_years": "40", "height_m": "1.75", "mass_kg": "70", "muscle_tone": "0",
            "side": "right"}
 #: generous: a frame of the live channel, or its close, arrives well within this on a loaded machine
 WS_TIMEOUT_S = 10.0
-
-
-@asynccontextmanager
-async def served(tmp_path, rules, password: str | None = None, clock=None, sessions=None, **cfg_kw):
-    backend = FakeBackend()
-    cfg = Config(db_path=str(tmp_path / "rehab.db"), rules=rules,
-                 password_hash=hash_password(password) if password else None, **cfg_kw)
-    if sessions is None and clock is not None:
-        sessions = Sessions(ttl_s=60.0, max_age_s=600.0, clock=clock)
-    client = TestClient(TestServer(make_app(backend, cfg, sessions)))
-    await client.start_server()
-    client.origin = str(client.make_url("")).rstrip("/")
-    try:
-        yield client, backend
-    finally:
-        await client.close()
 
 
 async def login(client, user="t1", password="pw"):

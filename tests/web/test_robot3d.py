@@ -79,12 +79,18 @@ def ready(d) -> bool:
         bool(d.execute_script("return document.getElementById('robot3d-note').textContent.includes('failed')"))
 
 
-def test_the_live_page_poses_the_robot_by_the_live_angles(served, browser):
+def live_view_of(urdf: str, served, browser):
+    """The live page of a plant whose description is `urdf`, once its 3-D view is drawn (or failed): the
+    driver and the fake backend."""
     server, backend, _cfg = served
-    backend.urdf = LEG
-    d = browser
-    d.get(server.url + "/live")
-    wait(d, ready)
+    backend.urdf = urdf
+    browser.get(server.url + "/live")
+    wait(browser, ready)
+    return browser, backend
+
+
+def test_the_live_page_poses_the_robot_by_the_live_angles(served, browser):
+    d, backend = live_view_of(LEG, served, browser)
     assert "failed" not in d.execute_script("return document.getElementById('robot3d-note').textContent")
     names = ["hip_flexion", "knee_flexion"]
     for k, (hip, knee) in enumerate(((20.0, -30.0), (45.0, -80.0), (-10.0, -5.0))):
@@ -134,11 +140,7 @@ def test_a_finished_session_is_replayed_in_3d(served, browser):
 
 
 def test_meshes_the_page_cannot_fetch_become_simple_link_geometry(served, browser):
-    server, backend, _cfg = served
-    backend.urdf = MESHES
-    d = browser
-    d.get(server.url + "/live")
-    wait(d, ready)
+    d, backend = live_view_of(MESHES, served, browser)
     note = d.execute_script("return document.getElementById('robot3d-note').textContent")
     assert "2 mesh(es) not resolved: simple link geometry shown" in note
     assert d.execute_script("return rehab.robot3d.simple")

@@ -5,33 +5,15 @@ from __future__ import annotations
 
 import asyncio
 import json
-from contextlib import asynccontextmanager
 
 import pytest
-from aiohttp.test_utils import TestClient, TestServer
-from web_helpers import FakeBackend, csrf_of, run
+from web_helpers import csrf_of, run, served
 
-from rehab_hmi.web.app import COOKIE, Config, make_app
-from rehab_hmi.web.security import Sessions, hash_password
+from rehab_hmi.web.app import COOKIE
 
 PATIENT = {"patient_id": "W1", "age_years": "40", "height_m": "1.75", "mass_kg": "70", "muscle_tone": "0",
            "side": "right"}
 PAGES = ("/patients", "/session/new?patient=W1", "/live", "/results?patient=W1", "/patients/W1/edit")
-
-
-@asynccontextmanager
-async def served(tmp_path, rules, password: str | None = None, clock=None):
-    backend = FakeBackend()
-    cfg = Config(db_path=str(tmp_path / "rehab.db"), rules=rules,
-                 password_hash=hash_password(password) if password else None)
-    sessions = Sessions(ttl_s=60.0, clock=clock) if clock else None
-    client = TestClient(TestServer(make_app(backend, cfg, sessions)))
-    await client.start_server()
-    client.origin = str(client.make_url("")).rstrip("/")
-    try:
-        yield client, backend
-    finally:
-        await client.close()
 
 
 async def page(client, path):

@@ -6,11 +6,13 @@ import re
 import subprocess
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import asynccontextmanager, contextmanager
 from pathlib import Path
 from typing import Any
 
+from rehab_hmi.web.app import Config, make_app
 from rehab_hmi.web.live import LiveState
+from rehab_hmi.web.security import Sessions, hash_password
 from rehab_tools.web_process import wait_for_url, web_node_command
 
 CSRF_RE = re.compile(r'name="csrf" value="([^"]+)"')
@@ -85,6 +87,27 @@ class ThreadedServer:
         asyncio.run_coroutine_threadsafe(self.runner.cleanup(), self.loop).result(30)
         self.loop.call_soon_threadsafe(self.loop.stop)
         self.thread.join(30)
+
+
+@asynccontextmanager
+async def served(tmp_path: Path, rules, password: str | None = None, clock=None, sessions=None, **cfg_kw):
+    """The app on a :class:`FakeBackend` behind aiohttp's test server: (client, backend), the client's `origin`
+    set. `password`: required (hashed); `clock`: sessions of a 60 s TTL and 10 min age on that clock;
+    `cfg_kw`: more of the app's :class:`Config`."""
+    from aiohttp.test_utils import TestClient, TestServer
+
+    backend = FakeBackend()
+    cfg = Config(db_path=str(tmp_path / "rehab.db"), rules=rules,
+                 password_hash=hash_password(password) if password else None, **cfg_kw)
+    if sessions is None and clock is not None:
+        sessions = Sessions(ttl_s=60.0, max_age_s=600.0, clock=clock)
+    client = TestClient(TestServer(make_app(backend, cfg, sessions)))
+    await client.start_server()
+    client.origin = str(client.make_url("")).rstrip("/")
+    try:
+        yield client, backend
+    finally:
+        await client.close()
 
 
 def run(coro):

@@ -36,7 +36,7 @@ from rehab_bag.typestore import rehab_typestore
 from rehab_bag.writer import CHUNK_S, has_leading_stamp
 from rehab_bag.writer_process import BagWriterProcess
 from rehab_contracts.diagnostics import Diagnostics
-from rehab_contracts.loop_manager import RECORDER
+from rehab_contracts.loop_roles import RECORDER
 from rehab_contracts.messages import message_class
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters

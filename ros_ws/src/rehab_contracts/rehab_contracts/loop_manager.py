@@ -16,7 +16,7 @@ a node (its parameters, services, mode topic, diagnostics) and, run alone
 as messages. A lockstep session records the same bag either way (tested
 byte for byte).
 
-A node takes part by its class's ``loop_role`` (:data:`ROLES`) and
+A node takes part by its class's ``loop_role`` (:mod:`~rehab_contracts.loop_roles`) and
 ``loop_*`` methods (see :class:`rehab_contracts.rehab_node.RehabNode`). The
 manager is made by the container when it holds the whole loop (a plant, a
 controller and an interpolator; an evaluator when the set has one).
@@ -48,12 +48,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rehab_contracts.broadcaster import Broadcaster, PeriodCost
+from rehab_contracts.loop_roles import CONTROLLER, HARDWARE, INTERPOLATOR, ROLES, UPDATED
 from rehab_contracts.params import Param
 
-HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER, RECORDER = "hardware", "interpolator", "evaluator", "controller", \
-    "recorder"
-#: the loop's roles in the order of a period (the recorder observes, it takes no part)
-ROLES = (HARDWARE, INTERPOLATOR, EVALUATOR, CONTROLLER)
 #: the roles a composed process needs for its loop to be managed
 REQUIRED = frozenset({HARDWARE, INTERPOLATOR, CONTROLLER})
 
@@ -213,7 +210,7 @@ class LoopManager:
         self.faults.append(reason)
         print(f"loop manager: {reason}\n{traceback.format_exc()}", file=sys.stderr, flush=True)
         role = getattr(node, "loop_role", None)
-        if role in (INTERPOLATOR, EVALUATOR, CONTROLLER) and what.startswith("loop_"):
+        if role in UPDATED and what.startswith("loop_"):
             self.failed[role] = reason            # it no longer takes part in the periods
         for n in self.nodes.values():
             try:
@@ -251,8 +248,7 @@ class LoopManager:
 
     # ------------------------------------------------------------ the loop
     def chain(self) -> list[tuple[str, Any]]:
-        return [(r, self.nodes[r]) for r in (INTERPOLATOR, EVALUATOR, CONTROLLER)
-                if r in self.nodes and r not in self.failed]
+        return [(r, self.nodes[r]) for r in UPDATED if r in self.nodes and r not in self.failed]
 
     def ready(self) -> bool:
         """A period can run: the plant started, and every component is ready

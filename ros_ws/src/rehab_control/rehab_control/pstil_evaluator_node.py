@@ -18,7 +18,8 @@ from sensor_msgs.msg import JointState
 from rehab_contracts import cdr_layout
 from rehab_contracts.common_params import RATE_HZ, wait_subscribers
 from rehab_contracts.diagnostics import WARN, Diagnostics, check_vector
-from rehab_contracts.loop_manager import EVALUATOR, PUBLISH_RATE
+from rehab_contracts.loop_manager import PUBLISH_RATE
+from rehab_contracts.loop_roles import EVALUATOR
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters, params_of, settings_from, start_only_guard
 from rehab_contracts.qos import LOOP_DEPTH

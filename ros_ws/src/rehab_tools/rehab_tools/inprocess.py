@@ -12,6 +12,12 @@ controller core from exactly the parameters the node set gives its nodes
              evaluator (when the set has one): PSTIL k+1 from state k and reference k
              plant: step k with command k and the patient on reference k
 
+(the composed graph's loop manager updates the evaluator before the
+controller, :data:`rehab_contracts.loop_roles.ROLES`; no output of either
+is read by the other within a step, the PSTIL k+1 first by the interpolator
+at step k+1, so the two orders give the same numbers). The cores are called
+here directly, not through that table: each takes its own arguments.
+
 So a run here and the recorded graph run of the same set agree to round-off
 (tested to 1e-9 rad); this is the tool for parameter sweeps and seeds.
 """

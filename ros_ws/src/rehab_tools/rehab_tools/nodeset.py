@@ -38,8 +38,7 @@ from typing import Any
 
 import yaml
 
-#: the roles a node can have in the loop (rehab_contracts.loop_manager)
-ROLES = ("hardware", "interpolator", "evaluator", "controller", "recorder")
+from rehab_contracts.loop_roles import ALL_ROLES
 
 
 class NodeSetError(ValueError):
@@ -223,8 +222,8 @@ def load_nodeset(name_or_path: str) -> NodeSet:
         if not isinstance(params, dict):
             raise NodeSetError(f"{path}: parameters of node '{nname}' must be a mapping")
         role = spec.get("role")
-        if role is not None and role not in ROLES:
-            raise NodeSetError(f"{path}: node '{nname}' has role {role!r}; roles are {', '.join(ROLES)}")
+        if role is not None and role not in ALL_ROLES:
+            raise NodeSetError(f"{path}: node '{nname}' has role {role!r}; roles are {', '.join(ALL_ROLES)}")
         nodes.append(NodeSpec(str(nname), str(spec["package"]), str(spec["executable"]), dict(params),
                               str(role) if role else None))
     duration = data.get("duration_s")
