@@ -23,7 +23,7 @@ from rehab_bag.reader import BagStream
 from rehab_contracts.codes import SafetyState
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import load_nodeset
-from rehab_tools.runner import run_nodeset, session_logs
+from rehab_tools.runner import RunResult, run_nodeset, session_logs
 
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = Path(__file__).resolve().parent / "fault_agent.py"
@@ -126,6 +126,19 @@ class Agent:
         if self.proc is not None and self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
+
+
+def run_with_agent(bag: Path, agent_args: tuple[str, ...], duration_s: float, wall_timeout_s: float,
+                   distributed: bool = False, mode: str = "lockstep") -> tuple[RunResult, dict]:
+    """zhang2011 for `duration_s` (lockstep unless `mode`) recording to `bag`, fault_agent.py `agent_args` in
+    its domain: the run's result and the agent's."""
+    agent = Agent(*agent_args)
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, mode=mode, bag=bag, log=agent.log,
+                          wall_timeout_s=wall_timeout_s, distributed=distributed)
+        return res, agent.result()
+    finally:
+        agent.kill()
 
 
 def rehab_up(*args: str, env: dict | None = None) -> subprocess.Popen:
@@ -306,13 +319,8 @@ def test_second_commander_process_wins_no_step(tmp_path, layout):
     """Lockstep zhang2011; another process floods /rehab/command with
     plausible, well-formed commands with the right step ids for 2 s."""
     bag = tmp_path / "flood"
-    agent = Agent("flood", "--after-step", "500", "--seconds", "2")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=90,
-                          distributed=layout == "distributed")
-        flood = agent.result()
-    finally:
-        agent.kill()
+    res, flood = run_with_agent(bag, ("flood", "--after-step", "500", "--seconds", "2"), 8.0, 90,
+                                distributed=layout == "distributed")
     assert res.ok, res.problems
     got = read_bag(bag)
     last = got["safety"][-1]
@@ -363,12 +371,7 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
     """Composed lockstep zhang2011: e-stop at 5 s (after a whole 4 s circle), held
     2.5 s, reset; 3 s more."""
     bag = tmp_path / "estop"
-    agent = Agent("estop", "--after-step", "5000", "--hold", "2.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=11.0, bag=bag, log=agent.log, wall_timeout_s=120)
-        stop = agent.result()
-    finally:
-        agent.kill()
+    res, stop = run_with_agent(bag, ("estop", "--after-step", "5000", "--hold", "2.5"), 11.0, 120)
     got = read_bag(bag)
     safety = got["safety"]
     estop = first_state(safety, SafetyState.ESTOP)
@@ -548,13 +551,8 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     claim and answers every state k for steps k+1..k+8 (2 s). None is due
     when it arrives: no step is won, and every step is published exactly once."""
     bag = tmp_path / "ahead"
-    agent = Agent("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30")
-    try:
-        run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, bag=bag, log=agent.log, wall_timeout_s=120,
-                    distributed=True)
-        ahead = agent.result()
-    finally:
-        agent.kill()
+    _res, ahead = run_with_agent(bag, ("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30"),
+                                 6.0, 120, distributed=True)
     got = read_bag(bag)
     per_step = states_per_step(bag)
     steps = sorted(per_step)
@@ -584,13 +582,8 @@ def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path
     it (the session is long enough to be running then): the holder answers every step in time, every flood command is counted,
     the stop (an ERROR) reaches the bag, every state is in it."""
     bag = tmp_path / f"random_flood_{layout}"
-    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "1.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=20.0, bag=bag, log=agent.log, wall_timeout_s=180,
-                          distributed=layout == "distributed")
-        flood = agent.result()
-    finally:
-        agent.kill()
+    res, flood = run_with_agent(bag, ("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000",
+                                      "--estop-after", "1.5"), 20.0, 180, distributed=layout == "distributed")
     got = read_bag(bag)
     per_step = states_per_step(bag)
     steps = sorted(per_step)

@@ -115,15 +115,10 @@ def test_estop_in_a_realtime_composed_session_is_answered_while_it_runs(tmp_path
     after the 15 s session had ended; the managed loop serves it from the
     executor's own thread, between two periods."""
     sys.path.insert(0, str(HERE))
-    from test_faults import Agent, first_state
+    from test_faults import first_state, run_with_agent
 
-    agent = Agent("estop", "--after-step", "1500", "--hold", "0.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, mode="realtime", bag=tmp_path / "bag",
-                          log=agent.log, wall_timeout_s=180)
-        stop = agent.result()
-    finally:
-        agent.kill()
+    res, stop = run_with_agent(tmp_path / "bag", ("estop", "--after-step", "1500", "--hold", "0.5"), 6.0, 180,
+                               mode="realtime")
     safety = _safety(tmp_path / "bag")
     estop = first_state(safety, SafetyState.ESTOP)
     assert estop is not None, "the e-stop never reached the plant"
