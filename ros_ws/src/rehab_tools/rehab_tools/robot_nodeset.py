@@ -33,6 +33,7 @@ import numpy as np
 
 from rehab_contracts.params import params_of, setting, settings_from
 from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.topics import PEDAL_SENSOR
 from rehab_contracts.urdf_description import LimitFill
 from rehab_hw_sim.core.robots import complete_urdf, source_urdf, write_completed
 from rehab_tools.nodeset import NodeSet, NodeSetError, NodeSpec
@@ -220,7 +221,7 @@ def robot_nodeset(robot: str, joints: list[str] | None = None, start: list[float
         NodeSpec("plant", "rehab_hw_sim", "plant", {
             "robot": str(path), "initial_positions": q0.tolist(), "mass_scale": 1.0, "coriolis_scale": 1.0,
             "gravity_scale": 1.0, "viscous_friction": 0.0, "patient_share": 0.0, "pedal_frame": pedal_frame,
-            "force_sensor": "contact", "wrench_sensor": "pedal", "hold_kp": hold_kp, "hold_kd": hold_kd,
+            "force_sensor": "contact", "wrench_sensor": PEDAL_SENSOR, "hold_kp": hold_kp, "hold_kd": hold_kd,
             "wait_subscribers": 4}),
         NodeSpec("controller", "rehab_control", "controller", {
             "law": s.law, "kp": kp.tolist(), "kv": kv.tolist(), "compensate_voluntary": False,

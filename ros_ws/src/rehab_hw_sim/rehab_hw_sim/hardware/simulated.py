@@ -24,6 +24,7 @@ from rehab_contracts.hardware_interface import (
     Lifecycle,
 )
 from rehab_contracts.robot_model import RobotModel
+from rehab_contracts.topics import PEDAL_SENSOR
 from rehab_hw_sim.core.simulation import PlantConfig, PlantSimulation
 
 #: the limb scenario's two sensors (akdogan2011: thigh and calf cuffs)
@@ -35,7 +36,7 @@ class SimulatedHardware:
 
     name = "sim"
 
-    def __init__(self, sim: PlantSimulation, pedal_sensor: str = "pedal", limb: Any = None) -> None:
+    def __init__(self, sim: PlantSimulation, pedal_sensor: str = PEDAL_SENSOR, limb: Any = None) -> None:
         self.sim, self.limb = sim, limb
         self.pedal_sensor = pedal_sensor if sim.pedal is not None else None
         sensors = ((self.pedal_sensor,) if self.pedal_sensor else ()) + (LIMB_SENSORS if limb is not None else ())
@@ -55,7 +56,7 @@ class SimulatedHardware:
             from rehab_hw_sim.core.limb_interaction import LimbInteraction, attach
 
             limb = attach(sim, LimbInteraction.from_file(model, p["limb_scenario"]))
-        return cls(sim, str(p.get("wrench_sensor", "pedal")), limb)
+        return cls(sim, str(p.get("wrench_sensor", PEDAL_SENSOR)), limb)
 
     # ------------------------------------------------------------ lifecycle
     def on_configure(self) -> None:
