@@ -23,7 +23,7 @@ from rehab_bag.reader import BagStream
 from rehab_contracts.codes import SafetyState
 from rehab_tools.isolation import DomainLease, isolated_env
 from rehab_tools.nodeset import load_nodeset
-from rehab_tools.runner import run_nodeset
+from rehab_tools.runner import RunResult, run_nodeset, session_logs
 
 ROOT = Path(__file__).resolve().parents[2]
 AGENT = Path(__file__).resolve().parent / "fault_agent.py"
@@ -128,12 +128,31 @@ class Agent:
             self.proc.wait()
 
 
+def run_with_agent(bag: Path, agent_args: tuple[str, ...], duration_s: float, wall_timeout_s: float,
+                   distributed: bool = False, mode: str = "lockstep") -> tuple[RunResult, dict]:
+    """zhang2011 for `duration_s` (lockstep unless `mode`) recording to `bag`, fault_agent.py `agent_args` in
+    its domain: the run's result and the agent's."""
+    agent = Agent(*agent_args)
+    try:
+        res = run_nodeset(load_nodeset("zhang2011"), duration_s=duration_s, mode=mode, bag=bag, log=agent.log,
+                          wall_timeout_s=wall_timeout_s, distributed=distributed)
+        return res, agent.result()
+    finally:
+        agent.kill()
+
+
 def rehab_up(*args: str, env: dict | None = None) -> subprocess.Popen:
     """`rehab up ARGS` as a process; by default without ROS_DOMAIN_ID (it picks a free domain)."""
     if env is None:
         env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     return subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", *args], cwd=ROOT, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+
+
+def rehab_up_zhang2011(bag: Path, layout: str) -> subprocess.Popen:
+    """`rehab up zhang2011` for 60 s recording to `bag`, its nodes composed or distributed (`layout`)."""
+    extra = ["--distributed"] if layout == "distributed" else []
+    return rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
 
 
 @pytest.fixture(autouse=True)
@@ -148,7 +167,7 @@ def test_killed_controller_ends_in_safe_hold_recorded(tmp_path):
     The plant holds the leg (SAFE_HOLD, reason naming the commander), the bag says so
     and the analysis counts the fault."""
     bag = tmp_path / "killed"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     killed: dict = {}
 
     def killer() -> None:
@@ -222,7 +241,7 @@ def test_killed_composed_loop_leaves_its_bag_recoverable_to_the_last_chunk(tmp_p
     from rehab_bag.recover import recover_bag
 
     bag = tmp_path / "killed_loop"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
 
     def killer() -> None:
         end = time.monotonic() + 60
@@ -261,9 +280,8 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     from rehab_bag.typestore import rehab_typestore
 
     bag = tmp_path / f"term_{layout}_{sig.name}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         end = time.monotonic() + 60
         while time.monotonic() < end and not any(bag.glob("*.mcap")):
@@ -301,13 +319,8 @@ def test_second_commander_process_wins_no_step(tmp_path, layout):
     """Lockstep zhang2011; another process floods /rehab/command with
     plausible, well-formed commands with the right step ids for 2 s."""
     bag = tmp_path / "flood"
-    agent = Agent("flood", "--after-step", "500", "--seconds", "2")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=8.0, bag=bag, log=agent.log, wall_timeout_s=90,
-                          distributed=layout == "distributed")
-        flood = agent.result()
-    finally:
-        agent.kill()
+    res, flood = run_with_agent(bag, ("flood", "--after-step", "500", "--seconds", "2"), 8.0, 90,
+                                distributed=layout == "distributed")
     assert res.ok, res.problems
     got = read_bag(bag)
     last = got["safety"][-1]
@@ -358,12 +371,7 @@ def test_long_estop_in_a_composed_session_resumes_bumplessly(tmp_path):
     """Composed lockstep zhang2011: e-stop at 5 s (after a whole 4 s circle), held
     2.5 s, reset; 3 s more."""
     bag = tmp_path / "estop"
-    agent = Agent("estop", "--after-step", "5000", "--hold", "2.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=11.0, bag=bag, log=agent.log, wall_timeout_s=120)
-        stop = agent.result()
-    finally:
-        agent.kill()
+    res, stop = run_with_agent(bag, ("estop", "--after-step", "5000", "--hold", "2.5"), 11.0, 120)
     got = read_bag(bag)
     safety = got["safety"]
     estop = first_state(safety, SafetyState.ESTOP)
@@ -434,9 +442,8 @@ def test_a_sigkilled_rehab_up_leaves_no_orphan_and_a_closed_bag(tmp_path, layout
     for the recorder): every node notices its runner's death, stops in the
     safe state, the recorder drains and closes the bag."""
     bag = tmp_path / f"orphan_{layout}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         pids = wait_for_session(bag, logs)
         p.kill()
@@ -460,7 +467,7 @@ def test_sigint_stops_rehab_up_started_with_sigint_ignored(tmp_path):
     """A background job of a script starts with SIGINT ignored; `rehab up`
     installs its handler anyway, so SIGINT stops it as Ctrl-C does."""
     bag = tmp_path / "sigint_ignored"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     p = subprocess.Popen([sys.executable, "-m", "rehab_tools.cli", "up", "zhang2011", "--duration", "60", "--bag",
                           str(bag)], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
@@ -508,9 +515,8 @@ def test_a_session_holds_loopback_sockets_only(tmp_path, layout):
     (none on 0.0.0.0, none on the machine's external addresses, no
     multicast group), and the session still records."""
     bag = tmp_path / f"sockets_{layout}"
-    logs = bag.parent / (bag.name + ".logs")
-    extra = ["--distributed"] if layout == "distributed" else []
-    p = rehab_up("zhang2011", "--duration", "60", "--bag", str(bag), *extra)
+    logs = session_logs(bag)
+    p = rehab_up_zhang2011(bag, layout)
     try:
         pids = wait_for_session(bag, logs)
         sockets = {re.search(r"(\w+)\.params\.yaml", cmd).group(1): udp_sockets(pid) for pid, cmd in pids.items()}
@@ -545,13 +551,8 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     claim and answers every state k for steps k+1..k+8 (2 s). None is due
     when it arrives: no step is won, and every step is published exactly once."""
     bag = tmp_path / "ahead"
-    agent = Agent("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30")
-    try:
-        run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, bag=bag, log=agent.log, wall_timeout_s=120,
-                    distributed=True)
-        ahead = agent.result()
-    finally:
-        agent.kill()
+    _res, ahead = run_with_agent(bag, ("impersonate", "--after-step", "500", "--seconds", "2", "--offset-nm", "30"),
+                                 6.0, 120, distributed=True)
     got = read_bag(bag)
     per_step = states_per_step(bag)
     steps = sorted(per_step)
@@ -581,13 +582,8 @@ def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path
     it (the session is long enough to be running then): the holder answers every step in time, every flood command is counted,
     the stop (an ERROR) reaches the bag, every state is in it."""
     bag = tmp_path / f"random_flood_{layout}"
-    agent = Agent("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000", "--estop-after", "1.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=20.0, bag=bag, log=agent.log, wall_timeout_s=180,
-                          distributed=layout == "distributed")
-        flood = agent.result()
-    finally:
-        agent.kill()
+    res, flood = run_with_agent(bag, ("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000",
+                                      "--estop-after", "1.5"), 20.0, 180, distributed=layout == "distributed")
     got = read_bag(bag)
     per_step = states_per_step(bag)
     steps = sorted(per_step)
@@ -628,7 +624,7 @@ def test_a_moving_link_without_mass_is_the_plants_own_fault(tmp_path):
     bag = tmp_path / "massless"
     res = run_nodeset(load_nodeset("zhang2011"), duration_s=3.0, bag=bag, log=lambda m: None, distributed=True,
                       wall_timeout_s=120, overrides=[f"plant.robot={urdf}"])
-    plant_log = (bag.parent / (bag.name + ".logs") / "plant.log").read_text(errors="replace")
+    plant_log = (session_logs(bag) / "plant.log").read_text(errors="replace")
     refused = any("plant" in p and "exited early with code 2" in p for p in res.problems)
     if refused:                                  # the model refused at load: nothing ran on it
         print(f"\nmassless moving link: refused at load: {res.problems}")

@@ -16,7 +16,7 @@ from bag_digest import digest
 from rehab_bag.reader import BagStream
 from rehab_contracts.codes import SafetyState
 from rehab_tools.nodeset import load_nodeset
-from rehab_tools.runner import prepare, run_nodeset
+from rehab_tools.runner import prepare, run_nodeset, session_logs
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -115,15 +115,10 @@ def test_estop_in_a_realtime_composed_session_is_answered_while_it_runs(tmp_path
     after the 15 s session had ended; the managed loop serves it from the
     executor's own thread, between two periods."""
     sys.path.insert(0, str(HERE))
-    from test_faults import Agent, first_state
+    from test_faults import first_state, run_with_agent
 
-    agent = Agent("estop", "--after-step", "1500", "--hold", "0.5")
-    try:
-        res = run_nodeset(load_nodeset("zhang2011"), duration_s=6.0, mode="realtime", bag=tmp_path / "bag",
-                          log=agent.log, wall_timeout_s=180)
-        stop = agent.result()
-    finally:
-        agent.kill()
+    res, stop = run_with_agent(tmp_path / "bag", ("estop", "--after-step", "1500", "--hold", "0.5"), 6.0, 180,
+                               mode="realtime")
     safety = _safety(tmp_path / "bag")
     estop = first_state(safety, SafetyState.ESTOP)
     assert estop is not None, "the e-stop never reached the plant"
@@ -147,7 +142,7 @@ def test_a_killed_loop_process_is_reported_and_its_bag_recovered_saying_so(tmp_p
     from rehab_bag.recover import CRASH_NAME
 
     bag = tmp_path / "crash"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     killed: dict = {}
 
     def killer() -> None:
@@ -181,7 +176,7 @@ def test_a_stall_of_the_loop_process_is_on_diagnostics_and_in_the_bag(tmp_path):
     from test_faults import node_pids, recorded_s, wait_until
 
     bag = tmp_path / "stall"
-    logs = bag.parent / (bag.name + ".logs")
+    logs = session_logs(bag)
     stalled: dict = {}
 
     def staller() -> None:

@@ -3,9 +3,17 @@ from __future__ import annotations
 
 import asyncio
 import re
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import asynccontextmanager, contextmanager
+from pathlib import Path
 from typing import Any
 
+from rehab_hmi.web.app import Config, make_app
 from rehab_hmi.web.live import LiveState
+from rehab_hmi.web.security import Sessions, hash_password
+from rehab_tools.web_process import wait_for_url, web_node_command
 
 CSRF_RE = re.compile(r'name="csrf" value="([^"]+)"')
 
@@ -81,6 +89,27 @@ class ThreadedServer:
         self.thread.join(30)
 
 
+@asynccontextmanager
+async def served(tmp_path: Path, rules, password: str | None = None, clock=None, sessions=None, **cfg_kw):
+    """The app on a :class:`FakeBackend` behind aiohttp's test server: (client, backend), the client's `origin`
+    set. `password`: required (hashed); `clock`: sessions of a 60 s TTL and 10 min age on that clock;
+    `cfg_kw`: more of the app's :class:`Config`."""
+    from aiohttp.test_utils import TestClient, TestServer
+
+    backend = FakeBackend()
+    cfg = Config(db_path=str(tmp_path / "rehab.db"), rules=rules,
+                 password_hash=hash_password(password) if password else None, **cfg_kw)
+    if sessions is None and clock is not None:
+        sessions = Sessions(ttl_s=60.0, max_age_s=600.0, clock=clock)
+    client = TestClient(TestServer(make_app(backend, cfg, sessions)))
+    await client.start_server()
+    client.origin = str(client.make_url("")).rstrip("/")
+    try:
+        yield client, backend
+    finally:
+        await client.close()
+
+
 def run(coro):
     return asyncio.run(coro)
 
@@ -89,3 +118,19 @@ def csrf_of(html: str) -> str:
     m = CSRF_RE.search(html)
     assert m, "no CSRF token on the page"
     return m.group(1)
+
+
+@contextmanager
+def web_node(tmp: Path, *params: str) -> Iterator[tuple[str, Path]]:
+    """The web executable as a real process, each of `params` (``name:=value``) a ROS parameter: its address
+    once it serves (asserted, the log shown otherwise) and its log; terminated on leaving."""
+    log = tmp / f"web_{time.monotonic_ns()}.log"
+    with open(log, "w") as f:
+        proc = subprocess.Popen(web_node_command(*params), stdout=f, stderr=subprocess.STDOUT)
+    try:
+        url = wait_for_url(log, proc)
+        assert url, log.read_text()
+        yield url, log
+    finally:
+        proc.terminate()
+        proc.wait(30)
