@@ -214,7 +214,12 @@ class PlantNode(RehabNode):
         self.commander_lost(reason)
 
     def _on_peer_died_signal(self, signum, frame) -> None:  # noqa: ARG002
-        self.peer_fault = "runner"   # what died is read from the runner's file in supervise()
+        self.peer_fault = "runner"   # what died is read from the runner's file (take_peer_fault)
+
+    def take_peer_fault(self) -> None:
+        """The runner's word that a node died (SIGUSR1): safe hold, recorded, naming what died."""
+        self.peer_fault = None
+        self.commander_lost(peer_fault_reason(read_peer_deaths(), self.gate.claim.holder))
 
     def stopping(self) -> None:
         """Stopped before the session's end (SIGINT, SIGTERM, SIGHUP): the
@@ -416,8 +421,7 @@ class PlantNode(RehabNode):
             self.wait_for_graph(now)
             return
         if self.peer_fault is not None:
-            self.peer_fault = None
-            self.commander_lost(peer_fault_reason(read_peer_deaths(), self.gate.claim.holder))
+            self.take_peer_fault()
         elif self.free_running_since is None and not self.commander_present(now):
             holder = self.gate.claim.holder
             self.commander_lost(f"commander '{holder}' left the graph" if holder
@@ -505,6 +509,10 @@ class PlantNode(RehabNode):
     def realtime_tick(self, late_ns: int | None = None) -> None:
         if self.finished or not self.started:
             return
+        if self.peer_fault is not None:
+            # in this period: at 1 kHz under load the executor (supervise) may be many turns behind,
+            # and the runner stops the session half a second after its signal
+            self.take_peer_fault()
         self.drain_commands()
         if not self.answered:
             return
