@@ -52,12 +52,13 @@ FAULTED = (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
 # What the distributed graph does at 1 kHz on the shared 2-core machine (every one of 8 sessions here): the
 # plant -> interpolator -> controller -> plant round trip over DDS takes longer than a period, every command
 # arrives after its step (deadline misses = steps - 1), and the plant's watchdog holds the leg from step ~52
-# to the end. The plant's answer is the safe one, but no fault can be tried on a session that tracks: each
+# to the end. The plant's answer is the safe one, but no fault can be tried on a tracking session there: each
 # test's first check (the session tracked until the fault) fails. What the cell does is printed (README).
 DISTRIBUTED_REALTIME_CANNOT_TRACK = pytest.mark.xfail(
     strict=True, reason="distributed realtime at 1 kHz on this machine: the DDS round trip exceeds the period, "
     "every command is a deadline miss (8999 of 9000 steps), watchdog SAFE_HOLD 'no valid command for 0.051 s' at "
-    "step ~52: the session never tracks, so the fault under test meets a leg already held")
+    "step ~52: the session never tracks, so the fault under test meets a leg already held (also seen in that cell: "
+    "the e-stop served only at the session's end, 5.5 s after the call, the plant's executor starved by its loop)")
 
 
 def tracked_until(safety: list, step: int) -> None:
@@ -224,7 +225,8 @@ def test_long_estop_is_answered_held_and_both_are_recorded(tmp_path_factory, lay
 
 @pytest.mark.parametrize("layout, mode", cells())
 def test_reset_resumes_bumplessly_with_no_second_fault(tmp_path_factory, layout, mode):
-    """The set's law applied after the bad input, the controller frozen while stopped; test_faults' criteria for the resume: within the pre-stop torque
+    """The set's law applied after the bad input, the controller frozen while
+    stopped; test_faults' criteria for the resume: within the pre-stop torque
     envelope, no torque step beyond twice tracking's, the knee under 0.7 of
     its speed limit, tracking again within a second; the only fault is the
     stop; every state recorded, the session finished."""
