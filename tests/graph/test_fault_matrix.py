@@ -53,26 +53,31 @@ FAULTED = (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
 # plant -> interpolator -> controller -> plant round trip over DDS takes longer than a period, every command
 # arrives after its step (deadline misses = steps - 1), and the plant's watchdog holds the leg from step ~52
 # to the end. The plant's answer is the safe one, but no fault can be tried on a tracking session there: each
-# test's first check (the session tracked until the fault) fails. What the cell does is printed (README).
-DISTRIBUTED_REALTIME_CANNOT_TRACK = pytest.mark.xfail(
-    strict=True, reason="distributed realtime at 1 kHz on this machine: the DDS round trip exceeds the period, "
-    "every command is a deadline miss (8999 of 9000 steps), watchdog SAFE_HOLD 'no valid command for 0.051 s' at "
-    "step ~52: the session never tracks, so the fault under test meets a leg already held (also seen in that cell: "
-    "the e-stop served only at the session's end, 5.5 s after the call, the plant's executor starved by its loop)")
+# test's first check (the session tracked until the fault) says so. What the cell does is printed (README).
 
 
-def tracked_until(safety: list, step: int) -> None:
-    """The session tracked until the fault under test at `step`: no safe hold or stop before it."""
+def tracked_until(safety: list, step: int, layout: str, mode: str) -> None:
+    """The session tracked until the fault under test at `step`: no safe hold or stop before it.
+
+    Distributed realtime at 1 kHz may not track at all on this machine (the DDS round trip exceeds the
+    period: every command a deadline miss, the watchdog's safe hold from step ~52; seen in 8 of 8 sessions
+    here): the fault cannot be tried on a tracking session there, and the test says so (xfail, with what
+    the session did) instead of failing; anywhere else an early fault fails the test."""
     early = new_faults(safety, 0, step)
+    if early and (layout, mode) == ("distributed", "realtime"):
+        first = early[0]
+        last = safety[-1]
+        pytest.xfail(f"distributed realtime did not track on this machine: {first.state_name} at step "
+                     f"{first.step} ({first.reason!r}); {last.deadline_misses} deadline misses of {last.step} "
+                     "steps, so the fault under test met a leg already held")
     assert early == [], f"not tracking before step {step}: {[(s.step, s.state_name, s.reason) for s in early[:3]]}"
 
 
 def cells(*which: tuple[str, str]) -> list:
-    """The matrix's (layout, mode) parameters (or those of `which`), distributed realtime marked."""
+    """The matrix's (layout, mode) parameters (or those of `which`)."""
     out = []
     for layout, mode in which or [(lay, m) for lay in ("composed", "distributed") for m in ("lockstep", "realtime")]:
-        marks = [DISTRIBUTED_REALTIME_CANNOT_TRACK] if (layout, mode) == ("distributed", "realtime") else []
-        out.append(pytest.param(layout, mode, marks=marks, id=f"{layout}-{mode}"))
+        out.append(pytest.param(layout, mode, id=f"{layout}-{mode}"))
     return out
 
 
@@ -213,7 +218,7 @@ def test_long_estop_is_answered_held_and_both_are_recorded(tmp_path_factory, lay
     reset (the controller frozen), and the bag records the stop and the reset."""
     f = estop_session(layout, mode, tmp_path_factory)
     e, back, stop = f["estop"], f["back"], f["stop"]
-    tracked_until(f["safety"], stop["stop_step"])
+    tracked_until(f["safety"], stop["stop_step"], layout, mode)
     assert e is not None, [(s.step, s.state_name, s.reason) for s in f["safety"][-5:]]
     assert "fault_agent" in e.reason, e.reason
     assert any(lvl == ERROR and "ESTOP" in m for lvl, _, m in f["diags"])
@@ -231,7 +236,7 @@ def test_reset_resumes_bumplessly_with_no_second_fault(tmp_path_factory, layout,
     its speed limit, tracking again within a second; the only fault is the
     stop; every state recorded, the session finished."""
     f = estop_session(layout, mode, tmp_path_factory)
-    tracked_until(f["safety"], f["stop"]["stop_step"])
+    tracked_until(f["safety"], f["stop"]["stop_step"], layout, mode)
     assert f["estop"] is not None and f["back"] is not None
     assert f["laws_before"] == {LAW}, f["laws_before"]           # tracking on the set's law after the bad input
     assert f["frozen"] == {f"{LAW}:frozen"}, f["frozen"]        # the controller froze while stopped
@@ -252,7 +257,7 @@ def test_bad_mode_and_plan_are_rejected_and_the_session_records_to_its_end(tmp_p
     bag holding the session's last step."""
     f = estop_session(layout, mode, tmp_path_factory)
     sent, res = f["sent"], f["res"]
-    tracked_until(f["safety"], sent["mode_step"])
+    tracked_until(f["safety"], sent["mode_step"], layout, mode)
     assert len(f["rejected_modes"]) == sent["modes"], [d for d in f["diags"] if "mode" in d[1]]
     assert len(f["rejected_plans"]) == sent["plans"], [d for d in f["diags"] if "plan" in d[1]]
     assert f["modes_accepted"] == [], f["modes_accepted"]
@@ -301,7 +306,7 @@ def flood_session(layout: str, mode: str, tmp_path_factory) -> dict:
 def test_second_commander_wins_no_step_and_is_counted(tmp_path_factory, layout, mode):
     f = flood_session(layout, mode, tmp_path_factory)
     flood, last = f["flood"], f["last"]
-    tracked_until(f["safety"], flood["first_step"])
+    tracked_until(f["safety"], flood["first_step"], layout, mode)
     # the flood happened (test_faults: > 500 in lockstep; at 1 kHz distributed the agent shares the two
     # cores with five busy processes and got out 288 in 2 s here)
     assert flood["sent"] > (500 if mode == "lockstep" else 200) and flood["last_step"] > flood["first_step"]
@@ -317,7 +322,7 @@ def test_second_commander_costs_the_holder_nothing(tmp_path_factory, layout, mod
     """The holder keeps the leg: no fault, every step in the bag, the session
     finished (lockstep: every step answered, no timeout)."""
     f = flood_session(layout, mode, tmp_path_factory)
-    tracked_until(f["safety"], f["flood"]["first_step"])
+    tracked_until(f["safety"], f["flood"]["first_step"], layout, mode)
     assert f["res"].ok, f["res"].problems
     assert f["faults"] == [], [(s.step, s.state_name, s.reason) for s in f["faults"][:3]]
     assert f["missing"] == [], f["missing"][:20]
@@ -412,7 +417,7 @@ def test_sigkill_of_the_controller_is_recorded_and_the_leg_held(tmp_path_factory
     the last /rehab/safety, a fault for the analysis); the leg is held where
     it was, in SAFE_HOLD to the end."""
     f = kill_session(layout, mode, tmp_path_factory)
-    tracked_until(f["safety"], f["killed_step"])
+    tracked_until(f["safety"], f["killed_step"], layout, mode)
     assert any("controller" in p and "exited early" in p for p in f["res"].problems), f["res"].problems
     assert f["lost_errors"] and all("controller" in m for m in f["lost_errors"]), f["lost_errors"]
     assert f["last"].commander_faults >= 1
@@ -427,7 +432,7 @@ def test_sigkill_of_the_controller_enters_the_hold_without_a_torque_step(tmp_pat
     tracking torque without a step (5 % of the leg's 200 N m, test_faults),
     no command missing from the bag before it, no state lost."""
     f = kill_session(layout, mode, tmp_path_factory)
-    tracked_until(f["safety"], f["killed_step"])
+    tracked_until(f["safety"], f["killed_step"], layout, mode)
     hold, cmds = f["hold"], f["cmds"]
     assert hold is not None
     assert "commander" in hold.reason and "controller" in hold.reason, hold.reason

@@ -27,6 +27,8 @@ from rehab_contracts.parent_watch import die_with_parent, parent_gone
 WALL_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: a realtime node's executor gets a turn at least every this many periods, time left or not
+EXECUTOR_AT_LEAST = 10
 
 
 def make_executor(kind: str | None = None):
@@ -161,9 +163,14 @@ def _realtime_loop(nodes: Sequence[Node], executor: Any, periodic: tuple[int, Ca
     spins, spin_max_ns = 0, 0    # the executor's turns (counted, not kept: the loop may run for hours)
     ticker.start()
     margin_s = ticker.spin_s + 0.0003   # an idle spin_once costs ~0.1 ms here
+    since = 0                           # periods since the executor's last turn
     while running():
         tick(ticker.wait())
-        if ticker.remaining_s() > margin_s:
+        since += 1
+        # in the time left of a period; at least every EXECUTOR_AT_LEAST periods even without it, so that
+        # an overrun loop still serves the e-stop and reset (once, 5.5 s late: a starved executor)
+        if ticker.remaining_s() > margin_s or since >= EXECUTOR_AT_LEAST:
+            since = 0
             t_spin = time.monotonic_ns()
             executor.spin_once(timeout_sec=0.0)
             spins, spin_max_ns = spins + 1, max(spin_max_ns, time.monotonic_ns() - t_spin)
