@@ -326,7 +326,7 @@ class ControllerNode(RehabNode):
             f = ls.wrench.get(self.p["wrench_topic"])
             if f is not None:
                 force = np.array(f, dtype=float)
-                if not np.all(np.isfinite(force)):
+                if not np.isfinite(force).all():   # the method: no fromnumeric wrapper in the period
                     self.diag.report(WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
                                      stamp=ns_to_stamp(ls.stamp_ns))
                     force = None
@@ -343,7 +343,7 @@ class ControllerNode(RehabNode):
             return
         out = self.core.step(stamp_ns * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2], force)
         robot = out.tau
-        if not np.all(np.isfinite(robot)):
+        if not np.isfinite(robot).all():
             self.diag.report(ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=ns_to_stamp(stamp_ns))
             return
