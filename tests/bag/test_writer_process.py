@@ -14,7 +14,7 @@ from rosbags.highlevel import AnyReader
 
 from rehab_bag.recorder_node import _qos_yaml
 from rehab_bag.typestore import rehab_typestore
-from rehab_bag.writer_process import BagWriterProcess
+from rehab_bag.writer_process import PUMP_MIN, BagWriterProcess
 from rehab_contracts.qos import LOOP_QOS
 
 STORE = rehab_typestore()
@@ -82,9 +82,24 @@ def test_the_loops_pump_never_waits_on_a_stopped_writer(tmp_path):
         os.kill(w.proc.pid, signal.SIGCONT)
     end = time.monotonic() + 60
     while w.pending and time.monotonic() < end:
-        w.pump()
+        w.drain()
         time.sleep(0.001)
     assert w.pending == 0
     w.close()
     assert w.counts[TOPIC] == n and w.lost == 0
     assert positions(tmp_path / "bag") == [i / 1000.0 for i in range(n)]
+
+
+def test_a_pump_waits_for_a_batch_and_drain_sends_the_rest(tmp_path):
+    w = BagWriterProcess(tmp_path / "bag", 0.1, threaded=False)
+    w.add_topic(TOPIC, MSGTYPE, QOS, latched=False, stamped=True)
+    for i in range(PUMP_MIN - 2):
+        w.write(TOPIC, state_cdr(i))
+    assert w.pump() == 0 and w.pending == PUMP_MIN - 1        # the ADD and the messages: one batch later
+    w.write(TOPIC, state_cdr(PUMP_MIN - 2))
+    assert w.pump() == PUMP_MIN - 1 and w.pending == 0
+    w.write(TOPIC, state_cdr(PUMP_MIN - 1))
+    assert w.pump() == 0 and w.drain() == 1 and w.pending == 0
+    w.close()
+    assert w.counts[TOPIC] == PUMP_MIN
+    assert positions(tmp_path / "bag") == [i / 1000.0 for i in range(PUMP_MIN)]

@@ -143,7 +143,7 @@ class RecorderNode(RehabNode):
         is still up: every node of a session gets its stop signal at once, and
         the plant's last status (the safe hold it stopped in) comes after its
         hold, however busy the machine is."""
-        self.writer.pump()           # the loop has stopped: this thread sends what it left (no-op threaded)
+        self.writer.drain()          # the loop has stopped: this thread sends what it left (no-op threaded)
         now = time.monotonic()
         if self.stop_seen is None:
             self.stop_seen = now

@@ -47,6 +47,8 @@ _INDEX = struct.Struct("<H")
 #: the most messages one pump frames: its cost stays a few tens of µs a period, and a queue that grew while the
 #: writer lagged drains at eight times the default session's rate (~8 messages a period)
 PUMP_MOST = 64
+#: a pump sends nothing until this many messages are queued (drain() sends the rest)
+PUMP_MIN = 32
 
 
 class BagWriterProcess:
@@ -100,11 +102,20 @@ class BagWriterProcess:
         return len(self.queue) + (1 if self._held else 0)
 
     def pump(self) -> int:
-        """Without a sender thread: frame what is queued and hand the pipe
-        what it takes now, never waiting (the rest stays for the next call).
-        Returns the messages framed."""
+        """Without a sender thread: once PUMP_MIN messages are queued, frame
+        up to PUMP_MOST and hand the pipe what it takes now, never waiting
+        (the rest stays for the next call). Returns the messages framed."""
+        if self.threaded or self._closed or (not self._held and len(self.queue) < PUMP_MIN):
+            return 0                 # a syscall and the child's wake-up per PUMP_MIN messages, not per period
+        return self._send_some()
+
+    def drain(self) -> int:
+        """Without a sender thread, the loop stopped: as pump(), below PUMP_MIN too."""
         if self.threaded or self._closed:
             return 0
+        return self._send_some()
+
+    def _send_some(self) -> int:
         n = 0
         if not self._held and self.queue:
             blob, n = self._frame(self.queue, PUMP_MOST)
@@ -118,7 +129,7 @@ class BagWriterProcess:
                 self.lost += n + len(self.queue)
                 self.queue.clear()
                 self._held = memoryview(b"")
-                break
+                return 0
             self._held = self._held[done:]
         self.sent += n
         return n
