@@ -45,3 +45,15 @@ def test_canopen_options_are_checked_before_anything_starts(tmp_path):
     assert out.returncode == 2
     assert "--can and --hardware-config need --hardware canopen" in out.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_rehab_bench_canopen_reports_the_hardware_keys():
+    """`rehab bench --canopen`: the driver's realtime loop over emulated drives in their own process, its
+    figures under the hardware.canopen.<rate>hz keys (figures only: nothing about their size is asserted)."""
+    out = subprocess.run([sys.executable, "-m", "rehab_tools.cli", "bench", "--canopen", "--realtime-s", "1",
+                          "--rate", "100", "--json"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    report = json.loads(out.stdout)
+    assert report["hardware.canopen.100hz.periods"] > 0
+    assert 0.0 <= report["hardware.canopen.100hz.late_share"] <= 1.0
+    assert {"work_p50_ms", "work_p99_ms", "work_max_ms", "fault"} <= {k.rsplit(".", 1)[1] for k in report}

@@ -1,7 +1,9 @@
 """rehab bench: benchmarks that print figures (no flag: the loop suite in one
 run, rehab_tools.bench.loop; --loop: transport and lockstep only; --laws:
 control laws; --analysis: bag analysis; --batch: the in-process batch
-runner; --screen: the realtime loop with the therapist's live page open)."""
+runner; --screen: the realtime loop with the therapist's live page open;
+--canopen: the CANopen driver's realtime loop over emulated drives, the
+``hardware.canopen.*`` keys)."""
 from __future__ import annotations
 
 import argparse
@@ -17,6 +19,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from rehab_tools.bench.screen import run_screen_bench
 
         return 0 if run_screen_bench(seconds=args.screen_s, json_out=args.json)["ok"] else 1
+    if args.canopen:
+        # the CANopen driver's loop against emulated drives in their own process; rehab_hw_canopen builds on
+        # rehab_tools (dependencies one way), so its bench runs as its own module, as `rehab up` loads a driver
+        import subprocess
+
+        cmd = [sys.executable, "-m", "rehab_hw_canopen.bench", "--seconds", f"{args.realtime_s:g}"]
+        for rate in args.rate or (500.0, 1000.0):
+            cmd += ["--rate", f"{rate:g}"]
+        return subprocess.call(cmd + (["--json"] if args.json else []))
     if args.studies:  # claim-map throughput and scaling (rehab_studies.studies_bench)
         from rehab_studies.studies_bench import run_studies_bench
 
@@ -84,5 +95,10 @@ def register(sub) -> None:
     s.add_argument("--studies", action="store_true",
                    help="a claim map's cells/s at 1 and 2 Dask workers, the scaling, a 64-worker projection")
     s.add_argument("--cells", type=int, default=8, help="--studies: cells of the map")
+    s.add_argument("--canopen", action="store_true",
+                   help="the CANopen driver's realtime loop over emulated CiA 402 drives in their own process: "
+                   "hardware.canopen.<rate>hz.* (--realtime-s seconds each)")
+    s.add_argument("--rate", type=float, action="append", default=None, metavar="HZ",
+                   help="--canopen: loop rate (repeatable; default 500 and 1000)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_bench)
