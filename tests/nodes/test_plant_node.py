@@ -205,3 +205,25 @@ def test_realtime_counts_deadline_misses_and_holds_the_last_command(harness):
     q = np.array(probe.states[-1].position)
     assert np.all(np.abs(q - Q0) < 0.02), q
     assert q[0] >= Q0[0] - 1e-3
+
+
+def test_a_commander_missing_from_the_graph_for_a_moment_is_not_lost(harness):
+    """Discovery may drop a starved process's node for a moment on a loaded machine: the holder counts as
+    gone only after COMMANDER_ABSENT_S missing (the clock is the call's own `now`: no waiting here)."""
+    probe = Probe(harness, gravity_hold)
+    plant = make_plant(harness)
+    assert harness.spin_until(lambda: len(probe.states) >= 5)
+    assert plant.gate.claim.holder == "probe" and plant.sub_cmd.get_publisher_count() >= 1
+    alive = {"probe": True}
+    plant.node_alive = lambda name: alive.get(name, False)
+    t0 = 1e6                                   # far from the node's own clock: every graph check is due
+    assert plant.commander_present(t0)
+    alive["probe"] = False
+    absent = plant.COMMANDER_ABSENT_S
+    assert plant.commander_present(t0 + 0.2)                      # missing: not yet gone
+    assert plant.commander_present(t0 + 0.2 + absent * 0.9)
+    alive["probe"] = True
+    assert plant.commander_present(t0 + 0.4 + absent)             # back: present again, the absence forgotten
+    alive["probe"] = False
+    assert plant.commander_present(t0 + 0.6 + absent)
+    assert not plant.commander_present(t0 + 0.8 + 2 * absent)     # missing for longer: gone

@@ -179,6 +179,8 @@ class PlantNode(RehabNode):
         self.last_safety = (-1, "")
         self.wall_start = 0.0
         self._graph_check = 0.0
+        self._node_seen = True           # the holder's node at the last graph check
+        self._absent_since: float | None = None   # since when the holder is missing from the graph
         self._draining = False
         self.published_ns = time.perf_counter_ns()
         self.loop_finish = False                    # managed: the session's last state is out, finish after it
@@ -229,8 +231,9 @@ class PlantNode(RehabNode):
             self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, "plant stopped mid-session")
             self.publish_safety(force=True)
             self.finished = True
-            # the recorder (another process) must have it before this one goes
-            getattr(self.pub_safety, "dds", self.pub_safety).wait_for_all_acked(Duration(seconds=0.5))
+            # the recorder (another process) must have it before this one goes (at most 5 s: the runner
+            # waits 10 s for a process to stop; a loaded machine's recorder may take more than 0.5 s to ack)
+            getattr(self.pub_safety, "dds", self.pub_safety).wait_for_all_acked(Duration(seconds=5.0))
 
     def close(self) -> None:
         """Closed before the session's end: the safe state first, recorded;
@@ -378,19 +381,31 @@ class PlantNode(RehabNode):
     def node_alive(self, name: str) -> bool:
         return name in self.get_node_names()
 
+    #: the holder must be missing from the graph this long before it counts as gone [s]: on a loaded machine
+    #: discovery may drop a starved process's endpoints for a moment (a commander that died is reported by the
+    #: runner at once, and a silent one trips the watchdog or the lockstep timeout whatever the graph says)
+    COMMANDER_ABSENT_S = 0.5
+
     def commander_present(self, now: float) -> bool:
         """Is the claim holder still there? Its command publisher matched
-        (checked every call) and its node in the graph (every 0.1 s)."""
+        (checked every call) and its node in the graph (every 0.1 s), or
+        missing for less than COMMANDER_ABSENT_S."""
         holder = self.gate.claim.holder
         if not holder:
             return False
-        if self.sub_cmd.get_publisher_count() < 1:
-            return False
-        if now - self._graph_check >= 0.1:
+        seen = self.sub_cmd.get_publisher_count() >= 1
+        if seen and now - self._graph_check >= 0.1:
             self._graph_check = now
-            if not self.composed and not self.node_alive(holder):
-                return False
-        return True
+            seen = self.composed or self.node_alive(holder)
+            self._node_seen = seen
+        elif seen:
+            seen = self._node_seen
+        if seen:
+            self._absent_since = None
+            return True
+        if self._absent_since is None:
+            self._absent_since = now
+        return now - self._absent_since < self.COMMANDER_ABSENT_S
 
     def commander_lost(self, reason: str) -> None:
         """Safe hold within this period, recorded; in lockstep the plant then

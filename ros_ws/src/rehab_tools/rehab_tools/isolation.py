@@ -11,7 +11,9 @@
   127.0.0.1 (unicast, no multicast group), and whose initial peers cover the
   first 32 participants on 127.0.0.1, so no node opens a socket on 0.0.0.0
   or on the machine's external addresses; the participant lease is short
-  (1 s), so a killed process leaves the graph within about a second. The
+  (2 s, announced every 0.25 s), so a killed process leaves the graph within
+  about two seconds (1 s let a process starved on a loaded machine drop out
+  of the graph for a moment; the runner reports a death at once anyway). The
   profile alone decides: ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``
   (rmw_fastrtps' LOCALHOST range adds a participant-wide UDP transport of its
   own, with sockets on 0.0.0.0 and the Ethernet address; OFF finds no peer).
@@ -56,7 +58,7 @@ FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
       </defaultUnicastLocatorList>
       <builtin>
         <discovery_config>
-          <leaseDuration><sec>1</sec></leaseDuration>
+          <leaseDuration><sec>2</sec></leaseDuration>
           <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
         </discovery_config>
         <metatrafficUnicastLocatorList>
