@@ -28,6 +28,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
@@ -65,9 +66,9 @@ def impersonate(node, ex, a: argparse.Namespace, step, out: dict) -> None:
         ex.spin_once(timeout_sec=0.001)
     sent["on"] = False
     out.update(sent=sent["n"], last_step=step())
-    pub_done = time.monotonic() + 1.0
-    while time.monotonic() < pub_done:
-        ex.spin_once(timeout_sec=0.01)
+    # every command in the plant's reader before this process goes (a writer's unacknowledged samples die
+    # with it: they could never be counted), a condition with a generous timeout
+    out["acked"] = bool(pub.wait_for_all_acked(Duration(seconds=30)))
 
 
 def stop_and_reset(node, a: argparse.Namespace, spin_until, step, out: dict) -> None:
@@ -93,7 +94,6 @@ def send_bad_input(node, spin_until, step, out: dict) -> None:
     """Two bad modes and a bad plan, each well-formed on the wire (issue 20's inputs)."""
     from builtin_interfaces.msg import Duration as Span
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.duration import Duration
     from trajectory_msgs.msg import JointTrajectoryPoint
 
     from rehab_contracts.qos import DIAGNOSTICS_QOS, LATCHED_QOS
@@ -202,9 +202,7 @@ def main(argv: list[str]) -> int:
                 ex.spin_once(timeout_sec=0.001)
             sent["on"] = False
             out.update(sent=sent["n"], last_step=step())
-            pub_done = time.monotonic() + 1.0   # stay a moment: reliable delivery of the last ones completes
-            while time.monotonic() < pub_done:
-                ex.spin_once(timeout_sec=0.01)
+            out["acked"] = bool(pub.wait_for_all_acked(Duration(seconds=30)))   # the last ones delivered
         elif a.what == "impersonate":
             impersonate(node, ex, a, step, out)
         elif a.what == "flood-random":
@@ -241,9 +239,7 @@ def main(argv: list[str]) -> int:
             assert a.estop_after < 0 or fut is not None
             if fut is not None:
                 assert spin_until(fut.done, 20.0) and fut.result().success
-            pub_done = time.monotonic() + 2.0   # reliable delivery of the last ones completes
-            while time.monotonic() < pub_done:
-                ex.spin_once(timeout_sec=0.01)
+            out["acked"] = bool(pub.wait_for_all_acked(Duration(seconds=30)))   # the last ones delivered
         elif a.what == "bad-input":
             send_bad_input(node, spin_until, step, out)
         else:

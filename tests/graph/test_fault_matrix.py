@@ -310,6 +310,7 @@ def test_second_commander_wins_no_step_and_is_counted(tmp_path_factory, layout, 
     # the flood happened (test_faults: > 500 in lockstep; at 1 kHz distributed the agent shares the two
     # cores with five busy processes and got out 288 in 2 s here)
     assert flood["sent"] > (500 if mode == "lockstep" else 200) and flood["last_step"] > flood["first_step"]
+    assert flood["acked"]                                  # every one the agent sent reached the plant's reader
     assert f["won"] == 0
     assert last.rejected_foreign == flood["sent"], (last.rejected_foreign, flood["sent"])
     assert last.rejected_commands >= last.rejected_foreign

@@ -331,7 +331,7 @@ def test_second_commander_process_wins_no_step(tmp_path, layout):
     print(f"\nsecond commander ({layout}): {flood['sent']} commands over steps {flood['first_step']}-{flood['last_step']}; "
           f"steps won {len(won)}; rejected_foreign {last.rejected_foreign}, rejected_commands "
           f"{last.rejected_commands} in the bag's last /rehab/safety; the bag recorded {got['foreign_cmds']} of them")
-    assert flood["sent"] > 500 and flood["last_step"] > flood["first_step"]
+    assert flood["sent"] > 500 and flood["last_step"] > flood["first_step"] and flood["acked"]
     assert won == [] and unanswered == []
     assert last.lockstep_timeouts == 0
     assert last.rejected_foreign == flood["sent"] == last.rejected_commands
@@ -567,7 +567,7 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
           f"before the safe hold at step {k_hold}; "
           f"/joint_states missing {missing}, published twice {len(twice)}; rejected_wrong_step "
           f"{last.rejected_wrong_step}; last safety {last.state_name} {last.reason!r}")
-    assert ahead["sent"] > 500
+    assert ahead["sent"] > 500 and ahead["acked"]      # every one the agent sent reached the plant's reader
     assert missing == 0 and twice == []
     # a command that came in after its state (a late copy) may win one step, then the holder's
     # answer is a second one: caught, safe hold. Nothing sent ahead is ever applied.
@@ -598,7 +598,7 @@ def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path
           f"lockstep timeouts {last.lockstep_timeouts}; steps won {len(won)}, unanswered {len(unanswered)}; "
           f"e-stop at step {stop.step if stop else None}, ERRORs in the bag {got['diag_errors']}; /joint_states "
           f"missing {steps[-1] + 1 - len(steps)}; problems {res.problems}")
-    assert flood["sent"] > 3000
+    assert flood["sent"] > 3000 and flood["acked"]
     assert last.rejected_foreign == flood["sent"] == last.rejected_commands      # every one, exactly
     assert last.lockstep_timeouts == 0 and won == []
     if layout == "composed":
