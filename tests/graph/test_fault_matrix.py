@@ -46,7 +46,7 @@ from rehab_tools.runner import run_nodeset  # noqa: E402
 
 LAW = "computed_torque_rbf"          # zhang2011's law (nodesets/zhang2011.yaml)
 WARN, ERROR = 1, 2
-ESTOP_DURATION_S = 9.0
+ESTOP_DURATION_S = 10.0     # the e-stop at step 4500, held 2 s; the resume needs 2000 steps after the reset (a loaded run reset at 7465)
 FAULTED = (SafetyState.SAFE_HOLD, SafetyState.ESTOP)
 
 # What the distributed graph does at 1 kHz on the shared 2-core machine (every one of 8 sessions here): the
