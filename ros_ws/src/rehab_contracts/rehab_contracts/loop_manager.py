@@ -346,6 +346,8 @@ class LoopManager:
             with self.lock:
                 ok = self.ready()
             if not ok:
+                for work in self.idle:   # no period yet (or none ready): the bag still goes out
+                    work()
                 time.sleep(0.0005)
                 continue
             if realtime_period_ns is not None:
