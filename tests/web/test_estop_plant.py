@@ -92,7 +92,9 @@ def test_the_stop_from_a_live_page_whose_session_ended(plant_and_screen):
         d.get(url + "/live")
         d.find_element(By.ID, "f-password").send_keys(PASSWORD)
         d.find_element(By.ID, "login").click()
-        WebDriverWait(d, 30).until(lambda d: d.current_url.endswith("/live"))
+        # the login form is served at /live itself: the URL says nothing; the session's cookie does
+        WebDriverWait(d, 30).until(lambda d: any(c["name"] == "rehab_session" for c in d.get_cookies()))
+        WebDriverWait(d, 30).until(lambda d: d.current_url.endswith("/live") and d.find_elements(By.ID, "estop-form"))
         cookie = {c["name"]: c["value"] for c in d.get_cookies()}["rehab_session"]
         csrf = d.find_element(By.ID, "estop-form").find_element(By.NAME, "csrf").get_attribute("value")
         req = urllib.request.Request(url + "/logout", data=f"csrf={csrf}".encode(), method="POST",
