@@ -4,6 +4,7 @@ writer that has stopped reading (SIGSTOP) — and loses nothing."""
 from __future__ import annotations
 
 import os
+import select
 import signal
 import threading
 import time
@@ -83,7 +84,7 @@ def test_the_loops_pump_never_waits_on_a_stopped_writer(tmp_path):
     end = time.monotonic() + 60
     while w.pending and time.monotonic() < end:
         w.drain()
-        time.sleep(0.001)
+        select.select([], [w.fd], [], 0.1)      # until the resumed writer has read some: the pipe takes more
     assert w.pending == 0
     w.close()
     assert w.counts[TOPIC] == n and w.lost == 0
