@@ -153,6 +153,10 @@ class LoopManager:
         no thread of its own competes with the loop for the interpreter."""
         self.idle.append(work)
 
+    def run_idle(self) -> None:
+        for work in self.idle:
+            work()
+
     def register(self, role: str, node: Any) -> None:
         if role in self.nodes:
             raise ValueError(f"two nodes with the loop role '{role}' in one process: "
@@ -346,8 +350,7 @@ class LoopManager:
             with self.lock:
                 ok = self.ready()
             if not ok:
-                for work in self.idle:   # no period yet (or none ready): the bag still goes out
-                    work()
+                self.run_idle()   # no period yet (or none ready): the bag still goes out
                 time.sleep(0.0005)
                 continue
             if realtime_period_ns is not None:
@@ -373,8 +376,7 @@ class LoopManager:
                 # while the period has time left; at least every IDLE_AT_LEAST periods (an overrun loop's bag)
                 if ticker is None or ticker.remaining_s() > margin_s or self.periods - idle_at >= self.IDLE_AT_LEAST:
                     idle_at = self.periods
-                    for work in self.idle:
-                        work()
+                    self.run_idle()
             self.cost.add(time.perf_counter_ns() - t0)
             if self._waiting:
                 self.let_in(ticker)
