@@ -1,8 +1,9 @@
 """A process that plays a tester against a running session (tests/graph/test_faults.py):
 
-    fault_agent.py flood --after-step N --seconds S   a second commander: once the plant is at
-        step N, publish well-formed commands with the right step ids for S seconds (on every
-        /joint_states and every millisecond), then print {"sent": ..., "first_step", "last_step"}
+    fault_agent.py flood --after-step N --seconds S [--until-step U]   a second commander: once
+        the plant is at step N, publish well-formed commands with the right step ids for S seconds
+        or until the plant is at step U (on every /joint_states and every millisecond), then print
+        {"sent": ..., "first_step", "last_step", "acked"}
     fault_agent.py estop --after-step N --hold S      call /rehab/emergency_stop once the plant
         is at step N, hold S seconds of simulated time (the lockstep loop goes on stepping with
         the brakes on), call /rehab/reset; print {"stop_step", "reset_step"}
@@ -150,6 +151,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--estop-after", type=float, default=-1.0)
     ap.add_argument("--after-step", type=int, default=1000)
     ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--until-step", type=int, default=-1)
     ap.add_argument("--hold", type=float, default=2.5)
     ap.add_argument("--offset-nm", type=float, default=10.0)
     ap.add_argument("--timeout", type=float, default=60.0)
@@ -198,7 +200,7 @@ def main(argv: list[str]) -> int:
             node.create_subscription(JointState, JOINT_STATES, send, NEWEST_QOS)
             node.create_timer(0.001, send)
             end = time.monotonic() + a.seconds
-            while time.monotonic() < end:
+            while time.monotonic() < end and (a.until_step < 0 or step() < a.until_step):
                 ex.spin_once(timeout_sec=0.001)
             sent["on"] = False
             out.update(sent=sent["n"], last_step=step())

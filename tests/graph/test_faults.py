@@ -313,28 +313,9 @@ def test_sigterm_to_rehab_up_stops_every_node_and_closes_the_bag(tmp_path, layou
     assert last.state == int(SafetyState.SAFE_HOLD) and "stopped" in last.reason, (last.state_name, last.reason)
 
 
-# ---------------------------------------------------------------- (c) a second commander
-@pytest.mark.parametrize("layout", ["composed", "distributed"])
-def test_second_commander_process_wins_no_step(tmp_path, layout):
-    """Lockstep zhang2011; another process floods /rehab/command with
-    plausible, well-formed commands with the right step ids for 2 s."""
-    bag = tmp_path / "flood"
-    res, flood = run_with_agent(bag, ("flood", "--after-step", "500", "--seconds", "2"), 8.0, 90,
-                                distributed=layout == "distributed")
-    assert res.ok, res.problems
-    got = read_bag(bag)
-    last = got["safety"][-1]
-    assert last.state == int(SafetyState.FINISHED)
-    won = [k for k, (_, tau, _) in got["cmd"].items()
-           if k + 1 in got["effort"] and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
-    unanswered = [k for k in got["effort"] if k >= 1 and k - 1 not in got["cmd"]]
-    print(f"\nsecond commander ({layout}): {flood['sent']} commands over steps {flood['first_step']}-{flood['last_step']}; "
-          f"steps won {len(won)}; rejected_foreign {last.rejected_foreign}, rejected_commands "
-          f"{last.rejected_commands} in the bag's last /rehab/safety; the bag recorded {got['foreign_cmds']} of them")
-    assert flood["sent"] > 500 and flood["last_step"] > flood["first_step"] and flood["acked"]
-    assert won == [] and unanswered == []
-    assert last.lockstep_timeouts == 0
-    assert last.rejected_foreign == flood["sent"] == last.rejected_commands
+# (c) a second commander process: tests/graph/test_fault_matrix.py floods /rehab/command in every
+# (layout, mode) cell with the criteria this file had (no step won, every command counted, the holder
+# costs nothing).
 
 
 # ---------------------------------------------------------------- (d) domain ids

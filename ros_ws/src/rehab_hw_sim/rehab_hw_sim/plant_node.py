@@ -182,6 +182,7 @@ class PlantNode(RehabNode):
         self._node_seen = True           # the holder's node at the last graph check
         self._absent_since: float | None = None   # since when the holder is missing from the graph
         self._draining = False
+        self._closing = False             # finish(): the reader's queue counted before the last status
         self.published_ns = time.perf_counter_ns()
         self.loop_finish = False                    # managed: the session's last state is out, finish after it
         try:
@@ -263,6 +264,10 @@ class PlantNode(RehabNode):
             return
         verdict = self.gate.check(msg.commander, int(msg.claim), int(msg.step), self.sim.step_index,
                                   msg.name, msg.effort)
+        if self._closing:      # the session's end: only counted, nothing applied (finish())
+            if verdict.kind is not None:
+                self.reject(verdict.kind, verdict.reason)
+            return
         if verdict.kind is not None:
             self.reject(verdict.kind, verdict.reason)
             if verdict.impersonation and self.started:
@@ -561,6 +566,10 @@ class PlantNode(RehabNode):
         self.publish_measurement()
 
     def finish(self) -> None:
+        # what the command reader still holds arrived during the session: counted (a foreign flood's
+        # last commands) before the last status says how many were rejected; nothing is applied now
+        self._closing = True
+        self.drain_commands()
         self.finished = True
         self.report_rejections(force=True)
         self.publish_episodes()
