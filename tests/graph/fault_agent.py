@@ -10,10 +10,11 @@
 
     fault_agent.py impersonate --after-step N --seconds S   the holder's name and claim copied: on
         every /joint_states k, commands for steps k+1..k+8; print {"sent": ...}
-    fault_agent.py flood-random --after-step N --seconds S --rate R [--estop-after E]   a foreign
-        commander sending R commands per second with random step ids (a reliable keep-all writer:
-        none lost on the way, so the plant must count every one); E seconds into it, an
-        emergency stop; print {"sent": ..., "rate": ..., "stop_step": ...}
+    fault_agent.py flood-random --after-step N --seconds S --rate R [--estop-after E] [--until-step U]
+        a foreign commander sending R commands per second with random step ids (a reliable keep-all
+        writer: none lost on the way, so the plant must count every one) for S seconds or until the
+        plant is at step U; E seconds into it, an emergency stop; print {"sent": ..., "rate": ...,
+        "stop_step": ...}
     fault_agent.py bad-input --after-step N   once the plant is at step N, publish on /rehab/mode
         slotine_li_rbf with sl_rbf_count = inf, then a mode with kp NaN, and on /rehab/plan a
         pan2013-style plan with a waypoint at t = 2e9 s (tests/graph/test_fault_matrix.py);
@@ -221,7 +222,8 @@ def main(argv: list[str]) -> int:
             n, failed, t0 = 0, 0, time.monotonic()
             fut = None
             end = t0 + a.seconds
-            while (now := time.monotonic()) < end:
+            while (now := time.monotonic()) < end and (a.until_step < 0 or step() < a.until_step
+                                                       or (a.estop_after >= 0 and fut is None)):
                 due = int((now - t0) * a.rate)
                 while n + failed < due:
                     c = EffortCommand(commander="intruder", claim=rng.randrange(1, 5), law="flood")
@@ -237,7 +239,7 @@ def main(argv: list[str]) -> int:
                     fut = stop.call_async(StopReset.Request(requester="fault_agent", reason="test: stop in a flood"))
                     out["stop_step"] = step()
                 ex.spin_once(timeout_sec=0.0005)
-            out.update(sent=n, failed=failed, rate=n / a.seconds, last_step=step())
+            out.update(sent=n, failed=failed, rate=n / max(1e-9, time.monotonic() - t0), last_step=step())
             assert a.estop_after < 0 or fut is not None
             if fut is not None:
                 assert spin_until(fut.done, 20.0) and fut.result().success
