@@ -7,6 +7,8 @@ plain class in ``core/laws``; this node only moves messages.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
@@ -326,7 +328,7 @@ class ControllerNode(RehabNode):
             f = ls.wrench.get(self.p["wrench_topic"])
             if f is not None:
                 force = np.array(f, dtype=float)
-                if not np.isfinite(force).all():   # the method: no fromnumeric wrapper in the period
+                if not all(map(math.isfinite, force.tolist())):
                     self.diag.report(WARN, "rejected wrench", "non-finite force; voluntary torque taken as zero",
                                      stamp=ns_to_stamp(ls.stamp_ns))
                     force = None
@@ -338,16 +340,17 @@ class ControllerNode(RehabNode):
         if ref is None:  # rejected first reference: hold where we are
             ref = (q.copy(), np.zeros_like(q), np.zeros_like(q))
         if self.frozen:
-            self.publish_command(stamp_ns, k, np.zeros(len(self.names)), self.core.law_name + ":frozen")
+            self.publish_command(stamp_ns, k, [0.0] * len(self.names), self.core.law_name + ":frozen")
             self.frozen_steps += 1
             return
         out = self.core.step(stamp_ns * 1e-9, 1.0 / self.rate_hz, q, v, ref[0], ref[1], ref[2], force)
         robot = out.tau
-        if not np.isfinite(robot).all():
+        effort = robot.tolist()
+        if not all(map(math.isfinite, effort)):
             self.diag.report(ERROR, "law output", f"{self.core.law_name} produced a non-finite torque; "
                              "sending none (the plant holds)", stamp=ns_to_stamp(stamp_ns))
             return
-        self.publish_command(stamp_ns, k, robot, self.core.law_name)
+        self.publish_command(stamp_ns, k, effort, self.core.law_name)
         if out.voluntary_force is not None:
             sec, nsec = cdr_layout.stamp_parts(stamp_ns)
             mode = InteractionState.MODE_ASSIST if out.mode == "assist" else InteractionState.MODE_RESIST
@@ -355,9 +358,8 @@ class ControllerNode(RehabNode):
                 sec, nsec, k, out.tau_voluntary.tolist(), robot.tolist(), float(out.voluntary_force[0]), 0.0,
                 float(out.voluntary_force[1]), float(out.static_force), float(out.pressing_force), mode), stamp_ns)
 
-    def publish_command(self, stamp_ns: int, k: int, tau: np.ndarray, law: str) -> None:
+    def publish_command(self, stamp_ns: int, k: int, effort: list[float], law: str) -> None:
         sec, nsec = cdr_layout.stamp_parts(stamp_ns)
-        effort = tau.tolist()
         self.pub_cmd.publish_cdr(self.lay_cmd.get(law).pack(sec, nsec, k, effort, self.claim), stamp_ns)
         if self._ls is not None:
             self._ls.command = (self.commander, self.claim, k, self.names, effort)

@@ -73,7 +73,8 @@ class InterpolatorNode(RehabNode):
         self.add_on_set_parameters_callback(start_only_guard(PARAMETERS))
         self.settings = StreamSettings.from_values(self.p)  # ValueError for inconsistent settings: refuse to start
         self.rate_hz = float(self.p["rate_hz"])
-        self.dt = period_ns(self.rate_hz) * 1e-9
+        self.period_ns = period_ns(self.rate_hz)
+        self.dt = self.period_ns * 1e-9
         self.model: RobotModel | None = None
         self.stream: ResumableStream | None = None
         self.pending: list[JointState] = []
@@ -217,17 +218,17 @@ class InterpolatorNode(RehabNode):
         except ValueError as exc:
             self.diag.report(ERROR, "reference", f"cannot sample the reference of step {k}: {exc}")
             return
-        stamp = ns_to_stamp(k * period_ns(self.rate_hz))
+        ns = k * self.period_ns
         if r.clamped:
             n = self.stream.guard.clamps
             if n == 1 or n % 1000 == 0:
                 self.diag.report(WARN, "reference clamped",
                                  f"reference for step {k} clamped to the joint limits / max step ({n} so far)",
-                                 stamp=stamp, values={"clamps": n}, log=n == 1)
-        sec, nsec = cdr_layout.stamp_parts(k * period_ns(self.rate_hz))
+                                 stamp=ns_to_stamp(ns), values={"clamps": n}, log=n == 1)
+        sec, nsec = cdr_layout.stamp_parts(ns)
         self.pub.publish_cdr(self.lay_ref.get(self.stream.plan_id).pack(
             sec, nsec, k, r.q.tolist(), r.qd.tolist(), r.qdd.tolist(), int(r.method),
-            int(getattr(r, "repetition", 0))), k * period_ns(self.rate_hz))
+            int(getattr(r, "repetition", 0))), ns)
         self.published_up_to = max(self.published_up_to, k)
         if self._ls is not None:
             self._ls.refs[k] = r

@@ -61,6 +61,8 @@ class CommandGate:
 
     def __post_init__(self) -> None:
         self.index = {nm: i for i, nm in enumerate(self.names)}
+        self._names = list(self.names)
+        self._answered_set: set[tuple[int, int]] = set(self.answered)   # the deque's members, for `in`
 
     @property
     def rejected_total(self) -> int:
@@ -75,7 +77,7 @@ class CommandGate:
         reason = self.claim.check(commander, claim)
         if reason is not None:
             return self._reject(FOREIGN, reason)
-        if (claim, step) in self.answered:
+        if (claim, step) in self._answered_set:
             v = self._reject(FOREIGN, f"a second command from '{commander}' (claim {claim}) for step {step}, "
                                       "which it answered already: another process uses its identity "
                                       "(or it answers a step twice)")
@@ -87,7 +89,9 @@ class CommandGate:
         if self.published is not None and step > self.published:
             return self._reject(WRONG_STEP, f"command for step {step} before that step's state was published "
                                             f"(last published: step {self.published}): not due")
-        self.answered.append((claim, step))     # answered, validly or not: the holder answers each step once
+        self._remember((claim, step))     # answered, validly or not: the holder answers each step once
+        if names == self._names and len(efforts) == len(names) and all(map(math.isfinite, efforts)):
+            return Verdict(None, "", np.array(efforts, dtype=float))    # the robot's own order, all finite
         reason = self.invalid(names, efforts)
         if reason is not None:
             return self._reject(INVALID, reason)
@@ -95,6 +99,13 @@ class CommandGate:
         for nm, e in zip(names, efforts, strict=True):
             tau[self.index[nm]] = e
         return Verdict(None, "", tau)
+
+    def _remember(self, key: tuple[int, int]) -> None:
+        a = self.answered
+        if a.maxlen is not None and len(a) == a.maxlen:
+            self._answered_set.discard(a[0])
+        a.append(key)
+        self._answered_set.add(key)
 
     def invalid(self, names: Sequence[str], efforts: Sequence[float]) -> str | None:
         n = len(self.names)
