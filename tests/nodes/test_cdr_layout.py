@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from rehab_bag.cdr_canonical import canonical_function
 from rehab_bag.typestore import rehab_typestore
 from rehab_contracts import cdr_layout
-from rehab_msgs.msg import EffortCommand, InteractionState, PstilState, Reference
+from rehab_msgs.msg import EffortCommand, InteractionState, PstilState, Reference, SafetyStatus
 
 NAMES = ["hip_flexion", "knee_flexion", "ankle"]
 NS = 12_345_000_001
@@ -83,3 +83,29 @@ def test_interaction_and_pstil():
                             error_range=[3.0], chi_p=[4.0], chi_v=[5.0], rho=[0.5], rho_max=0.5, level=1))
     data = cdr_layout.pstil_state(NAMES[:1]).pack(SEC, NSEC, 6, [1.0], [2.0], [3.0], [4.0], [5.0], [0.5], 0.5, 1)
     assert data == _canon(p, "rehab_msgs/msg/PstilState")
+
+
+COUNTERS = ("step", "deadline_misses", "late_periods", "lockstep_timeouts", "rejected_commands", "rejected_invalid",
+            "rejected_wrong_step", "rejected_foreign", "commander_faults")
+
+
+@pytest.mark.parametrize(("state", "state_name", "reason", "commander", "saturated"), [
+    (0, "OK", "", "controller", []),
+    (1, "SAFE_HOLD", "watchdog: no valid command for 0.051 s", "", ["knee_flexion"]),
+    (2, "ESTOP", "emergency stop by 'fault_agent': test — stop (ünïcode)", "controller", NAMES),
+    (4, "FINISHED", "a", "ctl", ["x", "yy"]),
+])
+def test_safety_status(state, state_name, reason, commander, saturated):
+    """Every alignment case the strings make (lengths 0-3 mod 4, UTF-8) and
+    counters at both ends of uint64."""
+    counters = [7, 0, 3, 2**64 - 1, 12, 1, 5, 6, 2]
+    msg = _stamped(SafetyStatus(source="plant", state=state, state_name=state_name, stop_category=1, reason=reason,
+                                latched=state != 0, commander=commander, saturations=99,
+                                saturated_joints=saturated))
+    for name, value in zip(COUNTERS, counters, strict=True):
+        setattr(msg, name, value)
+    data = cdr_layout.safety_status("plant", state_name, reason, commander, saturated).pack(
+        SEC, NSEC, state, 1, state != 0, *counters, 99)
+    assert data == _canon(msg, "rehab_msgs/msg/SafetyStatus")
+    back = deserialize_message(data, SafetyStatus)
+    assert back.reason == reason and list(back.saturated_joints) == saturated and back.lockstep_timeouts == 2**64 - 1

@@ -193,3 +193,25 @@ def test_estop_service_is_served_while_the_loop_runs(loops):
     k = loop.plant.sim.step_index
     assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # stepping on with the brakes on
     assert loop.plant.sim.command.brakes
+
+
+def test_an_exception_in_idle_work_is_contained_and_the_work_dropped(loops):
+    """Work the loop runs between periods (the bag's pipe, a transform due)
+    that raises: named, the plant in its safe hold, the loop going on."""
+    loop = Loop(duration_s=0.0)           # until stopped
+    loops.append(loop)
+    calls = {"n": 0}
+
+    def flaky() -> None:
+        calls["n"] += 1
+        if calls["n"] == 50:
+            raise Injected("idle work blew up")
+
+    loop.manager.on_idle(flaky, loop.controller)
+    loop.start()
+    assert loop.wait(lambda: loop.plant.sim.safety.state == SafetyState.SAFE_HOLD)
+    reason = loop.plant.sim.safety.reason
+    assert "node 'controller' failed in idle work flaky" in reason and "Injected" in reason, reason
+    k = loop.plant.sim.step_index
+    assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # the loop goes on (hold torque)
+    assert not loop.error and calls["n"] == 50 and flaky not in loop.manager.idle

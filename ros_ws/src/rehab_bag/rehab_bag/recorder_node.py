@@ -82,7 +82,7 @@ class RecorderNode(RehabNode):
         pumped = self.composed and not self.p["writer_thread"]
         self.writer = BagWriterProcess(self.bag_path, chunk_s, threaded=not pumped)
         if pumped:
-            self._manager.on_idle(self.writer.pump)
+            self._manager.on_idle(self.writer.pump, self)
         self.typestore = rehab_typestore()
         self.last_message = time.monotonic()
         self.stop_seen: float | None = None    # the first draining() call: when the stop came

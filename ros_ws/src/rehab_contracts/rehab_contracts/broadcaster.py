@@ -88,23 +88,26 @@ class Broadcaster:
             observe(data)
         self._to_dds(data, stamp_ns)
 
-    def publish(self, msg: Any) -> None:
+    def publish(self, msg: Any, data: bytes | None = None) -> None:
         """Publish a message object (the low-rate topics: safety status):
-        in-process readers get it at once, observers its CDR."""
+        in-process readers get it at once, observers its CDR. `data`: the
+        message's CDR when the caller packed it already (a layout's: no
+        rclpy serialization, which costs tens of µs a message)."""
         m = self.manager
         if m is None:
-            self.dds.publish(msg)
+            self.dds.publish(msg if data is None else data)
             return
         if not self.typed:
             for handler in m.local.get(self.topic, ()):
                 handler(msg)
         observers = m.observers.get(self.topic)
         if observers:
-            data = serialize_message(msg)
+            if data is None:
+                data = serialize_message(msg)
             for observe in observers:
                 observe(data)
         if self._has_dds_readers():
-            self.dds.publish(msg)
+            self.dds.publish(msg if data is None else data)
             self.published += 1
 
     def _has_dds_readers(self) -> bool:

@@ -176,6 +176,16 @@ def pstil_state(names: Sequence[str]) -> Layout:
     return Layout([*header(), ("u64",), ("strs", list(names)), *[("f64s", n)] * 6, ("f64",), ("u8",)])
 
 
+def safety_status(source: str, state_name: str, reason: str, commander: str,
+                  saturated_joints: Sequence[str]) -> Layout:
+    """rehab_msgs/SafetyStatus: the strings constant (a change of state or
+    reason is a new layout: :class:`LayoutCache`); stamp, state,
+    stop_category, latched, the nine counters from step to commander_faults
+    and saturations vary, in that order."""
+    return Layout([*header(), ("str", source), ("u8",), ("str", state_name), ("u8",), ("str", reason), ("bool",),
+                   *[("u64",)] * 9, ("str", commander), ("u64",), ("strs", list(saturated_joints))])
+
+
 def stamp_parts(ns: int) -> tuple[int, int]:
     """(sec, nanosec) of a time in ns (builtin_interfaces/Time)."""
     return ns // 1_000_000_000, ns % 1_000_000_000

@@ -136,6 +136,7 @@ class LoopManager:
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
         self.idle: list[Callable[[], object]] = []   # the loop thread's work between periods (the bag's pipe)
+        self._idle_owner: dict[int, Any] = {}
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -147,15 +148,25 @@ class LoopManager:
         global _ACTIVE
         _ACTIVE = None
 
-    def on_idle(self, work: Callable[[], object]) -> None:
+    def on_idle(self, work: Callable[[], object], node: Any = None) -> None:
         """`work` runs in the loop's thread after each period's publishes,
         while the period has time left (in lockstep: every period), so that
-        no thread of its own competes with the loop for the interpreter."""
+        no thread of its own competes with the loop for the interpreter and
+        what an observer does at a low rate (a transform) is not done inside
+        a period. An exception in it is contained like a callback's (the
+        node named, the plant in its safe hold) and the work is dropped."""
         self.idle.append(work)
+        self._idle_owner[id(work)] = node
 
     def run_idle(self) -> None:
-        for work in self.idle:
-            work()
+        for work in list(self.idle):
+            try:
+                work()
+            except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
+                self.idle.remove(work)
+                with self.lock:
+                    self.contain(self._idle_owner.get(id(work)) or "idle work",
+                                 f"idle work {getattr(work, '__name__', 'work')}", exc)
 
     def register(self, role: str, node: Any) -> None:
         if role in self.nodes:

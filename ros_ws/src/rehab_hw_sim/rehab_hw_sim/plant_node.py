@@ -43,6 +43,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from rehab_contracts import cdr_layout
+from rehab_contracts.cdr_layout import LayoutCache
 from rehab_contracts.diagnostics import ERROR, OK, WARN, Diagnostics
 from rehab_contracts.loop_manager import HARDWARE
 from rehab_contracts.node_main import WALL_CLOCK, run_node
@@ -139,6 +140,7 @@ class PlantNode(RehabNode):
         self.lay_state = cdr_layout.joint_state(self.names)
         self.lay_patient = cdr_layout.joint_state(self.names, position=False, velocity=False)
         self.lay_clock = cdr_layout.clock()
+        self.lay_safety = LayoutCache(cdr_layout.safety_status, limit=16)
         self.wrench_out = {}
         if self.pub_wrench is not None:
             self.wrench_out[p["wrench_sensor"]] = (self.pub_wrench, cdr_layout.wrench_stamped(p["pedal_frame"]))
@@ -716,7 +718,8 @@ class PlantNode(RehabNode):
             self.diag.report(ERROR, "safety", f"{s.state.name}: {s.reason}", stamp=self.stamp())
         self.last_safety = key
         msg = SafetyStatus()
-        msg.header.stamp = self.stamp()
+        ns = self.sim.step_index * self.period_ns
+        msg.header.stamp = ns_to_stamp(ns)
         msg.source = self.get_name()
         state = SafetyState.FINISHED if finished and s.state == SafetyState.OK else SafetyState(s.state)
         msg.state = int(state)
@@ -735,7 +738,13 @@ class PlantNode(RehabNode):
         msg.commander = self.gate.claim.holder
         msg.saturations = s.saturations
         msg.saturated_joints = [self.names[i] for i in s.saturated_joints]
-        self.pub_safety.publish(msg)
+        sec, nsec = cdr_layout.stamp_parts(ns)
+        data = self.lay_safety.get((msg.source, msg.state_name, msg.reason, msg.commander,
+                                    tuple(msg.saturated_joints))).pack(
+            sec, nsec, msg.state, msg.stop_category, msg.latched, msg.step, msg.deadline_misses, msg.late_periods,
+            msg.lockstep_timeouts, msg.rejected_commands, msg.rejected_invalid,
+            msg.rejected_wrong_step, msg.rejected_foreign, msg.commander_faults, msg.saturations)
+        self.pub_safety.publish(msg, data)
 
 
 NODE_CLASS = PlantNode

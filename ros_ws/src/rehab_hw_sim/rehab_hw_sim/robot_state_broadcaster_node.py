@@ -79,6 +79,11 @@ class RobotStateBroadcasterNode(RehabNode):
         # Serialized states (an observer of the loop, or raw from DDS): only the stamp is read of each, and
         # a state is decoded only when a transform is due (publish_rate_hz of stamp time, 20 Hz of 1 kHz).
         self.loop_subscription(JointState, JOINT_STATES, self.on_state_cdr, observer=True)
+        # managed: a due state is decoded and its transforms published after the period, not inside it
+        # (the loop's idle work; ~0.35 ms at 20 Hz was the slowest thing in a period)
+        self._due: bytes | None = None
+        if self.manager is not None:
+            self.manager.on_idle(self.publish_due, self)
         self.open_when_matched(self.pub, self.p["wait_subscribers"], self.publish_held)
 
     def publish_held(self) -> None:
@@ -110,7 +115,18 @@ class RobotStateBroadcasterNode(RehabNode):
             sec, nanosec = _STAMP.unpack_from(data, 4) if data[1] == 1 else _STAMP_BE.unpack_from(data, 4)
             if 0 <= sec * 1_000_000_000 + nanosec - self.last_ns < self.period_ns:
                 return
+        if self.manager is not None:
+            if self._due is None:     # the first due state is the one published (as unmanaged)
+                self._due = data
+            return
         self.on_state(deserialize_message(data, JointState))
+
+    def publish_due(self) -> None:
+        """Managed (the loop's idle work): the due state's transforms."""
+        data, self._due = self._due, None
+        if data is not None:
+            with self.manager.lock:
+                self.on_state(deserialize_message(data, JointState))
 
     def on_state(self, msg: JointState) -> None:
         if self.kinematics is None:

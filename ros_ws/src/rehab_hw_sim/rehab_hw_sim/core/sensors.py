@@ -51,7 +51,7 @@ def _quantise(x: float, res: float) -> float:
     return round(r) * res if math.isfinite(r) else r * res
 
 
-_NOISE_BLOCK = 1024   # noise samples drawn at once
+_NOISE_BLOCK = 64   # noise samples drawn at once (1024 at once took ~0.25 ms: the slowest period of its 1024)
 
 
 class _ForceSensor:
