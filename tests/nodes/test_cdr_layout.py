@@ -109,3 +109,23 @@ def test_safety_status(state, state_name, reason, commander, saturated):
     assert data == _canon(msg, "rehab_msgs/msg/SafetyStatus")
     back = deserialize_message(data, SafetyStatus)
     assert back.reason == reason and list(back.saturated_joints) == saturated and back.lockstep_timeouts == 2**64 - 1
+
+
+def test_tf_message_of_the_robot_state_broadcaster():
+    """/tf as the broadcaster packs it (frames of lengths 0-3 mod 4) equals
+    rclpy's serialization of the message it used to build."""
+    from tf2_msgs.msg import TFMessage
+
+    from rehab_hw_sim.core.robot_state import Transform
+    from rehab_hw_sim.robot_state_broadcaster_node import to_msg
+
+    transforms = [Transform("base_link", "thigh", (0.0, 0.1, -0.25), (0.0, 0.0, 0.38268343, 0.92387953)),
+                  Transform("thigh", "crus_link", (0.0, 0.0, -0.4), (0.0, 1.0, 0.0, 0.0)),
+                  Transform("crus_link", "foot", (1e-9, -2.0, 3.5), (0.5, 0.5, 0.5, 0.5))]
+    frames = [(t.parent, t.child) for t in transforms]
+    values = [v for t in transforms for v in (SEC, NSEC, *t.translation, *t.rotation)]
+    data = cdr_layout.tf_message(frames).pack(*values)
+    msg = to_msg(transforms, _stamped(JointState()).header.stamp)
+    assert data == _canon(msg, "tf2_msgs/msg/TFMessage")
+    back = deserialize_message(data, TFMessage)
+    assert [t.child_frame_id for t in back.transforms] == ["thigh", "crus_link", "foot"]

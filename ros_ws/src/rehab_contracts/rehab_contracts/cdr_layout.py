@@ -21,7 +21,9 @@ A layout is a list of fields:
 - ``("f64s", n)``: a varying float64 sequence of fixed length n (n = 0: an
   empty sequence, no value to give);
 - ``("str", value)``, ``("strs", values)``: a constant string or string
-  sequence (a layout whose strings change is a new layout: :class:`LayoutCache`).
+  sequence (a layout whose strings change is a new layout: :class:`LayoutCache`);
+- ``("len", n)``: the constant length of a sequence of structs, whose
+  fields follow it, n times.
 """
 from __future__ import annotations
 
@@ -83,6 +85,8 @@ class Layout:
                     self.slots.append((len(args), n))
                     args.extend([0.0] * n)
                     pos += 8 * n
+            elif kind == "len":            # a sequence's constant length (of structs: their fields follow)
+                const_u32(int(f[1]))
             elif kind == "str":
                 const_string(str(f[1]))
             elif kind == "strs":
@@ -184,6 +188,15 @@ def safety_status(source: str, state_name: str, reason: str, commander: str,
     and saturations vary, in that order."""
     return Layout([*header(), ("str", source), ("u8",), ("str", state_name), ("u8",), ("str", reason), ("bool",),
                    *[("u64",)] * 9, ("str", commander), ("u64",), ("strs", list(saturated_joints))])
+
+
+def tf_message(frames: Sequence[tuple[str, str]]) -> Layout:
+    """tf2_msgs/TFMessage of len(frames) transforms (parent, child): each
+    one's stamp, translation x y z and rotation x y z w vary, in that order."""
+    fields: list[tuple] = [("len", len(frames))]
+    for parent, child in frames:
+        fields += [*header(parent), ("str", child), *[("f64",)] * 7]
+    return Layout(fields)
 
 
 def stamp_parts(ns: int) -> tuple[int, int]:

@@ -136,7 +136,7 @@ class LoopManager:
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
         self.idle: list[Callable[[], object]] = []   # the loop thread's work between periods (the bag's pipe)
-        self._idle_owner: dict[int, Any] = {}
+        self._idle_owner: dict[int, tuple[Any, float]] = {}    # id(work) -> (its node, its budget [s])
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -148,25 +148,32 @@ class LoopManager:
         global _ACTIVE
         _ACTIVE = None
 
-    def on_idle(self, work: Callable[[], object], node: Any = None) -> None:
+    def on_idle(self, work: Callable[[], object], node: Any = None, budget_s: float = 0.0) -> None:
         """`work` runs in the loop's thread after each period's publishes,
         while the period has time left (in lockstep: every period), so that
         no thread of its own competes with the loop for the interpreter and
         what an observer does at a low rate (a transform) is not done inside
-        a period. An exception in it is contained like a callback's (the
-        node named, the plant in its safe hold) and the work is dropped."""
+        a period. `budget_s`: what the work may take; realtime, it runs only
+        when that much is left before the next period (work without a budget,
+        the bag's pipe, also at least every IDLE_AT_LEAST periods). An
+        exception in it is contained like a callback's (the node named, the
+        plant in its safe hold) and the work is dropped."""
         self.idle.append(work)
-        self._idle_owner[id(work)] = node
+        self._idle_owner[id(work)] = (node, float(budget_s))
 
-    def run_idle(self) -> None:
+    def run_idle(self, left_s: float | None = None, force: bool = False) -> None:
+        """The idle work; `left_s`: the time left in the period (None: no
+        limit); `force`: the work without a budget runs anyway."""
         for work in list(self.idle):
+            node, budget = self._idle_owner.get(id(work), (None, 0.0))
+            if left_s is not None and left_s <= budget and not (force and budget == 0.0):
+                continue
             try:
                 work()
             except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
                 self.idle.remove(work)
                 with self.lock:
-                    self.contain(self._idle_owner.get(id(work)) or "idle work",
-                                 f"idle work {getattr(work, '__name__', 'work')}", exc)
+                    self.contain(node or "idle work", f"idle work {getattr(work, '__name__', 'work')}", exc)
 
     def register(self, role: str, node: Any) -> None:
         if role in self.nodes:
@@ -385,9 +392,11 @@ class LoopManager:
             self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
             if self.idle:
                 # while the period has time left; at least every IDLE_AT_LEAST periods (an overrun loop's bag)
-                if ticker is None or ticker.remaining_s() > margin_s or self.periods - idle_at >= self.IDLE_AT_LEAST:
+                left = None if ticker is None else ticker.remaining_s() - margin_s
+                force = self.periods - idle_at >= self.IDLE_AT_LEAST
+                if left is None or left > 0 or force:
                     idle_at = self.periods
-                    self.run_idle()
+                    self.run_idle(left, force)
             self.cost.add(time.perf_counter_ns() - t0)
             if self._waiting:
                 self.let_in(ticker)

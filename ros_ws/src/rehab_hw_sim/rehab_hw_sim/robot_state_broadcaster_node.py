@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
+from rehab_contracts import cdr_layout
 from rehab_contracts.diagnostics import WARN, Diagnostics
 from rehab_contracts.node_main import run_node
 from rehab_contracts.params import Param, declare_parameters
@@ -62,6 +63,9 @@ _STAMP_BE = struct.Struct(">iI")
 
 
 class RobotStateBroadcasterNode(RehabNode):
+    #: managed: what publishing a due state's transforms may take of a period's idle time [s]
+    IDLE_BUDGET_S = 0.0004
+
     def __init__(self, **kwargs) -> None:
         super().__init__("robot_state_broadcaster", **kwargs)
         self.diag = Diagnostics(self, hardware_id="rehab_hw_sim")
@@ -80,10 +84,12 @@ class RobotStateBroadcasterNode(RehabNode):
         # a state is decoded only when a transform is due (publish_rate_hz of stamp time, 20 Hz of 1 kHz).
         self.loop_subscription(JointState, JOINT_STATES, self.on_state_cdr, observer=True)
         # managed: a due state is decoded and its transforms published after the period, not inside it
-        # (the loop's idle work; ~0.35 ms at 20 Hz was the slowest thing in a period)
+        # (the loop's idle work, when IDLE_BUDGET_S is left; ~0.35 ms at 20 Hz was the slowest thing in a period)
         self._due: bytes | None = None
+        self._tf_frames: tuple[tuple[str, str], ...] | None = None
+        self._tf_layout: cdr_layout.Layout | None = None
         if self.manager is not None:
-            self.manager.on_idle(self.publish_due, self)
+            self.manager.on_idle(self.publish_due, self, budget_s=self.IDLE_BUDGET_S)
         self.open_when_matched(self.pub, self.p["wait_subscribers"], self.publish_held)
 
     def publish_held(self) -> None:
@@ -150,12 +156,20 @@ class RobotStateBroadcasterNode(RehabNode):
                              stamp=msg.header.stamp)
             return
         self.last_ns = t_ns
-        out = to_msg(self.kinematics.moving(q), msg.header.stamp)
-        if self.gate_open:
-            self.pub.publish(out)
+        transforms = self.kinematics.moving(q)
+        if self.gate_open:   # the CDR from a layout: no message object, no rclpy serialization
+            self.pub.publish_cdr(self.tf_cdr(transforms, t_ns), t_ns)
         else:
-            self.held.append(out)
+            self.held.append(to_msg(transforms, msg.header.stamp))
             del self.held[:-LOOP_DEPTH]  # bounded while nobody listens
+
+    def tf_cdr(self, transforms: list[Transform], t_ns: int) -> bytes:
+        """/tf's CDR for `transforms` stamped `t_ns` (the layout made once for their frames)."""
+        frames = tuple((t.parent, t.child) for t in transforms)
+        if frames != self._tf_frames:
+            self._tf_frames, self._tf_layout = frames, cdr_layout.tf_message(frames)
+        sec, nsec = cdr_layout.stamp_parts(t_ns)
+        return self._tf_layout.pack(*[v for t in transforms for v in (sec, nsec, *t.translation, *t.rotation)])
 
 
 NODE_CLASS = RobotStateBroadcasterNode
