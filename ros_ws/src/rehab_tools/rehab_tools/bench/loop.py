@@ -130,6 +130,19 @@ def _finished_values(bag: Path) -> dict[str, str]:
     return values
 
 
+def _loop_values(bag: Path) -> dict[str, str]:
+    """The loop manager's last report on /diagnostics (periods, late, skipped, worst lateness)."""
+    from rehab_bag.reader import BagStream
+
+    values: dict[str, str] = {}
+    with BagStream(bag) as r:
+        for _, _, msg in r.decoded(["/diagnostics"]):
+            for st in msg.status:
+                if st.name.endswith(": loop manager"):
+                    values = {kv.key: kv.value for kv in st.values}
+    return values
+
+
 def without_recorder(ns: Any) -> Any:
     """The set without its recorder (every start gate counts one reader fewer)."""
     from rehab_tools.runner import RECORDER
@@ -192,6 +205,7 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
             return {"steps": int(duration_s * 1000), **_plant_log_timing(res.logs), "ok": res.ok,
                     "problems": res.problems}
         values = _finished_values(bag)
+        loop_values = _loop_values(bag)
         estop_wall = _estop_wall_s(bag)
         if not values:
             raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
@@ -204,7 +218,8 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
     after = [summary["per_joint"][j].get("mae_after_rad") for j in summary["joints"]]
     return {"mode": mode, "distributed": distributed, "steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
             "us_per_step": wall / steps * 1e6, "probe": probe_out, "estop_wall_s": estop_wall,
-            "rtf": float(values["real_time_factor"]), "values": values, "faults": summary.get("faults", 0),
+            "rtf": float(values["real_time_factor"]), "values": values, "loop": loop_values,
+            "faults": summary.get("faults", 0),
             "mae_after_9s_rad": max((a for a in after if a is not None), default=None),
             "recorder": {"messages": messages, "msgs_per_s": messages / wall, "bytes": size,
                          "bytes_per_min": size / (steps / 1000.0) * 60.0, "lost": sum(max(0, v) for v in lost.values()),
@@ -228,6 +243,7 @@ def _realtime_figures(rt: dict[str, Any]) -> dict[str, Any]:
     v = rt["values"]
     periods = max(1, rt["steps"])
     return {"periods": rt["steps"], "late_periods": int(v.get("late_periods", 0)),
+            "skipped_periods": int(rt["loop"]["skipped"]) if "skipped" in rt["loop"] else None,
             "late_share": int(v.get("late_periods", 0)) / periods, "deadline_misses": int(v.get("deadline_misses", 0)),
             "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
             "faults": rt["faults"], "ok": rt["ok"], "problems": rt["problems"]}
@@ -266,6 +282,8 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
         periods = max(1, rt["steps"])
         report["realtime"] = {
             "seconds": realtime_s, "periods": rt["steps"], "late_periods": int(v.get("late_periods", 0)),
+            "skipped_periods": int(rt["loop"]["skipped"]) if "skipped" in rt["loop"] else None,
+            "worst_late_us": float(rt["loop"]["worst_late_us"]) if "worst_late_us" in rt["loop"] else None,
             "late_share": int(v.get("late_periods", 0)) / periods,
             "deadline_misses": int(v.get("deadline_misses", 0)), "wall_s": rt["wall_s"], "faults": rt["faults"],
             "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
@@ -359,7 +377,8 @@ def print_report(r: dict[str, Any]) -> None:
         met = s["late_share"] <= GOALS["realtime.late_share"]
         print(f"  late periods {s['late_periods']} of {s['periods']} = {100 * s['late_share']:.3f} % "
               f"(goal <= {100 * GOALS['realtime.late_share']:g} %: {'met' if met else 'NOT met'}); deadline misses "
-              f"{s['deadline_misses']}; faults {s['faults']}; {s['wall_s']:.2f} s wall")
+              f"{s['deadline_misses']}; skipped periods {s.get('skipped_periods')} (goal 0), worst start "
+              f"{s.get('worst_late_us')} us late; faults {s['faults']}; {s['wall_s']:.2f} s wall")
         if lat:
             print(f"  latency state -> command accepted: p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, "
                   f"p99.9 {lat['p999']:.0f} us")
