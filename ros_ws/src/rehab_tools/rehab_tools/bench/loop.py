@@ -10,7 +10,9 @@
    transport's rate; ``overhead_ratio`` = managed µs per step / the batch
    runner's (``batch.us_per_step``, same run); and the managed loop without
    the recorder, for ``recorder.loop_cost_us`` (what recording adds to a
-   period).
+   period): LOCKSTEP_PAIRS sessions with and without it alternated, the
+   figures the means of each (a single pair's difference was within the
+   machine's run-to-run spread: 22-42 µs from one pair, 3-8 µs from two).
 3. realtime: the composed default set at 1 kHz for `realtime_s` (60 s) with
    the recorder: share of late periods, latency from a state published to
    its command accepted (p50/p99/p99.9), deadline misses, faults, tracking
@@ -249,6 +251,10 @@ def _realtime_figures(rt: dict[str, Any]) -> dict[str, Any]:
             "faults": rt["faults"], "ok": rt["ok"], "problems": rt["problems"]}
 
 
+#: lockstep sessions with and without the recorder, alternated (recorder.loop_cost_us is their difference)
+LOCKSTEP_PAIRS = 2
+
+
 def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: float = 60.0,
                    json_out: bool = False, parts: tuple[str, ...] = ("transport", "lockstep", "realtime", "batch",
                                                                      "estop", "reader", "screen"),
@@ -263,19 +269,26 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
                                "cpu_ratio_single_over_events": tr["single"]["cpu_us_per_round_trip"]
                                / tr["events"]["cpu_us_per_round_trip"]}
     if "lockstep" in parts:
-        composed = session(duration_s)
+        # with and without the recorder alternated, A B A B (the difference of two runs of ~220 us a step
+        # is within the machine's run-to-run spread); the figures are the means of each pair
+        withs, bares = [], []
+        for _ in range(LOCKSTEP_PAIRS):
+            withs.append(session(duration_s))
+            bares.append(session(duration_s, recorder=False))
         distributed = session(duration_s, distributed=True)
-        bare = session(duration_s, recorder=False)
-        report["lockstep"] = {"steps_per_s": composed["steps_per_s"], "rtf": composed["rtf"],
-                              "us_per_step": composed["us_per_step"], "us_per_step_without_recorder":
-                              bare["us_per_step"],
+        us_with = sum(r["us_per_step"] for r in withs) / len(withs)
+        us_bare = sum(r["us_per_step"] for r in bares) / len(bares)
+        report["lockstep"] = {"steps_per_s": 1e6 / us_with, "rtf": sum(r["rtf"] for r in withs) / len(withs),
+                              "us_per_step": us_with, "us_per_step_without_recorder": us_bare,
+                              "runs_us_per_step": [r["us_per_step"] for r in withs],
+                              "runs_us_per_step_without_recorder": [r["us_per_step"] for r in bares],
                               "distributed_rtf": distributed["rtf"],
                               "distributed_steps_per_s": distributed["steps_per_s"],
-                              "composed_over_distributed": composed["steps_per_s"] / distributed["steps_per_s"],
-                              "ok": composed["ok"] and distributed["ok"],
-                              "problems": composed["problems"] + distributed["problems"]}
+                              "composed_over_distributed": 1e6 / us_with / distributed["steps_per_s"],
+                              "ok": all(r["ok"] for r in withs) and distributed["ok"],
+                              "problems": [p for r in withs for p in r["problems"]] + distributed["problems"]}
         if "transport" in report:
-            report["lockstep"]["fraction_of_transport"] = composed["steps_per_s"] / report["transport"]["rate_hz"]
+            report["lockstep"]["fraction_of_transport"] = 1e6 / us_with / report["transport"]["rate_hz"]
     if "realtime" in parts:
         rt = session(realtime_s, mode="realtime", keep=keep)
         v = rt["values"]
