@@ -270,16 +270,17 @@ def test_bad_mode_and_plan_are_rejected_and_the_session_records_to_its_end(tmp_p
 # ---------------------------------------------------------------- 2: a second commander
 def flood_session(layout: str, mode: str, tmp_path_factory) -> dict:
     """A second process floods /rehab/command for 2 s (or until step 3500 of
-    the session's 5000) with well-formed commands for the right steps, near
-    the applied torque. It ends before the session does, so every command it
-    sent reaches the plant while the session runs (a command arriving after
-    the session's end is not the session's: lockstep runs faster than real
-    time and once outran a 2 s flood, 26 of its commands arriving after the
-    last status)."""
+    the session's 8000) with well-formed commands for the right steps, near
+    the applied torque. It ends well before the session does, so every
+    command it sent reaches the plant while the session runs (a command
+    arriving after the session's end is not the session's: lockstep runs
+    faster than real time and once outran a 2 s flood, 26 of its commands
+    arriving after the last status; and the agent, starved on two cores,
+    sees the plant's step up to ~1500 steps late)."""
     def run(bag: Path) -> dict:
         agent = Agent("flood", "--after-step", "500", "--seconds", "2", "--until-step", "3500")
         try:
-            res = run_set(layout, mode, bag, 5.0, log=agent.log)
+            res = run_set(layout, mode, bag, 8.0, log=agent.log)
             flood = agent.result()
         finally:
             agent.kill()

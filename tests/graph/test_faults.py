@@ -558,16 +558,20 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
 
 @pytest.mark.parametrize("layout", ["composed", "distributed"])
 def test_a_random_flood_costs_the_holder_nothing_and_is_counted_exactly(tmp_path, layout):
-    """Lockstep zhang2011 (6 s); a foreign process sends ~5000 commands per
-    second with random step ids and claims for 3 s or until step 4500 (the
-    session still running: every command arrives while it does), and presses
+    """Lockstep zhang2011; a foreign process sends ~5000 commands per second
+    with random step ids and claims for 3 s or until step 4500, and presses
     the e-stop 0.5 s into it: the holder answers every step in time, every
     flood command is counted, the stop (an ERROR) reaches the bag, every
-    state is in it."""
+    state is in it. The session outlasts the flood by far, so every command
+    arrives while it runs: 20 s composed (lockstep there runs ~4x real time,
+    and the starved agent once saw the plant's step ~1500 steps late: 294
+    commands of a 6 s session arrived after its last status), 6 s
+    distributed (~0.6x real time under the flood: the flood ends by step
+    ~2500)."""
     bag = tmp_path / f"random_flood_{layout}"
     res, flood = run_with_agent(bag, ("flood-random", "--after-step", "500", "--seconds", "3", "--rate", "5000",
-                                      "--estop-after", "0.5", "--until-step", "4500"), 6.0, 180,
-                                distributed=layout == "distributed")
+                                      "--estop-after", "0.5", "--until-step", "4500"),
+                                6.0 if layout == "distributed" else 20.0, 180, distributed=layout == "distributed")
     got = read_bag(bag)
     per_step = states_per_step(bag)
     steps = sorted(per_step)
