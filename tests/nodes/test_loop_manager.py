@@ -214,4 +214,4 @@ def test_an_exception_in_idle_work_is_contained_and_the_work_dropped(loops):
     assert "node 'controller' failed in idle work flaky" in reason and "Injected" in reason, reason
     k = loop.plant.sim.step_index
     assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # the loop goes on (hold torque)
-    assert not loop.error and calls["n"] == 50 and flaky not in loop.manager.idle
+    assert not loop.error and calls["n"] == 50 and all(w.work is not flaky for w in loop.manager.idle)

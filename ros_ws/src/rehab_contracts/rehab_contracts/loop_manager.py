@@ -83,6 +83,15 @@ class LoopState:
     late_ns: int | None = None              # realtime: how late this period started
 
 
+@dataclass
+class IdleWork:
+    """Work the loop's thread does between periods (:meth:`LoopManager.on_idle`)."""
+
+    work: Callable[[], object]
+    node: Any = None            # whose work it is (named when it fails)
+    budget_s: float = 0.0       # realtime: runs only when this much of the period is left
+
+
 class ManagedSubscription:
     """A loop subscription in a managed process: its messages come typed
     through the loop (or, for the low-rate topics, as local deliveries); its
@@ -135,8 +144,7 @@ class LoopManager:
         self.cost = PeriodCost()              # what a period's work takes (read → write, the broadcasts)
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
-        self.idle: list[Callable[[], object]] = []   # the loop thread's work between periods (the bag's pipe)
-        self._idle_owner: dict[int, tuple[Any, float]] = {}    # id(work) -> (its node, its budget [s])
+        self.idle: list[IdleWork] = []        # the loop thread's work between periods (the bag's pipe, /tf)
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -158,22 +166,20 @@ class LoopManager:
         the bag's pipe, also at least every IDLE_AT_LEAST periods). An
         exception in it is contained like a callback's (the node named, the
         plant in its safe hold) and the work is dropped."""
-        self.idle.append(work)
-        self._idle_owner[id(work)] = (node, float(budget_s))
+        self.idle.append(IdleWork(work, node, float(budget_s)))
 
     def run_idle(self, left_s: float | None = None, force: bool = False) -> None:
         """The idle work; `left_s`: the time left in the period (None: no
         limit); `force`: the work without a budget runs anyway."""
-        for work in list(self.idle):
-            node, budget = self._idle_owner.get(id(work), (None, 0.0))
-            if left_s is not None and left_s <= budget and not (force and budget == 0.0):
+        for w in list(self.idle):
+            if left_s is not None and left_s <= w.budget_s and not (force and w.budget_s == 0.0):
                 continue
             try:
-                work()
+                w.work()
             except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
-                self.idle.remove(work)
+                self.idle.remove(w)
                 with self.lock:
-                    self.contain(node or "idle work", f"idle work {getattr(work, '__name__', 'work')}", exc)
+                    self.contain(w.node or "idle work", f"idle work {getattr(w.work, '__name__', 'work')}", exc)
 
     def register(self, role: str, node: Any) -> None:
         if role in self.nodes:

@@ -120,28 +120,18 @@ def transport_round_trip(steps: int, executor_kind: str, domain_id: int) -> dict
             "rate_hz": 1e6 / p50, "cpu_us_per_round_trip": cpu}
 
 
-def _finished_values(bag: Path) -> dict[str, str]:
+def _last_reports(bag: Path, *names: str) -> dict[str, dict[str, str]]:
+    """The values of the last /diagnostics status whose name ends with ": NAME", for each name
+    ("finished": the plant's timing; "loop manager": periods, late, skipped, worst lateness)."""
     from rehab_bag.reader import BagStream
 
-    values: dict[str, str] = {}
+    values: dict[str, dict[str, str]] = {n: {} for n in names}
     with BagStream(bag) as r:
         for _, _, msg in r.decoded(["/diagnostics"]):
             for st in msg.status:
-                if st.name.endswith(": finished"):
-                    values = {kv.key: kv.value for kv in st.values}
-    return values
-
-
-def _loop_values(bag: Path) -> dict[str, str]:
-    """The loop manager's last report on /diagnostics (periods, late, skipped, worst lateness)."""
-    from rehab_bag.reader import BagStream
-
-    values: dict[str, str] = {}
-    with BagStream(bag) as r:
-        for _, _, msg in r.decoded(["/diagnostics"]):
-            for st in msg.status:
-                if st.name.endswith(": loop manager"):
-                    values = {kv.key: kv.value for kv in st.values}
+                for n in names:
+                    if st.name.endswith(f": {n}"):
+                        values[n] = {kv.key: kv.value for kv in st.values}
     return values
 
 
@@ -206,8 +196,8 @@ def session(duration_s: float, *, mode: str = "lockstep", distributed: bool = Fa
         if not recorder:
             return {"steps": int(duration_s * 1000), **_plant_log_timing(res.logs), "ok": res.ok,
                     "problems": res.problems}
-        values = _finished_values(bag)
-        loop_values = _loop_values(bag)
+        reports = _last_reports(bag, "finished", "loop manager")
+        values, loop_values = reports["finished"], reports["loop manager"]
         estop_wall = _estop_wall_s(bag)
         if not values:
             raise RuntimeError(f"the plant did not report its timing; problems: {res.problems}")
@@ -291,16 +281,10 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
             report["lockstep"]["fraction_of_transport"] = 1e6 / us_with / report["transport"]["rate_hz"]
     if "realtime" in parts:
         rt = session(realtime_s, mode="realtime", keep=keep)
-        v = rt["values"]
-        periods = max(1, rt["steps"])
         report["realtime"] = {
-            "seconds": realtime_s, "periods": rt["steps"], "late_periods": int(v.get("late_periods", 0)),
-            "skipped_periods": int(rt["loop"]["skipped"]) if "skipped" in rt["loop"] else None,
+            **_realtime_figures(rt), "seconds": realtime_s, "wall_s": rt["wall_s"],
             "worst_late_us": float(rt["loop"]["worst_late_us"]) if "worst_late_us" in rt["loop"] else None,
-            "late_share": int(v.get("late_periods", 0)) / periods,
-            "deadline_misses": int(v.get("deadline_misses", 0)), "wall_s": rt["wall_s"], "faults": rt["faults"],
-            "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
-            "mae_after_9s_rad": rt["mae_after_9s_rad"], "ok": rt["ok"], "problems": rt["problems"]}
+            "mae_after_9s_rad": rt["mae_after_9s_rad"]}
         report["recorder"] = rt["recorder"]
     if "lockstep" in report:
         report.setdefault("recorder", {})["loop_cost_us"] = (report["lockstep"]["us_per_step"]

@@ -28,7 +28,7 @@ def _cpu_s(pid: int) -> float:
 
 def _run(seconds: float, web_node: bool, page: bool, tmp: Path) -> dict[str, Any]:
     from rehab_analysis.bag_analysis import analyze_bag
-    from rehab_tools.bench.loop import _finished_values
+    from rehab_tools.bench.loop import _last_reports
     from rehab_tools.browser import chromium
     from rehab_tools.isolation import DomainLease, isolated_env
     from rehab_tools.nodeset import load_nodeset
@@ -64,7 +64,7 @@ def _run(seconds: float, web_node: bool, page: bool, tmp: Path) -> dict[str, Any
             if web is not None:
                 os.killpg(web.pid, signal.SIGINT)
                 web.wait(30)
-    v = _finished_values(bag)
+    v = _last_reports(bag, "finished")["finished"]
     periods = max(1, int(v.get("steps", 0)))
     summary = analyze_bag(bag, after_s=9.0)
     after = [summary["per_joint"][j].get("mae_after_rad") for j in summary["joints"]]
