@@ -65,6 +65,22 @@ def test_a_command_is_due_only_once_its_steps_state_is_out():
     assert gate.rejected == {FOREIGN: 0, WRONG_STEP: 1, INVALID: 0}
 
 
+def test_a_command_sent_before_its_steps_state_went_out_is_not_due_when_taken_after_it():
+    """Sent ahead for step 8 while the plant was at 7, queued in its reader,
+    taken only once state 8 is out: its source timestamp gives it away. The
+    holder's answer, sent after the state, is accepted; a transport that
+    says nothing of when a command was sent is checked as before."""
+    gate = held_gate()
+    gate.publish(8, wall_ns=3_000_000)
+    ahead = gate.check("controller", 1, 8, 8, NAMES, [9.0, 9.0], sent_ns=1_000_000)
+    assert ahead.kind == WRONG_STEP and "2000 us before" in ahead.reason and not ahead.impersonation
+    v = gate.check("controller", 1, 8, 8, NAMES, [2.0, 2.0], sent_ns=3_000_050)
+    assert v.kind is None and np.array_equal(v.tau, [2.0, 2.0])     # not taken for a second answer either
+    gate.publish(9)
+    assert gate.check("controller", 1, 9, 9, NAMES, [0.0, 0.0], sent_ns=5).kind is None   # no publish time known
+    assert gate.rejected == {FOREIGN: 0, WRONG_STEP: 1, INVALID: 0}
+
+
 def test_rejections_are_reported_first_one_by_one_then_in_summaries():
     from rehab_hw_sim.core.command_gate import RejectionDigest
 

@@ -42,6 +42,7 @@ from rehab_msgs.msg import ControlMode, EffortCommand, ExercisePlan
 from rehab_msgs.srv import StopReset
 
 RATE = 1000.0
+IMPOSTOR_LAW = "impostor"     # the law field of the impostor's commands (the bag tells them apart by it)
 
 
 def impersonate(node, ex, a: argparse.Namespace, step, out: dict) -> None:
@@ -54,7 +55,7 @@ def impersonate(node, ex, a: argparse.Namespace, step, out: dict) -> None:
             return
         k = step_of(s.header.stamp, RATE)
         for j in range(k + 1, k + 9):
-            c = EffortCommand(commander="controller", claim=1, law="impostor")
+            c = EffortCommand(commander="controller", claim=1, law=IMPOSTOR_LAW)
             c.header.stamp = s.header.stamp
             c.step = j
             c.name = list(s.name)

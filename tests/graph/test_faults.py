@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fault_agent import IMPOSTOR_LAW
 
 from rehab_analysis.bag_analysis import analyze_bag
 from rehab_bag.reader import BagStream
@@ -75,8 +76,10 @@ def wait_until(predicate, timeout: float = 60.0, poll: float = 0.05) -> bool:
 
 def read_bag(bag: Path) -> dict:
     """The bag's states (step -> q, applied effort), references, the controller's commands (and
-    how many other commands it recorded), safety statuses."""
-    got: dict = {"q": {}, "effort": {}, "ref": {}, "cmd": {}, "foreign_cmds": 0, "safety": [], "diag_errors": 0}
+    how many other commands it recorded; an impostor's, sent with the controller's name and claim,
+    step -> their efforts), safety statuses."""
+    got: dict = {"q": {}, "effort": {}, "ref": {}, "cmd": {}, "foreign_cmds": 0, "impostor": {}, "safety": [],
+                 "diag_errors": 0}
     with BagStream(bag) as b:
         for topic, _, m in b.decoded(["/joint_states", "/rehab/reference", "/rehab/command", "/rehab/safety",
                                       "/diagnostics"]):
@@ -86,7 +89,10 @@ def read_bag(bag: Path) -> dict:
             elif topic == "/rehab/reference":
                 got["ref"][int(m.step)] = np.array(m.position)
             elif topic == "/rehab/command":
-                if m.commander == "controller":
+                if m.law == IMPOSTOR_LAW:
+                    got["impostor"].setdefault(int(m.step), []).append(np.array(m.effort))
+                    got["foreign_cmds"] += 1
+                elif m.commander == "controller":
                     got["cmd"][int(m.step)] = (m.commander, np.array(m.effort), m.law)
                 else:
                     got["foreign_cmds"] += 1
@@ -541,11 +547,16 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     twice = [k for k, n in per_step.items() if n > 1]
     hold = first_state(got["safety"], SafetyState.SAFE_HOLD)
     k_hold = int(hold.step) if hold is not None else steps[-1] + 1
-    won = [k for k, (_, tau, _) in got["cmd"].items() if k + 1 in got["effort"] and k < k_hold - 1
-           and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
+    # A step is won when the torque applied is one of the impostor's commands for it (its commands carry
+    # the holder's name: a starved impostor's late copies are recorded after the holder's answer).
+    won = [k for k, taus in got["impostor"].items() if k + 1 in got["effort"]
+           and any(np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9) for tau in taus)]
+    not_holders = [k for k, (_, tau, _) in got["cmd"].items() if k + 1 in got["effort"] and k < k_hold - 1
+                   and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
     last = got["safety"][-1]
-    print(f"\ncommands sent ahead: {ahead['sent']} over steps up to {ahead['last_step']}; steps won {len(won)} "
-          f"before the safe hold at step {k_hold}; "
+    print(f"\ncommands sent ahead: {ahead['sent']} over steps up to {ahead['last_step']} "
+          f"({sum(map(len, got['impostor'].values()))} recorded); steps won {len(won)}, not the holder's torque "
+          f"{len(not_holders)} before the safe hold at step {k_hold}; "
           f"/joint_states missing {missing}, published twice {len(twice)}; rejected_wrong_step "
           f"{last.rejected_wrong_step}; last safety {last.state_name} {last.reason!r}")
     assert ahead["sent"] > 500 and ahead["acked"]      # every one the agent sent reached the plant's reader
@@ -553,6 +564,7 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     # a command that came in after its state (a late copy) may win one step, then the holder's
     # answer is a second one: caught, safe hold. Nothing sent ahead is ever applied.
     assert len(won) <= 1 and (not won or (hold is not None and "impersonated" in hold.reason)), (won, hold)
+    assert len(not_holders) <= len(won), not_holders      # every other step before the hold: the holder's torque
     assert last.rejected_commands >= ahead["sent"] - len(won)      # every other one counted
 
 

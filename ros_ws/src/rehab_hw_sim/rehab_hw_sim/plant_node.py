@@ -53,6 +53,7 @@ from rehab_contracts.qos import LATCHED_QOS, LOOP_QOS, SAFETY_QOS
 from rehab_contracts.rehab_node import RehabNode
 from rehab_contracts.robot_model import RobotModel
 from rehab_contracts.stamps import ns_to_stamp, period_ns
+from rehab_contracts.timed_reader import TimedReader
 from rehab_contracts.topics import (
     CLAIM_SERVICE,
     CLOCK,
@@ -151,8 +152,13 @@ class PlantNode(RehabNode):
         # Inputs. Composed with its commander, the holder's commands come
         # directly; what DDS still delivers is foreign traffic (or the copy
         # of a direct command), handled by on_dds_command.
-        self.sub_cmd = self.loop_subscription(EffortCommand, COMMAND, self.on_command, COMMAND_READER_QOS,
-                                              dds_callback=self.on_dds_command)
+        # Alone in its process, every command comes from DDS, taken with when it was sent (the
+        # gate refuses one sent before its step's state went out, whenever it is taken).
+        self.cmd_reader = (None if self.composed else
+                           TimedReader(self, EffortCommand, COMMAND, COMMAND_READER_QOS, self.drain_commands))
+        self.sub_cmd = (self.cmd_reader.subscription if self.cmd_reader is not None else
+                        self.loop_subscription(EffortCommand, COMMAND, self.on_command, COMMAND_READER_QOS,
+                                               dds_callback=self.on_dds_command))
         # The reference is read only when the patient model follows it.
         self.sub_ref = (self.loop_subscription(Reference, REFERENCE, self.on_reference)
                         if self.need_reference else None)
@@ -249,6 +255,11 @@ class PlantNode(RehabNode):
             except Exception as exc:  # noqa: BLE001 - closing must finish; say what failed
                 self.get_logger().error(f"hardware shutdown failed: {exc!r}")
 
+    def destroy_node(self) -> None:
+        if self.cmd_reader is not None:
+            self.cmd_reader.close()
+        super().destroy_node()
+
     # ------------------------------------------------------------------ time
     def stamp(self, step: int | None = None):
         return ns_to_stamp((self.sim.step_index if step is None else step) * self.period_ns)
@@ -261,11 +272,12 @@ class PlantNode(RehabNode):
             return
         self.on_command(msg)
 
-    def on_command(self, msg: EffortCommand) -> None:
+    def on_command(self, msg: EffortCommand, sent_ns: int | None = None) -> None:
+        """`sent_ns`: when it was sent (DDS's source timestamp), where the reader knows."""
         if self.finished:
             return
         verdict = self.gate.check(msg.commander, int(msg.claim), int(msg.step), self.sim.step_index,
-                                  msg.name, msg.effort)
+                                  msg.name, msg.effort, sent_ns)
         if self._closing:      # the session's end: only counted, nothing applied (finish())
             if verdict.kind is not None:
                 self.reject(verdict.kind, verdict.reason)
@@ -307,7 +319,10 @@ class PlantNode(RehabNode):
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is None:
                     return
-                sub.callback(taken[0])
+                if self.cmd_reader is not None:
+                    self.on_command(taken[0], taken[1].get("source_timestamp"))
+                else:
+                    sub.callback(taken[0])
         finally:
             self._draining = False
 
@@ -698,7 +713,7 @@ class PlantNode(RehabNode):
         # controller and interpolator freeze on the step the plant did.
         self.publish_safety(force=m.step % self.p["safety_every"] == 0)
         self.published_ns = time.perf_counter_ns()
-        self.gate.publish(m.step)          # its commands are due from now (not before: never a step twice)
+        self.gate.publish(m.step, time.time_ns())   # its commands are due from now (never a step twice)
         self.pub_state.publish_cdr(self.lay_state.pack(sec, nsec, m.position.tolist(), m.velocity.tolist(),
                                                        m.effort.tolist()), ns)
         for name, (pub, lay) in self.wrench_out.items():

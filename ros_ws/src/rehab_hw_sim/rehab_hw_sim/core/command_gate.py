@@ -12,7 +12,14 @@ each step's state as published (:meth:`CommandGate.publish`, just before it
 goes out), and a command for a later step is a wrong-step rejection even
 when its id is the plant's current step (the plant has stepped, the state
 not yet sent: a command sent ahead by anyone, taken while the plant drains
-its queue, would make it step twice and publish that step never).
+its queue, would make it step twice and publish that step never). Where the
+transport says when a command was sent (DDS's source timestamp, the
+writer's system clock, on this host the plant's own), a command for the
+published step that was sent before that state went out is not due either:
+it was queued in the plant's reader and is taken only now, after the state.
+Nobody but the plant knows a step's state before it is published, so a
+command sent ahead can never win a step, whatever order the reader hands
+commands over in.
 
 Rejections are counted exactly, each one; what the plant *reports* of them
 is digested (:class:`RejectionDigest`): the first few of each kind one by
@@ -58,6 +65,8 @@ class CommandGate:
     answered: deque = field(default_factory=lambda: deque(maxlen=64))
     #: the last step whose state was published (commands up to it are due); None: not tracked
     published: int | None = None
+    #: when that state went out (system clock, ns; the clock of DDS's source timestamps); None: not known
+    published_wall_ns: int | None = None
 
     def __post_init__(self) -> None:
         self.index = {nm: i for i, nm in enumerate(self.names)}
@@ -68,12 +77,14 @@ class CommandGate:
     def rejected_total(self) -> int:
         return sum(self.rejected.values())
 
-    def publish(self, step: int) -> None:
-        """Step `step`'s state goes out now: commands for it are due."""
+    def publish(self, step: int, wall_ns: int | None = None) -> None:
+        """Step `step`'s state goes out now (at `wall_ns`, ``time.time_ns()``): commands for it are due."""
         self.published = step
+        self.published_wall_ns = wall_ns
 
     def check(self, commander: str, claim: int, step: int, expected_step: int,
-              names: Sequence[str], efforts: Sequence[float]) -> Verdict:
+              names: Sequence[str], efforts: Sequence[float], sent_ns: int | None = None) -> Verdict:
+        """`sent_ns`: when the command was sent (DDS's source timestamp), if the transport says."""
         reason = self.claim.check(commander, claim)
         if reason is not None:
             return self._reject(FOREIGN, reason)
@@ -89,6 +100,9 @@ class CommandGate:
         if self.published is not None and step > self.published:
             return self._reject(WRONG_STEP, f"command for step {step} before that step's state was published "
                                             f"(last published: step {self.published}): not due")
+        if sent_ns is not None and self.published_wall_ns is not None and sent_ns < self.published_wall_ns:
+            return self._reject(WRONG_STEP, f"command for step {step} sent {(self.published_wall_ns - sent_ns) / 1e3:.0f}"
+                                            " us before that step's state was published: not due")
         self._remember((claim, step))     # answered, validly or not: the holder answers each step once
         if names == self._names and len(efforts) == len(names) and all(map(math.isfinite, efforts)):
             return Verdict(None, "", np.array(efforts, dtype=float))    # the robot's own order, all finite
