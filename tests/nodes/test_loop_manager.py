@@ -40,14 +40,18 @@ def _params(node: str, **extra):
 class Loop:
     """Plant, controller, interpolator (and helper nodes) under one manager."""
 
-    def __init__(self, controller_cls=ControllerNode, duration_s: float = STEPS / 1000, **plant) -> None:
+    def __init__(self, controller_cls=ControllerNode, duration_s: float = STEPS / 1000, sim_time: bool = False,
+                 **plant) -> None:
         self.manager = LoopManager()
+        extra = {"use_sim_time": True} if sim_time else {}
         with self.manager:
             self.plant = PlantNode(parameter_overrides=_params(
-                "plant", wait_subscribers=2, duration_s=duration_s, start_grace_s=0.05, **plant))
-            self.controller = controller_cls(parameter_overrides=_params("controller", wait_subscribers=1))
-            self.interpolator = InterpolatorNode(parameter_overrides=_params("interpolator", wait_subscribers=2))
-        self.manager.finalize()
+                "plant", wait_subscribers=2, duration_s=duration_s, start_grace_s=0.05, **plant, **extra))
+            self.controller = controller_cls(parameter_overrides=_params("controller", wait_subscribers=1,
+                                                                         **extra))
+            self.interpolator = InterpolatorNode(parameter_overrides=_params("interpolator", wait_subscribers=2,
+                                                                             **extra))
+        self.manager.finalize([self.plant, self.controller, self.interpolator])
         self.executor = make_executor("single")
         self.helpers = []
         for n in (self.plant, self.controller, self.interpolator):
@@ -113,6 +117,25 @@ def test_managed_loop_runs_the_session_every_step_answered(loops):
     # the leg tracked its circle (computed torque + RBF on the 20 %-off model)
     q = loop.plant.sim.q
     assert np.all(np.isfinite(q)) and np.max(np.abs(q - loop.manager.ls.refs[STEPS].q)) < 0.05
+
+
+def test_nodes_on_sim_time_take_their_time_from_the_loop_not_from_dds(loops):
+    """use_sim_time: no node of the loop subscribes to /clock; each one's
+    clock reads the plant's last /clock time once the session ends."""
+    loop = Loop(sim_time=True)
+    loops.append(loop)
+    nodes = (loop.plant, loop.controller, loop.interpolator)
+    assert len(loop.manager.time_sources) == 3
+    readers = {i.node_name for i in loop.plant.get_subscriptions_info_by_topic("/clock")}
+    assert not readers & {n.get_name() for n in nodes}, readers
+    loop.start()
+    assert loop.wait(lambda: loop.plant.finished), loop.manager.faults
+    every = loop.plant.p["clock_every"]
+    last_ns = (loop.plant.sim.step_index // every) * every * loop.plant.period_ns
+    assert last_ns > 0
+    assert loop.wait(lambda: all(n.get_clock().now().nanoseconds == last_ns for n in nodes)), \
+        [n.get_clock().now().nanoseconds for n in nodes]
+    assert all(n.get_clock().ros_time_is_active for n in nodes)
 
 
 class RaisingController(ControllerNode):

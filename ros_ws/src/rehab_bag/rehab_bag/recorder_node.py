@@ -87,6 +87,7 @@ class RecorderNode(RehabNode):
         self.last_message = time.monotonic()
         self.stop_seen: float | None = None    # the first draining() call: when the stop came
         self.received = 0
+        self.received_seen = 0                 # what draining() saw last (last_message: when it changed)
         self.pending: list[str] = []
         for topic in self.p["topics"]:
             msgtype = SESSION_TOPICS.get(topic) or (WRENCH_TYPE if topic.startswith(WRENCH_PREFIX) else None)
@@ -120,7 +121,7 @@ class RecorderNode(RehabNode):
         # In a managed process a topic published there comes from its
         # broadcaster (the CDR the loop packed: no DDS hop, never lost, never
         # delaying a period); the others come from DDS, raw.
-        self.loop_subscription(cls, topic, lambda data, t=topic: self.on_message(t, data), qos, observer=True)
+        self.loop_subscription(cls, topic, self.writer.writer_for(topic, self.count), qos, observer=True)
 
     def discover(self) -> None:
         if not self.pending:
@@ -131,11 +132,9 @@ class RecorderNode(RehabNode):
                 self.subscribe(topic, known[topic][0])
                 self.pending.remove(topic)
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        """Hand the message to the writer process (a DDS callback or the loop's broadcaster)."""
-        self.writer.write(topic, data)
+    def count(self) -> None:
+        """One message handed to the writer process (a DDS callback or the loop's broadcaster)."""
         self.received += 1
-        self.last_message = time.monotonic()
 
     def draining(self) -> bool:
         """After a stop signal: go on while messages still came recently, and
@@ -147,6 +146,8 @@ class RecorderNode(RehabNode):
         now = time.monotonic()
         if self.stop_seen is None:
             self.stop_seen = now
+        if self.received != self.received_seen:     # messages came since the last call (not timed one by one)
+            self.received_seen, self.last_message = self.received, now
         if self.writer.pending or now - self.last_message < self.p["drain_s"]:
             return True
         return now - self.stop_seen < self.p["drain_max_s"] and self.safety_publishers_elsewhere() > 0

@@ -36,12 +36,14 @@ import subprocess
 import sys
 import threading
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 ADD, MSG, CLOSE = 1, 2, 3
 _HEAD = struct.Struct("<BI")
 _INDEX = struct.Struct("<H")
+_MSG_HEAD = struct.Struct("<BIH")     # a MSG frame's head and its topic index, packed at once
 
 
 #: the most messages one pump frames: its cost stays a few tens of µs a period, and a queue that grew while the
@@ -92,6 +94,16 @@ class BagWriterProcess:
     def write(self, topic: str, data: bytes) -> None:
         """Hand one message over (an append; never blocks)."""
         self.queue.append((self.index[topic], data))
+
+    def writer_for(self, topic: str, then: Callable[[], None]) -> Callable[[bytes], None]:
+        """:meth:`write` for one added topic, then `then()`: what a 1 kHz
+        topic's messages are handed over with (no lookup per message)."""
+        append, i = self.queue.append, self.index[topic]
+
+        def write(data: bytes) -> None:
+            append((i, data))
+            then()
+        return write
 
     @property
     def closed(self) -> bool:
@@ -170,18 +182,18 @@ class BagWriterProcess:
     @staticmethod
     def _frame(q: deque[Any], most: int = 4096) -> tuple[bytes, int]:
         """Up to `most` queued messages (and any ADDs among them) as one blob of frames."""
-        head, index = _HEAD.pack, _INDEX.pack
+        head, pop = _MSG_HEAD.pack, q.popleft
         parts: list[bytes] = []
+        add = parts.append
         n = 0
         while q and n < most:
-            item = q.popleft()
-            if isinstance(item, bytes):
-                parts.append(item)
+            item = pop()
+            if item.__class__ is bytes:
+                add(item)
             else:
                 i, data = item
-                parts.append(head(MSG, len(data) + 2))
-                parts.append(index(i))
-                parts.append(data)
+                add(head(MSG, len(data) + 2, i))
+                add(data)
                 n += 1
         return b"".join(parts), n
 

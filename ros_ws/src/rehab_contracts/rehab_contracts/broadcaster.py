@@ -15,6 +15,7 @@ period's work takes, for the manager's report.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from rclpy.serialization import serialize_message
@@ -74,19 +75,23 @@ class Broadcaster:
         self._dds_readers = True
         self._checked = 0.0
         self._next_ns = 0
+        # the in-process observers (the recorder), filled as they subscribe; None: not managed
+        self._observers: list[Callable[[bytes], None]] | None = None
         if manager is not None:
             manager.broadcasters[topic].append(self)
+            self._observers = manager.observers[topic]
 
     # ------------------------------------------------------------ publishing
     def publish_cdr(self, data: bytes, stamp_ns: int = 0) -> None:
         """Publish a message given as its CDR (a layout's pack)."""
-        m = self.manager
-        if m is None:
+        observers = self._observers
+        if observers is None:
             self.dds.publish(data)
             return
-        for observe in m.observers.get(self.topic, ()):
+        for observe in observers:
             observe(data)
-        self._to_dds(data, stamp_ns)
+        if self._dds_readers or time.monotonic() - self._checked >= self.RECHECK_S:
+            self._to_dds(data, stamp_ns)
 
     def publish(self, msg: Any, data: bytes | None = None) -> None:
         """Publish a message object (the low-rate topics: safety status):

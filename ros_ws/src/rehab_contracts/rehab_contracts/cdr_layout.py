@@ -101,16 +101,31 @@ class Layout:
         self.struct = struct.Struct("".join(fmt))
         self.args = args
         self.size = self.struct.size
+        self.pack = self._compile()
 
-    def pack(self, *values: Any) -> bytes:
-        """The message's CDR; one value per varying field (a sequence for ``f64s``)."""
-        a = self.args
-        for (i, n), v in zip(self.slots, values, strict=True):
-            if n == 0:
-                a[i] = v
+    def _compile(self) -> Any:
+        """pack(v0, v1, ...): one ``Struct.pack`` call on the constants and the
+        values spread in place (a function made for this layout: no loop over
+        the fields, no list to fill, per message)."""
+        starts = {i: (j, n) for j, (i, n) in enumerate(self.slots)}
+        names: dict[str, Any] = {"_pack": self.struct.pack}
+        parts: list[str] = []
+        i = 0
+        while i < len(self.args):
+            if i in starts:
+                j, n = starts[i]
+                parts.append(f"v{j}" if n == 0 else f"*v{j}")
+                i += max(n, 1)
             else:
-                a[i:i + n] = v
-        return self.struct.pack(*a)
+                names[f"c{i}"] = self.args[i]
+                parts.append(f"c{i}")
+                i += 1
+        params = ", ".join(f"v{j}" for j in range(len(self.slots)))
+        source = f"def pack({params}):\n    return _pack({', '.join(parts)})\n"
+        exec(source, names)  # noqa: S102 - the source is built here from field indices, nothing from outside
+        pack = names["pack"]
+        pack.__doc__ = "The message's CDR; one value per varying field (a sequence for ``f64s``)."
+        return pack
 
 
 class LayoutCache:

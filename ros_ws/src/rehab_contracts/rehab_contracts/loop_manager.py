@@ -29,6 +29,13 @@ readers outside the process at the loop rate or the topic's own rate; a
 DDS publish that does not fit in what is left of a realtime period is
 skipped and counted (``/diagnostics``: ``loop manager`` report).
 
+The process's nodes on sim time take their time from the loop: the
+manager removes their TimeSources' ``/clock`` subscriptions and, when the
+plant publishes ``/clock``, hands the executor one task that sets every
+node's clock (:meth:`LoopManager.set_time`) — not one DDS delivery and
+callback per node (five in the default set, at 100 Hz). ``/clock`` still
+goes to readers outside the process.
+
 Everything else — services (e-stop, reset, claim), parameters, latched
 topics, timers — is served by the executor in a thread of its own; each of
 its callbacks runs under the manager's lock, so it sees the loop between two
@@ -44,9 +51,11 @@ import threading
 import time
 import traceback
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+from rosgraph_msgs.msg import Clock
 
 from rehab_contracts.broadcaster import Broadcaster, PeriodCost
 from rehab_contracts.loop_roles import CONTROLLER, HARDWARE, INTERPOLATOR, ROLES, UPDATED
@@ -145,6 +154,9 @@ class LoopManager:
         self._waiting = 0                     # executor callbacks waiting for the loop's lock
         self._served = threading.Event()
         self.idle: list[IdleWork] = []        # the loop thread's work between periods (the bag's pipe, /tf)
+        self.time_sources: list[Any] = []     # the in-process nodes' rclpy TimeSources the loop sets (set_time)
+        self._executor: Any = None
+        self._time_msg: Any = None            # the newest time not yet set (one task at a time)
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -195,13 +207,15 @@ class LoopManager:
             self._route(s, callback, observer)
         return s
 
-    def finalize(self) -> list[str]:
+    def finalize(self, nodes: Sequence[Any] = ()) -> list[str]:
         """After every node exists: route each loop subscription. A topic a
         broadcaster of this process publishes reaches its in-process readers
         through the loop (typed), as a local delivery (message topics) or,
         for an observer, as CDR; their DDS subscriptions go (or keep a
-        foreign-traffic callback). Returns the topics routed in-process."""
+        foreign-traffic callback). `nodes` on sim time get their time from
+        the loop (:meth:`set_time`). Returns the topics routed in-process."""
         self.finalized = True
+        self.take_clocks(nodes)
         return sorted({s.topic for s, callback, observer in self.subscriptions
                        if self._route(s, callback, observer)})
 
@@ -224,6 +238,36 @@ class LoopManager:
         return True
 
     # ------------------------------------------------------------ callbacks (executor thread)
+    def take_clocks(self, nodes: Sequence[Any]) -> None:
+        """Each node's rclpy TimeSource that follows ``/clock`` (use_sim_time)
+        gives up its subscription: the loop sets its clocks instead."""
+        for node in nodes:
+            source = getattr(node, "_time_source", None)       # rclpy's Node keeps it there
+            sub = getattr(source, "_clock_sub", None)
+            if sub is None:
+                continue
+            node.destroy_subscription(sub)
+            source._clock_sub = None   # noqa: SLF001 - rclpy makes it again if use_sim_time is set anew
+            self.time_sources.append(source)
+
+    def set_time(self, ns: int) -> None:
+        """The loop's time (the plant's ``/clock``) to the process's nodes:
+        one executor task sets every clock (their timers and stamps live in
+        the executor's thread); a time not yet set is replaced, never queued."""
+        if not self.time_sources or self._executor is None:
+            return
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        pending, self._time_msg = self._time_msg, msg
+        if pending is None:
+            self._executor.create_task(self._set_clocks)
+
+    def _set_clocks(self) -> None:
+        msg, self._time_msg = self._time_msg, None
+        if msg is not None:
+            for source in self.time_sources:
+                source.clock_callback(msg)
+
     def guard(self, node: Any, callback: Callable, service: bool = False) -> Callable:
         """`callback` under the loop's lock, its exceptions contained."""
         def guarded(*args: Any, **kwargs: Any) -> Any:
@@ -267,6 +311,7 @@ class LoopManager:
     # ------------------------------------------------------------ the executor's thread
     def start_executor(self, executor: Any) -> None:
         self._executor_running = True
+        self._executor = executor
 
         def spin() -> None:
             while self._executor_running:

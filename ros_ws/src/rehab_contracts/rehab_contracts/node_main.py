@@ -86,7 +86,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         if bus is not None:
             with bus:
                 nodes.extend(f() for f in factories)
-            bus.finalize()
+            bus.finalize(nodes)
         else:
             nodes.extend(f() for f in factories)
         executor = make_executor()

@@ -723,6 +723,8 @@ class PlantNode(RehabNode):
             self.pub_patient.publish_cdr(self.lay_patient.pack(sec, nsec, m.patient_effort.tolist()), ns)
         if m.step % self.p["clock_every"] == 0:
             self.pub_clock.publish_cdr(self.lay_clock.pack(sec, nsec), ns)
+            if self.manager is not None:
+                self.manager.set_time(ns)       # the process's own nodes: from the loop, not over DDS
 
     def publish_safety(self, force: bool = False, finished: bool = False) -> None:
         s = self.sim.safety

@@ -8,7 +8,10 @@
    the set says (one container: the loop manager) and distributed (one
    process per node): steps/s, µs per step, real-time factor, fraction of the
    transport's rate; ``overhead_ratio`` = managed µs per step / the batch
-   runner's (``batch.us_per_step``, same run); and the managed loop without
+   runner's µs per step, taken pair by pair (each managed session followed
+   by one batch run of the same set: the machine's speed drifts by more than
+   10 % between the parts of one bench run here), the mean of the pairs'
+   ratios; and the managed loop without
    the recorder, for ``recorder.loop_cost_us`` (what recording adds to a
    period): LOCKSTEP_PAIRS sessions with and without it alternated, the
    figures the means of each (a single pair's difference was within the
@@ -261,9 +264,14 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
     if "lockstep" in parts:
         # with and without the recorder alternated, A B A B (the difference of two runs of ~220 us a step
         # is within the machine's run-to-run spread); the figures are the means of each pair
-        withs, bares = [], []
+        # Each managed session is followed by a batch run of the same set, so the overhead ratio is taken
+        # pair by pair (the machine's speed drifts between parts of one bench run by more than 10 % here)
+        from rehab_tools.bench.batch import time_nodeset
+
+        withs, bares, batch_us = [], [], []
         for _ in range(LOCKSTEP_PAIRS):
             withs.append(session(duration_s))
+            batch_us.append(time_nodeset("zhang2011", repeats=2)["us_per_step"])    # best of 2: no import time
             bares.append(session(duration_s, recorder=False))
         distributed = session(duration_s, distributed=True)
         us_with = sum(r["us_per_step"] for r in withs) / len(withs)
@@ -272,6 +280,11 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
                               "us_per_step": us_with, "us_per_step_without_recorder": us_bare,
                               "runs_us_per_step": [r["us_per_step"] for r in withs],
                               "runs_us_per_step_without_recorder": [r["us_per_step"] for r in bares],
+                              "runs_batch_us_per_step": batch_us,
+                              "overhead_ratio": sum(r["us_per_step"] / b for r, b in zip(withs, batch_us, strict=True))
+                              / len(withs),
+                              "runs_overhead_ratio": [r["us_per_step"] / b for r, b in zip(withs, batch_us,
+                                                                                            strict=True)],
                               "distributed_rtf": distributed["rtf"],
                               "distributed_steps_per_s": distributed["steps_per_s"],
                               "composed_over_distributed": 1e6 / us_with / distributed["steps_per_s"],
@@ -329,8 +342,6 @@ def run_loop_bench(steps: int = 3000, duration_s: float = 10.0, realtime_s: floa
         from rehab_tools.bench.batch import time_nodeset
 
         report["batch"] = time_nodeset("zhang2011", repeats=3)
-        if "lockstep" in report:
-            report["lockstep"]["overhead_ratio"] = report["lockstep"]["us_per_step"] / report["batch"]["us_per_step"]
     report["ok"] = all(report[k].get("ok", True) for k in ("lockstep", "realtime") if k in report)
     if json_out:
         print(json.dumps(report, default=float))
