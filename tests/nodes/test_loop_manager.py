@@ -5,6 +5,7 @@ update and into executor callbacks (a mode, a plan) are contained: named,
 the plant in its safe hold, the loop going on."""
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
@@ -238,3 +239,71 @@ def test_an_exception_in_idle_work_is_contained_and_the_work_dropped(loops):
     k = loop.plant.sim.step_index
     assert loop.wait(lambda: loop.plant.sim.step_index > k + 50)   # the loop goes on (hold torque)
     assert not loop.error and calls["n"] == 50 and all(w.work is not flaky for w in loop.manager.idle)
+
+
+def test_a_stall_names_the_executor_callback_that_held_the_loop():
+    """Every guarded callback's time under the loop's lock is counted per
+    callback; a stall (periods skipped) says which one held the lock since
+    the period before, or that none did; the report carries both."""
+    manager = LoopManager()
+
+    class Node:
+        def get_name(self) -> str:
+            return "plant"
+
+    def on_estop() -> str:
+        time.sleep(0.003)
+        return "answered"
+
+    guarded = manager.guard(Node(), on_estop)
+    before = time.monotonic_ns()
+    assert guarded() == "answered"
+    count, longest_ns, long_count = manager.holds["plant.on_estop"]
+    assert count == 1 and longest_ns >= 3_000_000 and long_count == 1
+    manager.note_stall(1234, 4_200_000, 3, before)
+    manager.note_stall(1300, 1_100_000, 1, time.monotonic_ns())
+    assert "step 1234: 3 period(s) skipped, 4.20 ms late; executor callback plant.on_estop held the lock 3." \
+        in manager.stalls[0]
+    assert manager.stalls[1].endswith("no executor callback held the lock")
+
+    reported = {}
+
+    class Hardware:
+        def loop_report(self, values, final):
+            reported.update(values)
+
+    manager.nodes["hardware"] = Hardware()
+    manager.report(final=True)
+    assert reported["longest_holds"].startswith("plant.on_estop 3.") and "(1 calls, 1 over 0.5 ms)" in \
+        reported["longest_holds"]
+    assert reported["stalls"].count("|") == 1
+
+
+class SlowFirstController(ControllerNode):
+    """Its first update takes 20 ms (a session's first calls, exaggerated)."""
+
+    def loop_update(self, ls) -> None:
+        if ls.step == 0:
+            time.sleep(0.02)
+            self.first_done_ns = time.monotonic_ns()
+        super().loop_update(ls)
+
+
+def test_realtime_the_clock_starts_once_period_zero_is_done(loops, monkeypatch):
+    """Period 0 carries the first calls; the ticker starts after it, so a slow
+    period 0 is not 20 periods skipped (the process settings of a realtime
+    loop are left out: this is the test process)."""
+    import rehab_contracts.realtime as realtime
+
+    monkeypatch.setattr(realtime, "prepare_process", lambda: [])
+    monkeypatch.setattr(sys, "setswitchinterval", lambda _s: None)
+    loop = Loop(SlowFirstController, duration_s=0.2)
+    loops.append(loop)
+    loop.manager.start_executor(loop.executor)
+    loop.thread = threading.Thread(target=loop.manager.run, args=(lambda: not loop.stop.is_set(), 1_000_000),
+                                   daemon=True)
+    loop.thread.start()
+    assert loop.wait(lambda: loop.plant.finished), loop.manager.faults
+    ticker = loop.manager.ticker
+    assert ticker.started_ns >= loop.controller.first_done_ns
+    assert loop.plant.sim.step_index == 200 and not loop.manager.faults

@@ -92,6 +92,13 @@ class LoopState:
     late_ns: int | None = None              # realtime: how late this period started
 
 
+def _node_name(node: Any) -> str:
+    try:
+        return str(node.get_name())
+    except Exception:  # noqa: BLE001 - a node still in rclpy's own __init__ (its parameter services) has none yet
+        return type(node).__name__
+
+
 @dataclass
 class IdleWork:
     """Work the loop's thread does between periods (:meth:`LoopManager.on_idle`)."""
@@ -128,6 +135,10 @@ class LoopManager:
     REPORT_S = 1.0
     #: the idle work runs at least every this many periods, with or without time left
     IDLE_AT_LEAST = 50
+    #: an executor callback holding the loop's lock longer than this is counted as a long hold [ns]
+    LONG_HOLD_NS = 500_000
+    #: how many stalls (periods skipped) the report describes one by one
+    STALLS_KEPT = 8
 
     def __init__(self) -> None:
         self.nodes: dict[str, Any] = {}                 # role -> node
@@ -156,6 +167,10 @@ class LoopManager:
         self.idle: list[IdleWork] = []        # the loop thread's work between periods (the bag's pipe, /tf)
         self.time_sources: list[Any] = []     # the in-process nodes' rclpy TimeSources the loop sets (set_time)
         self._executor: Any = None
+        #: executor callbacks under the loop's lock: name -> (count, longest ns, count longer than LONG_HOLD_NS)
+        self.holds: dict[str, list[int]] = {}
+        self._last_hold: tuple[str, int, int] | None = None   # (name, end ns monotonic, duration ns)
+        self.stalls: list[str] = []           # the first STALLS_KEPT skipped-period stalls, each explained
         self._time_msg: Any = None            # the newest time not yet set (one task at a time)
 
     # ------------------------------------------------------------ building
@@ -274,16 +289,44 @@ class LoopManager:
             self._waiting += 1          # the loop lets it in between two periods (a lock is not fair)
             try:
                 with self.lock:
+                    t0 = time.monotonic_ns()
                     try:
                         return callback(*args, **kwargs)
                     except Exception as exc:  # noqa: BLE001 - a node's bug must not kill the loop's process
                         self.contain(node, getattr(callback, "__name__", "callback"), exc)
                         return args[1] if service and len(args) >= 2 else None
+                    finally:
+                        self._held(name, t0)
             finally:
                 self._waiting -= 1
                 self._served.set()
+        name = f"{_node_name(node)}.{getattr(callback, '__name__', 'callback')}"
         guarded.__name__ = getattr(callback, "__name__", "guarded")
         return guarded
+
+    def _held(self, name: str, t0: int) -> None:
+        """An executor callback held the loop's lock from `t0`: counted per callback."""
+        end = time.monotonic_ns()
+        d = end - t0
+        h = self.holds.get(name)
+        if h is None:
+            h = self.holds[name] = [0, 0, 0]
+        h[0] += 1
+        if d > h[1]:
+            h[1] = d
+        if d > self.LONG_HOLD_NS:
+            h[2] += 1
+        self._last_hold = (name, end, d)
+
+    def note_stall(self, step: int, late_ns: int, skipped: int, since_ns: int) -> None:
+        """Periods were skipped: what held the loop, as far as the process can tell (the last
+        executor callback under its lock, if it ended after `since_ns`, the previous period's end)."""
+        if len(self.stalls) >= self.STALLS_KEPT:
+            return
+        hold = self._last_hold
+        by = (f"executor callback {hold[0]} held the lock {hold[2] / 1e6:.2f} ms"
+              if hold is not None and hold[1] >= since_ns else "no executor callback held the lock")
+        self.stalls.append(f"step {step}: {skipped} period(s) skipped, {late_ns / 1e6:.2f} ms late; {by}")
 
     def contain(self, node: Any, what: str, exc: BaseException) -> None:
         """A component failed: name it, put the plant in its safe state."""
@@ -414,6 +457,7 @@ class LoopManager:
         free_steps = 0
         margin_s = 0.0002
         skipped = 0
+        period_end = time.monotonic_ns()
         idle_at = 0
         while running() and not hw.loop_done():
             with self.lock:
@@ -422,11 +466,20 @@ class LoopManager:
                 self.run_idle()   # no period yet (or none ready): the bag still goes out
                 time.sleep(0.0005)
                 continue
-            if realtime_period_ns is not None:
-                if ticker is None:
-                    ticker = self.ticker = Ticker(realtime_period_ns)
-                    ticker.start()
+            timed = ticker                    # None: lockstep, or realtime period 0 (no deadline yet)
+            if realtime_period_ns is not None and ticker is None:
+                # Period 0 first, then the clock: it carries the session's first calls (layouts built,
+                # lazy imports, Pinocchio's and numpy's first calls: 3.7 ms here, then 0.2-0.7 ms), which
+                # would otherwise skip the periods after it. The ticker starts once it is done.
+                ticker = self.ticker = Ticker(realtime_period_ns)
+                self.ls.late_ns = 0
+            elif ticker is not None:
+                before = ticker.skipped
                 self.ls.late_ns = ticker.wait()
+                if ticker.skipped > before:
+                    self.note_stall(self.ls.step + 1,
+                                    self.ls.late_ns + (ticker.skipped - before) * ticker.period_ns,
+                                    ticker.skipped - before, period_end)
             elif hw.loop_free_running():
                 # lockstep without a commander: the hold torque at the wall clock's pace
                 now = time.monotonic()
@@ -440,15 +493,18 @@ class LoopManager:
             t0 = time.perf_counter_ns()
             with self.lock:
                 self.period()
-            self.flush(ticker.remaining_s if ticker is not None else None, margin_s)
+            self.flush(timed.remaining_s if timed is not None else None, margin_s)
             if self.idle:
                 # while the period has time left; at least every IDLE_AT_LEAST periods (an overrun loop's bag)
-                left = None if ticker is None else ticker.remaining_s() - margin_s
+                left = None if timed is None else timed.remaining_s() - margin_s
                 force = self.periods - idle_at >= self.IDLE_AT_LEAST
                 if left is None or left > 0 or force:
                     idle_at = self.periods
                     self.run_idle(left, force)
             self.cost.add(time.perf_counter_ns() - t0)
+            if ticker is not None and timed is None:
+                ticker.start()                # period 1 is due one period from now
+            period_end = time.monotonic_ns()
             if self._waiting:
                 self.let_in(ticker)
             now = time.monotonic()
@@ -484,4 +540,10 @@ class LoopManager:
             skipped = sum(b.skipped for b in bs)
             if skipped:
                 values[f"skipped.{topic}"] = skipped
+        longest = sorted(self.holds.items(), key=lambda kv: -kv[1][1])[:3]
+        if longest:
+            values["longest_holds"] = "; ".join(f"{name} {h[1] / 1e6:.2f} ms ({h[0]} calls, {h[2]} over "
+                                                f"{self.LONG_HOLD_NS / 1e6:g} ms)" for name, h in longest)
+        if self.stalls:
+            values["stalls"] = " | ".join(self.stalls)
         hw.loop_report(values, final)

@@ -56,13 +56,15 @@ class Ticker:
     late: int = 0
     skipped: int = 0
     worst_late_ns: int = 0
+    started_ns: int = 0            # when start() was called (monotonic): period 1 is due one period later
 
     def __post_init__(self) -> None:
         if self.late_tolerance_ns <= 0:
             self.late_tolerance_ns = self.period_ns // 5
 
     def start(self) -> None:
-        self.next_ns = time.monotonic_ns() + self.period_ns
+        self.started_ns = time.monotonic_ns()
+        self.next_ns = self.started_ns + self.period_ns
 
     def remaining_s(self) -> float:
         return (self.next_ns - time.monotonic_ns()) * 1e-9

@@ -241,7 +241,10 @@ def _realtime_figures(rt: dict[str, Any]) -> dict[str, Any]:
             "skipped_periods": int(rt["loop"]["skipped"]) if "skipped" in rt["loop"] else None,
             "late_share": int(v.get("late_periods", 0)) / periods, "deadline_misses": int(v.get("deadline_misses", 0)),
             "latency_us": {k: float(v[f"latency_us_{k}"]) for k in ("p50", "p99", "p999") if f"latency_us_{k}" in v},
-            "faults": rt["faults"], "ok": rt["ok"], "problems": rt["problems"]}
+            "faults": rt["faults"], "ok": rt["ok"], "problems": rt["problems"],
+            # what held the loop: each stall explained (the loop manager's report), the longest lock holds
+            "stalls": [x.strip() for x in rt["loop"].get("stalls", "").split("|") if x.strip()],
+            "longest_holds": rt["loop"].get("longest_holds", "")}
 
 
 #: lockstep sessions with and without the recorder, alternated (recorder.loop_cost_us is their difference)
@@ -390,6 +393,10 @@ def print_report(r: dict[str, Any]) -> None:
         if lat:
             print(f"  latency state -> command accepted: p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, "
                   f"p99.9 {lat['p999']:.0f} us")
+        for stall in s.get("stalls", []):
+            print(f"  stall: {stall}")
+        if s.get("longest_holds"):
+            print(f"  longest executor callbacks under the loop's lock: {s['longest_holds']}")
         mae = s["mae_after_9s_rad"]
         print(f"  max |e| after 9 s {'(run shorter than 9 s)' if mae is None else f'{mae:.5f} rad'} "
               f"({_goal(mae, GOALS['tracking_after_9s_rad'], smaller=True)})")
