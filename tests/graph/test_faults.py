@@ -549,7 +549,9 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     k_hold = int(hold.step) if hold is not None else steps[-1] + 1
     # A step is won when the torque applied is one of the impostor's commands for it (its commands carry
     # the holder's name: a starved impostor's late copies are recorded after the holder's answer).
-    won = [k for k, taus in got["impostor"].items() if k + 1 in got["effort"]
+    # (from the hold's step on no command is applied: its first torque is the last one applied, which
+    # may equal a copy the impostor sent from the same state)
+    won = [k for k, taus in got["impostor"].items() if k + 1 in got["effort"] and k < k_hold
            and any(np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9) for tau in taus)]
     not_holders = [k for k, (_, tau, _) in got["cmd"].items() if k + 1 in got["effort"] and k < k_hold - 1
                    and not np.allclose(got["effort"][k + 1], tau, rtol=0, atol=1e-9)]
@@ -564,7 +566,9 @@ def test_commands_sent_ahead_with_the_holders_identity_are_never_applied(tmp_pat
     # a command that came in after its state (a late copy) may win one step, then the holder's
     # answer is a second one: caught, safe hold. Nothing sent ahead is ever applied.
     assert len(won) <= 1 and (not won or (hold is not None and "impersonated" in hold.reason)), (won, hold)
-    assert len(not_holders) <= len(won), not_holders      # every other step before the hold: the holder's torque
+    assert len(not_holders) <= len(won), [(k, got["effort"][k + 1].tolist(), got["cmd"][k][1].tolist(),
+                                           [t.tolist() for t in got["impostor"].get(k, [])])
+                                          for k in not_holders[:3]]   # every other step before the hold: the holder's
     assert last.rejected_commands >= ahead["sent"] - len(won)      # every other one counted
 
 

@@ -24,7 +24,7 @@ LATCHED_QOS = QoSProfile(
 )
 SAFETY_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=50,
+    depth=200,      # statuses go out on a change and every 0.1 s; a burst must not push a change out unread
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )

@@ -286,7 +286,8 @@ class PlantNode(RehabNode):
             self.reject(verdict.kind, verdict.reason)
             if verdict.impersonation and self.started:
                 self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
-                self.publish_safety(force=True)
+                self.publish_safety()   # on the change only: one status per impersonating command was a burst
+                # of thousands that pushed the hold's own status out of a reader's history (lost from the bag)
             if verdict.kind == INVALID and self.lockstep and self.started:
                 # The holder answered this step with a bad command: step now
                 # with the hold torque (lockstep never deadlocks).
@@ -676,7 +677,7 @@ class PlantNode(RehabNode):
             self.reject(verdict.kind, verdict.reason)
             if verdict.impersonation:
                 self.sim.safety.enter_safe_hold(self.sim.t, self.sim.q, f"command stream impersonated: {verdict.reason}")
-                self.publish_safety(force=True)
+                self.publish_safety()   # on the change only (see on_command)
             return None
         self.latency.add(time.perf_counter_ns() - self.published_ns)   # state broadcast -> its command accepted
         return verdict.tau

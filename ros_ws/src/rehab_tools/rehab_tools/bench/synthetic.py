@@ -111,7 +111,7 @@ def write_synthetic_session(path: Path | str, duration_s: float, rate_hz: float 
     with SessionBagWriter(path, store) as bag:
         for topic, (msgtype, _) in _templates(store).items():
             bag.add_topic(topic, msgtype, LOOP_QOS)
-        for topic, qos in ((SAFETY, LATCHED_QOS.replace("depth: 1", "depth: 50")), (MODE, LATCHED_QOS),
+        for topic, qos in ((SAFETY, LATCHED_QOS.replace("depth: 1", "depth: 200")), (MODE, LATCHED_QOS),
                            (ROBOT_DESCRIPTION, LATCHED_QOS), (DIAGNOSTICS, LOOP_QOS.replace("2000", "500"))):
             bag.add_topic(topic, SESSION_TOPICS[topic], qos)
         bag.write(ROBOT_DESCRIPTION, 0, T["std_msgs/msg/String"](data="<robot name='synthetic'/>"))
