@@ -227,3 +227,24 @@ def test_a_commander_missing_from_the_graph_for_a_moment_is_not_lost(harness):
     alive["probe"] = False
     assert plant.commander_present(t0 + 0.6 + absent)
     assert not plant.commander_present(t0 + 0.8 + 2 * absent)     # missing for longer: gone
+
+
+def test_a_command_handled_after_the_sessions_end_is_counted_in_a_last_status_again(harness):
+    """A command taken before the end but handled after it (an executor
+    callback that waited while the session finished) is counted, nothing is
+    applied, and draining() sends the last status again with it."""
+    probe = Probe(harness, gravity_hold)
+    plant = make_plant(harness, duration_s=0.05)
+    assert harness.spin_until(lambda: plant.finished)
+    steps, before = plant.sim.step_index, plant.gate.rejected_total
+    assert harness.spin_until(lambda: probe.safety and probe.safety[-1].state == SafetyStatus.STATE_FINISHED)
+    n = len(probe.safety)
+    plant.on_command(command(probe.states[-1], [9.0, 9.0], commander="intruder"))
+    assert plant.sim.step_index == steps and plant.gate.rejected_total == before + 1
+    assert plant.draining() is False
+    assert harness.spin_until(lambda: len(probe.safety) > n)
+    last = probe.safety[-1]
+    assert last.state == SafetyStatus.STATE_FINISHED and last.rejected_commands == before + 1
+    plant.draining()
+    harness.spin_for(0.2)
+    assert len(probe.safety) == n + 1                     # once per batch of late commands, not per call

@@ -139,6 +139,8 @@ class LoopManager:
     LONG_HOLD_NS = 500_000
     #: how many stalls (periods skipped) the report describes one by one
     STALLS_KEPT = 8
+    #: the nodes' clocks are set at most this often (wall time) [s]
+    CLOCK_TASK_S = 0.05
 
     def __init__(self) -> None:
         self.nodes: dict[str, Any] = {}                 # role -> node
@@ -172,6 +174,8 @@ class LoopManager:
         self._last_hold: tuple[str, int, int] | None = None   # (name, end ns monotonic, duration ns)
         self.stalls: list[str] = []           # the first STALLS_KEPT skipped-period stalls, each explained
         self._time_msg: Any = None            # the newest time not yet set (one task at a time)
+        self._time_task_at = 0.0              # when the last clock task was handed over (monotonic)
+        self._time_task = False               # one is handed over and has not run yet
 
     # ------------------------------------------------------------ building
     def __enter__(self) -> LoopManager:
@@ -273,12 +277,18 @@ class LoopManager:
             return
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
-        pending, self._time_msg = self._time_msg, msg
-        if pending is None:
+        self._time_msg = msg                  # the newest replaces one not yet set
+        now = time.monotonic()
+        # at most CLOCK_TASK_S apart in wall time (and the last one when the loop ends): with a task
+        # every 10 periods of a lockstep loop at 4x real time, a reset request waited for the
+        # executor until the session ended (tests/graph/test_faults.py, long e-stop, 2 runs of 2)
+        if not self._time_task and now - self._time_task_at >= self.CLOCK_TASK_S:
+            self._time_task, self._time_task_at = True, now
             self._executor.create_task(self._set_clocks)
 
     def _set_clocks(self) -> None:
         msg, self._time_msg = self._time_msg, None
+        self._time_task = False
         if msg is not None:
             for source in self.time_sources:
                 source.clock_callback(msg)
@@ -514,6 +524,9 @@ class LoopManager:
                 self._reported = now
                 with self.lock:
                     self.report()
+        if self._time_msg is not None and not self._time_task and self._executor is not None:
+            self._time_task = True
+            self._executor.create_task(self._set_clocks)      # the loop's last time, whenever it came
         with self.lock:
             self.report(final=True)
 

@@ -212,7 +212,7 @@ def _wind_down(nodes: Sequence[Node], stop: dict[str, bool], spin: Callable[[flo
     def is_draining() -> bool:
         if drain is not None:
             return any(drain(n) for n in nodes)
-        return any(_hook(n, "draining", False) for n in nodes)
+        return any([_hook(n, "draining", False) for n in nodes])   # every node's hook, each time
 
     end = time.monotonic() + 30.0
     while rclpy.ok() and is_draining() and time.monotonic() < end:

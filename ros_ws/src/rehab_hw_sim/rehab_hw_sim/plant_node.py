@@ -30,6 +30,7 @@ the session finishes, so a recorded bag says which parts were disturbed.
 """
 from __future__ import annotations
 
+import contextlib
 import signal
 import time
 
@@ -190,6 +191,7 @@ class PlantNode(RehabNode):
         self._node_seen = True           # the holder's node at the last graph check
         self._absent_since: float | None = None   # since when the holder is missing from the graph
         self._draining = False
+        self.late_counted = False     # commands counted after the last status (draining() sends it again)
         self._closing = False             # finish(): the reader's queue counted before the last status
         self.published_ns = time.perf_counter_ns()
         self.loop_finish = False                    # managed: the session's last state is out, finish after it
@@ -207,6 +209,14 @@ class PlantNode(RehabNode):
     # ------------------------------------------------------------------ hooks
     def session_done(self) -> bool:
         return self.finished and self.p["exit_when_finished"]
+
+    def draining(self) -> bool:
+        """After the session: commands counted since its last status get a last status again."""
+        if self.late_counted:
+            with self.manager.lock if self.manager is not None else contextlib.nullcontext():
+                self.late_counted = False
+                self.publish_safety(force=True, finished=True)
+        return False
 
     def take_periodic(self):
         """Realtime: hand the period to the process's own loop (run_nodes'
@@ -275,6 +285,12 @@ class PlantNode(RehabNode):
     def on_command(self, msg: EffortCommand, sent_ns: int | None = None) -> None:
         """`sent_ns`: when it was sent (DDS's source timestamp), where the reader knows."""
         if self.finished:
+            if self.started:
+                # taken before the end, handled after it (an executor callback that waited for the loop's
+                # lock while the session finished): counted, nothing applied; the last status is sent again
+                verdict = self.gate.check(msg.commander, int(msg.claim), int(msg.step), self.sim.step_index,
+                                          msg.name, msg.effort, sent_ns)
+                self.late_counted = self.late_counted or verdict.kind is not None
             return
         verdict = self.gate.check(msg.commander, int(msg.claim), int(msg.step), self.sim.step_index,
                                   msg.name, msg.effort, sent_ns)
