@@ -49,7 +49,9 @@ PARAMETERS: list[Param] = [
     P("bag_path", "", "bag directory to create; empty = bags/session_<date-time>"),
     P("topics", list(SESSION_TOPICS), "topics to record"),
     P("drain_s", 0.5, "on shutdown, keep reading until no message came for this long [s]", 0.0, 60.0),
-    P("drain_max_s", 10.0, "on shutdown, keep reading at most this long while a node of another process that "
+    # 5 s: half of what `rehab up` waits for a process to stop before it kills it, so the bag is closed in time
+    # even when discovery, on a loaded machine, still lists a publisher whose process has gone
+    P("drain_max_s", 5.0, "on shutdown, keep reading at most this long while a node of another process that "
       "publishes the safety status is still in the graph (its last status: the safe state it stopped in) [s]",
       0.0, 30.0),
     P("writer_thread", False, "in a managed loop, frame and send to the writer process from a thread of its own "
