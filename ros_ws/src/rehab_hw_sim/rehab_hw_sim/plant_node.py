@@ -192,6 +192,7 @@ class PlantNode(RehabNode):
         self._absent_since: float | None = None   # since when the holder is missing from the graph
         self._draining = False
         self.late_counted = False     # commands counted after the last status (draining() sends it again)
+        self._ack_wait_since: float | None = None    # draining(): since when the plant waits for acks
         self._closing = False             # finish(): the reader's queue counted before the last status
         self.published_ns = time.perf_counter_ns()
         self.loop_finish = False                    # managed: the session's last state is out, finish after it
@@ -210,13 +211,28 @@ class PlantNode(RehabNode):
     def session_done(self) -> bool:
         return self.finished and self.p["exit_when_finished"]
 
+    #: after the session, how long the plant waits for its readers to acknowledge its last states [s]
+    ACK_WAIT_S = 5.0
+
     def draining(self) -> bool:
-        """After the session: commands counted since its last status get a last status again."""
+        """After the session: commands counted since its last status get a
+        last status again; and the plant stays while a reliable reader has
+        not acknowledged its last states (at most ACK_WAIT_S: a writer's
+        unacknowledged samples die with its process — a loaded CI run's
+        recorder lost the last 379 states of a distributed session so)."""
         if self.late_counted:
             with self.manager.lock if self.manager is not None else contextlib.nullcontext():
                 self.late_counted = False
                 self.publish_safety(force=True, finished=True)
-        return False
+        if self.composed or not self.started:
+            return False
+        now = time.monotonic()
+        if self._ack_wait_since is None:
+            self._ack_wait_since = now
+        if now - self._ack_wait_since >= self.ACK_WAIT_S:
+            return False
+        pubs = [self.pub_state, self.pub_patient, self.pub_safety, *(pub for pub, _ in self.wrench_out.values())]
+        return not all(pub.wait_for_all_acked(Duration(seconds=0)) for pub in pubs)
 
     def take_periodic(self):
         """Realtime: hand the period to the process's own loop (run_nodes'
